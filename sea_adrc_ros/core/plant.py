@@ -1,0 +1,161 @@
+"""Exact zero-order-hold simulation of the SEA with external torques and measurement noise."""
+import math
+from typing import Optional, Sequence
+
+import numpy as np
+from scipy.linalg import expm
+
+from .model import load_torque_input, motor_torque_input, spring_torque, state_space
+from .params import SeaParameters
+from .profiles import Constant, Profile, profile_from_spec
+
+__all__ = ['SeaPlant']
+
+
+class SeaPlant:
+    """The SEA of eqs 1-2 stepped exactly over each control period.
+
+    The motor torque is held constant over a step (zero-order hold). External torques are
+    profiles of time: the piecewise-constant parts and every sine are integrated exactly,
+    by a Van Loan matrix exponential of the plant augmented with a harmonic oscillator per
+    sine; a step (or a sine's start) inside a period splits the period at that instant.
+    Nothing here reads a clock: time advances by ``dt`` per :meth:`step`.
+
+    Parameters
+    ----------
+    params : SeaParameters
+        The true plant.
+    dt : float > 0
+        Control period [s].
+    load_torque : Profile or spec, optional
+        External torque on the load ``tau_L(t)`` [N m] (eq 2); see
+        :func:`~sea_adrc_ros.core.profiles.profile_from_spec`.
+    motor_torque : Profile or spec, optional
+        External disturbance torque on the motor shaft [N m].
+    noise_std_deg : (float, float)
+        Standard deviation of the Gaussian noise on the measured motor and load angles
+        [degrees]; the paper's noise case uses 1.14.
+    seed : int, optional
+        Seed of the noise generator (``numpy.random.default_rng``).
+    x0 : sequence of 4 floats, optional
+        Initial state ``[theta_M, theta_L, dtheta_M, dtheta_L]`` [rad, rad/s].
+    t0 : float
+        Initial time [s].
+    """
+
+    def __init__(self, params: SeaParameters, dt: float, load_torque=None, motor_torque=None,
+                 noise_std_deg: Sequence[float] = (0.0, 0.0), seed: Optional[int] = None,
+                 x0=None, t0: float = 0.0):
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise ValueError(f'plant dt must be a finite number > 0 s, got {dt!r}')
+        noise = tuple(float(s) for s in noise_std_deg)
+        if len(noise) != 2 or any(not math.isfinite(s) or s < 0 for s in noise):
+            raise ValueError(f'noise_std_deg must be two finite values >= 0, got {noise_std_deg}')
+        self.params = params
+        self.dt = float(dt)
+        self.load_torque = (load_torque if isinstance(load_torque, Profile)
+                            else profile_from_spec(load_torque))
+        self.motor_torque = (motor_torque if isinstance(motor_torque, Profile)
+                             else profile_from_spec(motor_torque))
+        self.noise_std = np.deg2rad(noise)  # [rad]
+        self._rng = np.random.default_rng(seed)
+        x0 = np.zeros(4) if x0 is None else np.asarray(x0, dtype=float).reshape(4)
+        if not np.all(np.isfinite(x0)):
+            raise ValueError(f'initial state must be finite, got {x0}')
+        self.x = x0.copy()  # [theta_M, theta_L, dtheta_M, dtheta_L]
+        self.t = float(t0)
+        self._steps = 0
+        self._t0 = float(t0)
+
+        model = state_space(params)
+        self._load_sines = self.load_torque.sines()
+        self._motor_sines = self.motor_torque.sines()
+        n_sines = len(self._load_sines) + len(self._motor_sines)
+        n = 4 + 2 * n_sines
+        # Van Loan block: z = [x, w_1..w_s], inputs held: [tau_M, c_L, c_M] (c_*: constant part)
+        F = np.zeros((n + 3, n + 3))
+        F[:4, :4] = model.A
+        b_load, b_motor = load_torque_input(params)[:, 0], motor_torque_input(params)[:, 0]
+        for i, (sine, column) in enumerate(
+                [(s, b_load) for s in self._load_sines] + [(s, b_motor) for s in self._motor_sines]):
+            j = 4 + 2 * i  # w = [sin(phi), cos(phi)], phi = omega (t - start) + phase
+            F[:4, j] = column * sine.amplitude
+            F[j, j + 1] = sine.frequency
+            F[j + 1, j] = -sine.frequency
+        F[:4, n] = model.B_u[:, 0]
+        F[:4, n + 1] = b_load
+        F[:4, n + 2] = b_motor
+        self._F = F
+        self._n = n
+        self._transition_dt = expm(F * self.dt)
+        self._breakpoints = np.array(sorted(set(self.load_torque.breakpoints())
+                                            | set(self.motor_torque.breakpoints())))
+
+    # -- time-varying inputs --------------------------------------------------------------
+    def _sine_states(self, t):
+        w = []
+        for sine in self._load_sines + self._motor_sines:
+            if t >= sine.start:
+                phi = sine.frequency * (t - sine.start) + sine.phase
+                w += [math.sin(phi), math.cos(phi)]
+            else:
+                w += [0.0, 0.0]
+        return w
+
+    def _advance(self, tau_m, t_a, h, transition=None):
+        if transition is None:
+            transition = expm(self._F * h)
+        mid = t_a + 0.5 * h  # right-continuous steps: the value inside the interval
+        z = np.concatenate([self.x, self._sine_states(t_a),
+                            [tau_m, self.load_torque.constant_part(mid),
+                             self.motor_torque.constant_part(mid)]])
+        self.x = transition[:4] @ z
+
+    def step(self, tau_m: float) -> None:
+        """Advance one period ``dt`` holding the motor torque ``tau_m`` [N m]."""
+        tau_m = float(tau_m)
+        if not math.isfinite(tau_m):
+            raise ValueError(f'motor torque must be finite, got {tau_m!r}')
+        t_a = self.t
+        t_b = self._t0 + (self._steps + 1) * self.dt  # no drift from repeated additions
+        inside = self._breakpoints[(self._breakpoints > t_a + 1e-12)
+                                   & (self._breakpoints < t_b - 1e-12)]
+        if inside.size == 0:
+            self._advance(tau_m, t_a, t_b - t_a,
+                          self._transition_dt if abs(t_b - t_a - self.dt) < 1e-12 else None)
+        else:
+            edges = [t_a, *inside.tolist(), t_b]
+            for lo, hi in zip(edges, edges[1:]):
+                self._advance(tau_m, lo, hi - lo)
+        self._steps += 1
+        self.t = t_b
+
+    # -- outputs --------------------------------------------------------------------------
+    def measure(self):
+        """Sample the angles now: ``(theta_M, theta_L)`` [rad] with measurement noise."""
+        noise = self._rng.standard_normal(2) * self.noise_std if self.noise_std.any() else (0, 0)
+        return float(self.x[0] + noise[0]), float(self.x[1] + noise[1])
+
+    def external_load_torque(self, t=None) -> float:
+        """True external load torque ``tau_L`` [N m] at ``t`` (default: now)."""
+        return float(self.load_torque.value(self.t if t is None else t))
+
+    def external_motor_torque(self, t=None) -> float:
+        """True external motor-side disturbance torque [N m] at ``t`` (default: now)."""
+        return float(self.motor_torque.value(self.t if t is None else t))
+
+    def truth(self) -> dict:
+        """The true state and disturbances now, as named values (SI units).
+
+        ``f1`` and ``f2`` are the external disturbances as accelerations, ``tau_1/I_M`` and
+        ``tau_L/I_L`` [rad/s^2]: what a model-based ESO with the exact model would estimate.
+        """
+        tau_l = self.external_load_torque()
+        tau_1 = self.external_motor_torque()
+        return {
+            'theta_m': float(self.x[0]), 'theta_l': float(self.x[1]),
+            'omega_m': float(self.x[2]), 'omega_l': float(self.x[3]),
+            'tau_spring': float(spring_torque(self.params, self.x[0], self.x[1])),
+            'tau_load': tau_l, 'tau_motor_disturbance': tau_1,
+            'f1': tau_1 / self.params.I_M, 'f2': tau_l / self.params.I_L,
+        }
