@@ -1,0 +1,216 @@
+"""Pure conversions between ROS messages and plain numbers, with input validation.
+
+No node, no clock, no publisher here: every function takes a message or numbers and returns
+numbers or a message, so the nodes stay thin and this layer is tested without DDS.
+
+Conventions (DESIGN.md section 5): angles [rad], velocities [rad/s], torques [N m]; a time
+stamp is handled as an integer number of nanoseconds, so matching a command to the measurement
+it answers is an exact integer comparison.
+"""
+import math
+from typing import Dict, Iterable, Mapping, Optional, Sequence, Tuple
+
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+
+__all__ = ['MessageRejected', 'REJECT_REASONS', 'stamp_to_ns', 'ns_to_stamp', 'ns_to_sec',
+           'sec_to_ns', 'pick_joint', 'joint_state', 'named_values', 'named_values_to_dict',
+           'torque_command', 'torque_from_command', 'forward_command', 'setpoint_value']
+
+#: Rejection categories, used as counter keys in diagnostics.
+REJECT_REASONS = ('empty', 'size_mismatch', 'unknown_joint', 'duplicate_joint', 'non_finite')
+
+_NS = 1_000_000_000
+
+
+class MessageRejected(ValueError):
+    """An input message that must not reach the controller.
+
+    Attributes
+    ----------
+    category : str
+        One of :data:`REJECT_REASONS` (a short key for counting).
+    """
+
+    def __init__(self, category: str, reason: str):
+        super().__init__(reason)
+        self.category = category
+        self.reason = reason
+
+
+# -- time stamps ---------------------------------------------------------------------------
+def stamp_to_ns(stamp: Time) -> int:
+    """``builtin_interfaces/Time`` -> integer nanoseconds."""
+    return int(stamp.sec) * _NS + int(stamp.nanosec)
+
+
+def ns_to_stamp(ns: int) -> Time:
+    """Integer nanoseconds (>= 0) -> ``builtin_interfaces/Time``."""
+    ns = int(ns)
+    if ns < 0:
+        raise ValueError(f'a ROS time stamp cannot be negative, got {ns} ns')
+    return Time(sec=ns // _NS, nanosec=ns % _NS)
+
+
+def ns_to_sec(ns: int) -> float:
+    """Integer nanoseconds -> seconds [s] (float)."""
+    return ns / _NS
+
+
+def sec_to_ns(t: float) -> int:
+    """Seconds [s] -> integer nanoseconds, rounded to the nearest nanosecond."""
+    t = float(t)
+    if not math.isfinite(t):
+        raise ValueError(f'time must be finite, got {t!r} s')
+    return int(round(t * _NS))
+
+
+# -- joint states --------------------------------------------------------------------------
+def pick_joint(msg: JointState, joint: str) -> Tuple[float, Optional[float]]:
+    """Position and velocity of one joint of a ``JointState``, picked by name.
+
+    Parameters
+    ----------
+    msg : sensor_msgs.msg.JointState
+        A joint state with ``len(position) == len(name)``; ``velocity`` may be empty.
+    joint : str
+        The joint's name.
+
+    Returns
+    -------
+    position : float
+        [rad]
+    velocity : float or None
+        [rad/s]; ``None`` if the message has no (finite) velocity for the joint.
+
+    Raises
+    ------
+    MessageRejected
+        Empty names or positions, arrays whose lengths differ from ``name``, a joint name
+        missing or given twice, or a non-finite position; ``category`` says which.
+    """
+    names = list(msg.name)
+    n_pos = len(msg.position)
+    if not names or n_pos == 0:
+        raise MessageRejected('empty', f'JointState has {len(names)} name(s) and {n_pos} '
+                                       'position(s); both must be non-empty')
+    if n_pos != len(names):
+        raise MessageRejected('size_mismatch', f'JointState has {len(names)} name(s) but '
+                                               f'{n_pos} position(s)')
+    n_vel = len(msg.velocity)
+    if n_vel not in (0, len(names)):
+        raise MessageRejected('size_mismatch', f'JointState has {len(names)} name(s) but '
+                                               f'{n_vel} velocities')
+    count = names.count(joint)
+    if count == 0:
+        raise MessageRejected('unknown_joint', f'joint {joint!r} not in JointState names '
+                                               f'{names}')
+    if count > 1:
+        raise MessageRejected('duplicate_joint', f'joint {joint!r} appears {count} times')
+    i = names.index(joint)
+    position = float(msg.position[i])
+    if not math.isfinite(position):
+        raise MessageRejected('non_finite', f'joint {joint!r} position is {position!r}')
+    velocity = float(msg.velocity[i]) if n_vel else None
+    if velocity is not None and not math.isfinite(velocity):
+        velocity = None
+    return position, velocity
+
+
+def joint_state(stamp_ns: int, name: str, position: float,
+                velocity: Optional[float] = None) -> JointState:
+    """A one-joint ``JointState`` (position [rad], optional velocity [rad/s])."""
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.name = [name]
+    msg.position = [float(position)]
+    if velocity is not None:
+        msg.velocity = [float(velocity)]
+    return msg
+
+
+def named_values(stamp_ns: int, values: Mapping[str, float] = None, *,
+                 names: Sequence[str] = None, data: Iterable[float] = None,
+                 frame_id: str = '') -> JointState:
+    """A self-describing vector as a ``JointState``: ``name[i]`` labels ``position[i]``.
+
+    Used for ``controller/estimates`` and ``plant/true_state`` (units per name, see
+    docs/ros.md). Give either a mapping, or ``names`` and ``data`` of equal length.
+    """
+    if values is not None:
+        names, data = list(values.keys()), list(values.values())
+    names = [str(n) for n in names]
+    data = [float(v) for v in data]
+    if len(names) != len(data):
+        raise ValueError(f'{len(names)} names for {len(data)} values')
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.name = names
+    msg.position = data
+    return msg
+
+
+def named_values_to_dict(msg: JointState) -> Dict[str, float]:
+    """Inverse of :func:`named_values`: ``{name[i]: position[i]}``."""
+    if len(msg.name) != len(msg.position):
+        raise MessageRejected('size_mismatch', f'{len(msg.name)} names for '
+                                               f'{len(msg.position)} values')
+    return {n: float(v) for n, v in zip(msg.name, msg.position)}
+
+
+# -- commands ------------------------------------------------------------------------------
+def torque_command(stamp_ns: int, joint: str, torque: float) -> JointState:
+    """Motor torque command: ``name=[joint]``, ``effort=[torque]`` [N m].
+
+    ``stamp_ns`` is the stamp of the measurement this command answers, so the latency and the
+    answered sample are known from a bag and a lockstep plant can match it exactly.
+    """
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.name = [joint]
+    msg.effort = [float(torque)]
+    return msg
+
+
+def torque_from_command(msg: JointState, joint: str) -> Tuple[int, float]:
+    """Stamp [ns] and effort [N m] of ``joint`` in a torque command; validated.
+
+    Raises
+    ------
+    MessageRejected
+        If the joint is absent, the arrays are inconsistent, or the effort is not finite.
+    """
+    names = list(msg.name)
+    if not names or len(msg.effort) == 0:
+        raise MessageRejected('empty', 'torque command has no name or no effort')
+    if len(msg.effort) != len(names):
+        raise MessageRejected('size_mismatch', f'{len(names)} name(s) but {len(msg.effort)} '
+                                               'effort(s) in torque command')
+    if joint not in names:
+        raise MessageRejected('unknown_joint', f'joint {joint!r} not in command {names}')
+    torque = float(msg.effort[names.index(joint)])
+    if not math.isfinite(torque):
+        raise MessageRejected('non_finite', f'commanded torque is {torque!r}')
+    return stamp_to_ns(msg.header.stamp), torque
+
+
+def forward_command(torques: Sequence[float], label: str = 'joints') -> Float64MultiArray:
+    """A ros2_control forward-command-controller command (``std_msgs/Float64MultiArray``).
+
+    ``data`` holds one effort [N m] per joint of the forward controller, in its joint order.
+    """
+    msg = Float64MultiArray()
+    data = [float(t) for t in torques]
+    msg.layout.dim = [MultiArrayDimension(label=label, size=len(data), stride=len(data))]
+    msg.data = data
+    return msg
+
+
+def setpoint_value(msg: Float64) -> float:
+    """Setpoint value (N m in force mode, rad in position mode); rejects NaN and inf."""
+    value = float(msg.data)
+    if not math.isfinite(value):
+        raise MessageRejected('non_finite', f'setpoint is {value!r}')
+    return value

@@ -1,0 +1,145 @@
+"""Small helpers shared by the nodes: parameter descriptors, spec parsing, spinning, main()."""
+import math
+import time
+from typing import Callable, Optional
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterType
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+import yaml
+
+__all__ = ['float_descriptor', 'int_descriptor', 'plain_descriptor', 'parse_spec',
+           'make_executor', 'spin_until', 'run_main', 'Throttle', 'EXECUTORS']
+
+INF = math.inf
+EXECUTORS = ('events', 'single_threaded')
+
+
+def float_descriptor(description: str, lo: float = -INF, hi: float = INF,
+                     read_only: bool = False) -> ParameterDescriptor:
+    """A DOUBLE parameter descriptor with a range ``[lo, hi]`` (inf allowed)."""
+    return ParameterDescriptor(
+        type=ParameterType.PARAMETER_DOUBLE, description=description, read_only=read_only,
+        floating_point_range=[FloatingPointRange(from_value=float(lo), to_value=float(hi),
+                                                 step=0.0)])
+
+
+def int_descriptor(description: str, lo: int, hi: int,
+                   read_only: bool = False) -> ParameterDescriptor:
+    """An INTEGER parameter descriptor with a range ``[lo, hi]``."""
+    return ParameterDescriptor(
+        type=ParameterType.PARAMETER_INTEGER, description=description, read_only=read_only,
+        integer_range=[IntegerRange(from_value=int(lo), to_value=int(hi), step=1)])
+
+
+def plain_descriptor(description: str, read_only: bool = False, dynamic_typing: bool = False,
+                     additional_constraints: str = '') -> ParameterDescriptor:
+    """A descriptor without a numeric range (strings, booleans, arrays, typed by default)."""
+    return ParameterDescriptor(description=description, read_only=read_only,
+                               dynamic_typing=dynamic_typing,
+                               additional_constraints=additional_constraints)
+
+
+def parse_spec(value):
+    """A profile or structured parameter value -> Python object.
+
+    Numbers pass through; a string is parsed as YAML (JSON is YAML), so
+    ``-p load_torque:="{type: step, time: 1.0, final: 0.1}"`` and a quoted string in a params
+    file both work. An empty string or ``'none'`` means no profile (``None``).
+
+    Raises
+    ------
+    ValueError
+        If the string is not valid YAML.
+    """
+    if isinstance(value, bool):
+        raise ValueError(f'a profile cannot be a boolean ({value!r})')
+    if isinstance(value, (int, float)):
+        return float(value)
+    if isinstance(value, str):
+        text = value.strip()
+        if text.lower() in ('', 'none', 'null', '~'):
+            return None
+        try:
+            return yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ValueError(f'not valid YAML/JSON: {exc}') from None
+    if isinstance(value, (list, tuple)):
+        return [float(v) for v in value]
+    raise ValueError(f'cannot interpret {value!r} as a profile spec')
+
+
+def make_executor(context=None, kind: str = 'events'):
+    """An executor for our nodes.
+
+    ``'events'`` is ``rclpy.experimental.EventsExecutor`` (about 4x faster per callback here);
+    drive it with :func:`spin_until` (``spin_once``), never with its ``spin()``, which
+    busy-loops in rclpy 7.1. ``'single_threaded'`` is the classic ``SingleThreadedExecutor``.
+    """
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    if kind == 'single_threaded':
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f'executor must be one of {EXECUTORS}, got {kind!r}')
+
+
+def spin_until(executor, done: Callable[[], bool], timeout: Optional[float] = None,
+               period: float = 0.05) -> bool:
+    """Spin ``executor`` until ``done()`` is true or ``timeout`` [s, wall] passes.
+
+    Returns ``done()``. Exceptions raised in callbacks propagate.
+    """
+    deadline = None if timeout is None else time.monotonic() + timeout
+    context = executor.context if hasattr(executor, 'context') else None
+    while not done():
+        if deadline is not None and time.monotonic() >= deadline:
+            break
+        if context is not None and not context.ok():
+            break
+        executor.spin_once(timeout_sec=period)
+    return done()
+
+
+def run_main(make_node: Callable, args=None, executor_kind: str = 'events') -> int:
+    """The standard ``main()``: init, create, spin until shutdown or finished, clean up.
+
+    The node may have a ``finished`` attribute (True ends spinning with exit code 0) and a
+    ``failure`` attribute (an error message: exit code 1).
+    """
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        executor = make_executor(kind=executor_kind)
+        executor.add_node(node)
+        spin_until(executor, lambda: bool(getattr(node, 'finished', False)))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as exc:  # a clear error and exit code 1, no traceback spam
+        name = node.get_name() if node is not None else 'node'
+        print(f'[{name}] error: {exc}', flush=True)
+        code = 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+class Throttle:
+    """Allow an action at most once per ``period`` [s] (wall clock); for log throttling."""
+
+    def __init__(self, period: float = 1.0):
+        self.period = float(period)
+        self._last = -INF
+
+    def ready(self) -> bool:
+        """True (and restart the period) if the last allowed action is ``period`` ago."""
+        now = time.monotonic()
+        if now - self._last >= self.period:
+            self._last = now
+            return True
+        return False

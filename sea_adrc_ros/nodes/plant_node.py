@@ -1,0 +1,283 @@
+"""Simulated SEA: publishes the motor and load joint states, applies the torque command.
+
+The physics is :class:`sea_adrc_ros.core.plant.SeaPlant` (exact ZOH stepping); this node only
+wires it to topics. It never imports python-control (start-up time).
+
+Timing modes
+------------
+``lockstep`` (default)
+    The plant owns time. For sample k it publishes ``/clock`` = t_k, then the measurements
+    stamped t_k, waits for the ``motor/torque_command`` stamped t_k, then advances one exact
+    step of ``1/rate`` s with that torque and publishes sample k+1. Commands with another stamp
+    are ignored. If no answer arrives within ``republish_after`` [s, wall] the step-k samples
+    are published once more (the same values: a lost best-effort message must not change the
+    noise sequence); after ``lockstep_timeout`` it raises :class:`LockstepTimeout`.
+``realtime``
+    A steady-clock timer at ``rate``: each tick advances one step holding the latest command
+    (zero-order hold), then publishes samples stamped with the node clock.
+"""
+import math
+import time
+
+from rclpy.clock import Clock as RclpyClock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from sea_adrc_ros.core.params import SeaParameters
+from sea_adrc_ros.core.plant import SeaPlant
+from sea_adrc_ros.core.profiles import profile_from_spec
+from sea_adrc_ros.msgs import (joint_state, MessageRejected, named_values, ns_to_stamp,
+                               sec_to_ns, torque_from_command)
+from sea_adrc_ros.nodes.common import (float_descriptor, int_descriptor, parse_spec,
+                                       plain_descriptor, run_main, Throttle)
+from sea_adrc_ros.qos import ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
+
+__all__ = ['PlantNode', 'LockstepTimeout', 'TRUTH_NAMES', 'main']
+
+SEA_FIELDS = ('I_M', 'I_L', 'C_M', 'C_L', 'K_L', 'k', 'N')
+_SEA_UNITS = {'I_M': 'kg m^2', 'I_L': 'kg m^2', 'C_M': 'N m s/rad', 'C_L': 'N m s/rad',
+              'K_L': 'N m/rad', 'k': 'N m/rad', 'N': '-'}
+#: Names (in order) of the values in ``plant/true_state``.
+TRUTH_NAMES = ('theta_m', 'theta_l', 'omega_m', 'omega_l', 'tau_spring', 'tau_load',
+               'tau_motor_disturbance', 'f1', 'f2', 'tau_m')
+
+
+class LockstepTimeout(RuntimeError):
+    """The lockstep plant got no command answering its sample in time."""
+
+
+class PlantNode(Node):
+    """Simulated series elastic actuator node (see the module docstring for timing)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('plant_node', **kwargs)
+        self._declare()
+        gp = self.get_parameter
+        self.timing = gp('timing').value
+        if self.timing not in ('lockstep', 'realtime'):
+            raise ValueError(f"timing must be 'lockstep' or 'realtime', got {self.timing!r}")
+        self.rate = float(gp('rate').value)
+        self.dt = 1.0 / self.rate
+        self.motor_joint = gp('motor_joint').value
+        self.load_joint = gp('load_joint').value
+        params = SeaParameters.from_mapping({f: gp('sea.' + f).value for f in SEA_FIELDS})
+        self.plant = SeaPlant(
+            params, self.dt,
+            load_torque=profile_from_spec(parse_spec(gp('load_torque').value)),
+            motor_torque=profile_from_spec(parse_spec(gp('motor_torque').value)),
+            noise_std_deg=tuple(gp('noise_std_deg').value),
+            seed=None if gp('seed').value < 0 else int(gp('seed').value),
+            x0=list(gp('initial_state').value), t0=0.0)
+        duration = float(gp('duration').value)
+        self.n_steps = int(round(duration * self.rate)) if duration > 0 else None
+        self.timeout = float(gp('lockstep_timeout').value)
+        self.republish_after = float(gp('republish_after').value)
+        self.startup_timeout = float(gp('startup_timeout').value)
+        self.publish_truth = bool(gp('publish_truth').value)
+
+        self._pub_motor = self.create_publisher(JointState, 'motor/joint_state', SENSOR_QOS)
+        self._pub_load = self.create_publisher(JointState, 'load/joint_state', SENSOR_QOS)
+        self._pub_truth = self.create_publisher(JointState, 'plant/true_state', ANALYSIS_QOS)
+        self._pub_clock = (self.create_publisher(Clock, '/clock', CLOCK_QOS)
+                           if self.timing == 'lockstep' and gp('publish_clock').value else None)
+        self.create_subscription(JointState, 'motor/torque_command', self._on_command,
+                                 COMMAND_QOS)
+
+        # state of the loop
+        self.k = 0                    # index of the sample published last
+        self.tau = 0.0                # torque held / applied [N m]
+        self.finished = False
+        self.started = False
+        self.commands = 0             # commands applied
+        self.ignored_commands = 0     # valid commands with a stamp not answering sample k
+        self.rejected_commands = 0    # invalid commands
+        self.republished = 0
+        self._sample = None           # (stamp_ns, theta_m, theta_l, truth values) of sample k
+        self._published_at = 0.0      # wall time of the (first) publication of sample k
+        self._last_publish = 0.0      # wall time of the last publication
+        self._republished_k = False
+        self._throttle = Throttle(2.0)
+        steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
+        if self.timing == 'lockstep':
+            self._autostart = bool(gp('autostart').value)
+            self._created_at = time.monotonic()
+            self._watchdog = self.create_timer(0.02, self._on_watchdog, clock=steady)
+        else:
+            self._timer = self.create_timer(self.dt, self._on_tick, clock=steady)
+
+    def _declare(self):
+        d = self.declare_parameter
+        d('timing', 'lockstep', plain_descriptor(
+            "'lockstep' (plant owns time, waits for each command) or 'realtime' "
+            '(steady-clock timer, zero-order hold)', read_only=True,
+            additional_constraints='lockstep | realtime'))
+        d('rate', 1000.0, float_descriptor('Simulation / sampling rate [Hz]', 1.0, 100000.0,
+                                           read_only=True))
+        d('duration', 0.0, float_descriptor(
+            'Lockstep: stop after this simulated time [s] (0: run until shut down)', 0.0,
+            1.0e6, read_only=True))
+        d('motor_joint', 'motor_joint', plain_descriptor(
+            'Joint name of the motor (motor side of the gearbox)', read_only=True))
+        d('load_joint', 'load_joint', plain_descriptor('Joint name of the load', read_only=True))
+        table1 = SeaParameters()
+        for f in SEA_FIELDS:
+            lo = 1e-12 if f in ('I_M', 'I_L', 'k', 'N') else 0.0
+            d('sea.' + f, getattr(table1, f), float_descriptor(
+                f'True plant parameter {f} [{_SEA_UNITS[f]}] (default: paper Table 1)', lo,
+                1.0e9, read_only=True))
+        d('load_torque', '', plain_descriptor(
+            'External load torque tau_L(t) [N m]: a number or a YAML/JSON profile such as '
+            '"{type: step, time: 1.0, final: 0.1}"; types constant|step|sine|piecewise, a list '
+            'is a sum; empty = none', read_only=True, dynamic_typing=True))
+        d('motor_torque', '', plain_descriptor(
+            'External disturbance torque on the motor shaft [N m]; same format as load_torque',
+            read_only=True, dynamic_typing=True))
+        d('noise_std_deg', [0.0, 0.0], plain_descriptor(
+            'Measurement noise standard deviation [deg] on [motor, load] angles',
+            read_only=True))
+        d('seed', 0, int_descriptor('Noise seed (-1: nondeterministic)', -1, 2 ** 31 - 1,
+                                    read_only=True))
+        d('initial_state', [0.0, 0.0, 0.0, 0.0], plain_descriptor(
+            'Initial state [theta_m rad, theta_l rad, omega_m rad/s, omega_l rad/s]',
+            read_only=True))
+        d('lockstep_timeout', 5.0, float_descriptor(
+            'Lockstep: error if no command answers a sample within this wall time [s]',
+            0.01, 3600.0))
+        d('republish_after', 0.5, float_descriptor(
+            'Lockstep: publish an unanswered sample once more after this wall time [s]',
+            0.001, 3600.0))
+        d('startup_timeout', 30.0, float_descriptor(
+            'Lockstep: wall time [s] to wait for the first command (sample 0 is re-published '
+            'every republish_after meanwhile)', 0.1, 3600.0))
+        d('autostart', True, plain_descriptor(
+            'Lockstep: publish sample 0 as soon as a controller is connected (else wait for '
+            'start())', read_only=True))
+        d('publish_clock', True, plain_descriptor('Lockstep: publish /clock', read_only=True))
+        d('publish_truth', True, plain_descriptor(
+            'Publish plant/true_state (true state and disturbances, named values)',
+            read_only=True))
+
+    # -- lockstep ----------------------------------------------------------------------------
+    def start(self):
+        """Publish sample 0 (lockstep) now; idempotent."""
+        if not self.started:
+            self.started = True
+            self._published_at = time.monotonic()
+            self._sample_and_publish()
+
+    def _controller_connected(self) -> bool:
+        return (self._pub_motor.get_subscription_count() > 0
+                and self._pub_load.get_subscription_count() > 0
+                and self.count_publishers(self.resolve_topic_name('motor/torque_command')) > 0)
+
+    def _sample_and_publish(self):
+        stamp_ns = sec_to_ns(self.plant.t)
+        theta_m, theta_l = self.plant.measure()
+        truth = self.plant.truth() if self.publish_truth else None
+        self._sample = (stamp_ns, theta_m, theta_l, truth)
+        self._republished_k = False
+        self._publish_sample()
+
+    def _publish_sample(self):
+        stamp_ns, theta_m, theta_l, truth = self._sample
+        x = self.plant.x
+        if self._pub_clock is not None:
+            self._pub_clock.publish(Clock(clock=ns_to_stamp(stamp_ns)))
+        self._pub_motor.publish(joint_state(stamp_ns, self.motor_joint, theta_m, x[2]))
+        self._pub_load.publish(joint_state(stamp_ns, self.load_joint, theta_l, x[3]))
+        self._last_publish = time.monotonic()
+        if truth is not None:
+            values = [truth[n] for n in TRUTH_NAMES[:-1]] + [self.tau]
+            self._pub_truth.publish(named_values(stamp_ns, names=TRUTH_NAMES, data=values))
+
+    def _on_command(self, msg: JointState):
+        try:
+            stamp_ns, tau = torque_from_command(msg, self.motor_joint)
+        except MessageRejected as exc:
+            self.rejected_commands += 1
+            if self._throttle.ready():
+                self.get_logger().warn(f'rejected torque command: {exc.reason}')
+            return
+        if self.timing == 'realtime':
+            self.tau = tau
+            self.commands += 1
+            return
+        if self.finished or self._sample is None or stamp_ns != self._sample[0]:
+            self.ignored_commands += 1
+            return
+        self.tau = tau
+        self.commands += 1
+        self.plant.step(tau)
+        self.k += 1
+        if self.n_steps is not None and self.k >= self.n_steps:
+            self._sample = None
+            self.finished = True
+            return
+        self._published_at = time.monotonic()
+        self._sample_and_publish()
+
+    def _on_watchdog(self):
+        if self.finished:
+            return
+        now = time.monotonic()
+        if not self.started:
+            if self._autostart and self._controller_connected():
+                self.start()
+            elif now - self._created_at > self.startup_timeout:
+                raise LockstepTimeout(
+                    f'no controller connected within startup_timeout={self.startup_timeout} s '
+                    f'(need subscribers on {self._pub_motor.topic_name} and '
+                    f'{self._pub_load.topic_name} and a publisher on motor/torque_command)')
+            return
+        waited = now - self._published_at
+        first = self.commands == 0
+        limit = self.startup_timeout if first else self.timeout
+        if waited > limit:
+            t_k = self._sample[0] * 1e-9
+            raise LockstepTimeout(
+                f'lockstep: no motor/torque_command stamped t={t_k:.9f} s (sample {self.k}) '
+                f'within {limit} s; the controller is not answering (ignored commands with '
+                f'other stamps: {self.ignored_commands}, rejected: {self.rejected_commands})')
+        since_last = now - self._last_publish
+        if first and since_last > self.republish_after or \
+                not first and not self._republished_k and waited > self.republish_after:
+            # a lost best-effort sample: publish the same values again, once per sample
+            # (before the first command: repeatedly, while the controller discovers us)
+            self._republished_k = True
+            self.republished += 1
+            self._publish_sample()
+
+    # -- realtime ----------------------------------------------------------------------------
+    def _on_tick(self):
+        if self.started:
+            self.plant.step(self.tau)
+            self.k += 1
+        self.started = True
+        stamp_ns = self.get_clock().now().nanoseconds
+        theta_m, theta_l = self.plant.measure()
+        x = self.plant.x
+        self._pub_motor.publish(joint_state(stamp_ns, self.motor_joint, theta_m, x[2]))
+        self._pub_load.publish(joint_state(stamp_ns, self.load_joint, theta_l, x[3]))
+        if self.publish_truth:
+            truth = self.plant.truth()
+            values = [truth[n] for n in TRUTH_NAMES[:-1]] + [self.tau]
+            self._pub_truth.publish(named_values(stamp_ns, names=TRUTH_NAMES, data=values))
+        if self.n_steps is not None and self.k >= self.n_steps:
+            self.finished = True
+
+    def describe(self) -> dict:
+        """Counters of the loop (for tests and tools)."""
+        return {'k': self.k, 't': self.plant.t, 'commands': self.commands,
+                'ignored_commands': self.ignored_commands,
+                'rejected_commands': self.rejected_commands, 'republished': self.republished,
+                'finished': self.finished}
+
+
+def main(args=None):
+    """Entry point of ``ros2 run sea_adrc_ros plant_node``."""
+    return run_main(PlantNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

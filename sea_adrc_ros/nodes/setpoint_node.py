@@ -1,0 +1,127 @@
+"""Setpoint source: publishes a time profile (constant, step, sine, piecewise, sums) on ``setpoint``.
+
+Time is the node clock: with ``use_sim_time`` it is the simulation time from ``/clock``
+(profile times are absolute sim times); on the system clock profile time 0 is the node start.
+"""
+import math
+
+import rclpy
+from rclpy.clock import ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rcl_interfaces.msg import SetParametersResult
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+from sea_adrc_ros.core.profiles import profile_from_spec
+from sea_adrc_ros.msgs import stamp_to_ns
+from sea_adrc_ros.nodes.common import float_descriptor, parse_spec, plain_descriptor, run_main
+from sea_adrc_ros.qos import CLOCK_QOS, SETPOINT_QOS
+
+__all__ = ['SetpointNode', 'main']
+
+
+class SetpointNode(Node):
+    """Publish ``profile(t)`` as ``std_msgs/Float64`` on ``setpoint`` (reliable, transient local).
+
+    Parameters (ROS)
+    ----------------
+    profile : str or number
+        Profile spec as YAML/JSON (see :func:`~sea_adrc_ros.core.profiles.profile_from_spec`),
+        or a number for a constant. Units: N m (force mode) or rad (position mode).
+        Changeable at runtime; an invalid spec is rejected with the reason.
+    rate : float, Hz
+        Publication rate on the node clock (timer mode).
+    sync_to_clock : bool, read only
+        Publish on every ``/clock`` message instead of a timer, only when the value changes:
+        the deterministic mode used by the lockstep bringup.
+    lookahead : float, s
+        With ``sync_to_clock``: publish the value at ``clock + lookahead``. The lockstep
+        bringup sets one control period, so the value for sample k reaches the controller
+        before sample k's measurements, whatever order one executor runs the nodes in.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__('setpoint_node', **kwargs)
+        self.declare_parameter('profile', '0.0', plain_descriptor(
+            'Setpoint profile: a number, or YAML/JSON such as "{type: step, time: 1.0, '
+            'final: 0.1}"; types constant|step|sine|piecewise, a list is a sum. [N m] in '
+            'force mode, [rad] in position mode', dynamic_typing=True))
+        self.declare_parameter('rate', 100.0, float_descriptor(
+            'Publication rate [Hz] on the node clock (ignored with sync_to_clock)',
+            0.1, 10000.0, read_only=True))
+        self.declare_parameter('sync_to_clock', False, plain_descriptor(
+            'Publish on each /clock message (only on change) instead of a timer',
+            read_only=True))
+        self.declare_parameter('lookahead', 0.0, float_descriptor(
+            'With sync_to_clock: publish the value at clock + lookahead [s]', 0.0, 1.0))
+        self._profile = self._build(self.get_parameter('profile').value)
+        self._lookahead = float(self.get_parameter('lookahead').value)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self._pub = self.create_publisher(Float64, 'setpoint', SETPOINT_QOS)
+        self._last_value = None
+        self.published = 0
+        sim = self.get_clock().clock_type == ClockType.ROS_TIME and \
+            self.get_parameter('use_sim_time').value
+        self._t_origin_ns = 0 if sim else self.get_clock().now().nanoseconds
+        if self.get_parameter('sync_to_clock').value:
+            self._clock_sub = self.create_subscription(Clock, '/clock', self._on_clock,
+                                                       CLOCK_QOS)
+            self._publish(self._profile.value(0.0))  # initial value, before any /clock
+        else:
+            period = 1.0 / float(self.get_parameter('rate').value)
+            self._timer = self.create_timer(period, self._on_timer)
+            self._on_timer()
+
+    # -- parameters ------------------------------------------------------------------------
+    @staticmethod
+    def _build(value):
+        return profile_from_spec(parse_spec(value))
+
+    def _on_set_parameters(self, params):
+        candidate = {}
+        for p in params:
+            if p.name == 'profile':
+                try:
+                    candidate['profile'] = self._build(p.value)
+                except (ValueError, TypeError) as exc:
+                    return SetParametersResult(successful=False,
+                                               reason=f'invalid profile: {exc}')
+            elif p.name == 'lookahead':
+                candidate['lookahead'] = float(p.value)
+        self._profile = candidate.get('profile', self._profile)
+        self._lookahead = candidate.get('lookahead', self._lookahead)
+        self._last_value = None  # publish the new value at the next opportunity
+        return SetParametersResult(successful=True)
+
+    # -- publishing ------------------------------------------------------------------------
+    def _publish(self, value: float):
+        if not math.isfinite(value):
+            return
+        self._last_value = value
+        self._pub.publish(Float64(data=float(value)))
+        self.published += 1
+
+    def _on_timer(self):
+        t = (self.get_clock().now().nanoseconds - self._t_origin_ns) * 1e-9
+        self._publish(self._profile.value(t))
+
+    def _on_clock(self, msg: Clock):
+        t = stamp_to_ns(msg.clock) * 1e-9 + self._lookahead
+        value = self._profile.value(t)
+        if value != self._last_value:
+            self._publish(value)
+
+    def value_at(self, t: float) -> float:
+        """The profile value at profile time ``t`` [s] (for tests and tools)."""
+        return self._profile.value(t)
+
+
+def main(args=None):
+    """Entry point of ``ros2 run sea_adrc_ros setpoint_node``."""
+    return run_main(SetpointNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
