@@ -1,0 +1,22 @@
+# Recorder node parameters (sea_adrc_ros.nodes.recorder_node). Load with
+#   recorder_node --ros-args --params-file config/recorder.yaml -p output:=run.mcap
+/**:
+  ros__parameters:
+    # The package's topics (DESIGN.md section 5); relative names resolve in the recorder's
+    # namespace. ['all'] records every non-hidden topic seen on the graph.
+    topics:
+      - motor/joint_state
+      - load/joint_state
+      - setpoint
+      - motor/torque_command
+      - controller/estimates
+      - plant/true_state
+      - /clock
+      - /diagnostics
+    output: ''             # *.mcap file or bag folder; '' = sea_<date>.mcap in the cwd
+    compression: zstd      # zstd | lz4 | none (chunk compression)
+    chunk_size: 1048576    # [bytes] uncompressed chunk size
+    qos_depth: 1000        # [messages] keep-last depth of each recorder subscription
+    discovery_period: 0.1  # [s] graph poll for topics that appear later (steady clock)
+    flush_period: 1.0      # [s] finish a chunk at least this often (bounds SIGKILL loss)
+    max_batch: 20000       # [messages] taken per callback before yielding the executor

@@ -1,0 +1,101 @@
+"""``sea_bag``: inspect and repair MCAP bags (no ROS graph needed).
+
+::
+
+    sea_bag info BAG [--json]        topics, types, counts, duration, QoS, completeness
+    sea_bag recover IN OUT [--compression zstd|lz4|none] [--force]
+                                     rewrite a truncated bag (e.g. after SIGKILL) as a
+                                     complete one (summary, indexes, rosbag2 metadata)
+"""
+import argparse
+import datetime
+import json
+import os
+import sys
+
+from sea_adrc_ros.bag.reader import BagReader, recover
+from sea_adrc_ros.bag.writer import COMPRESSIONS
+
+__all__ = ['format_info', 'info_dict', 'main']
+
+
+def info_dict(reader):
+    """Summary of a :class:`~sea_adrc_ros.bag.reader.BagReader` as a JSON-able dict."""
+    return {
+        'path': reader.path,
+        'size_bytes': os.path.getsize(reader.path),
+        'complete': reader.complete,
+        'profile': reader.header.profile if reader.header else '',
+        'library': reader.header.library if reader.header else '',
+        'ros_distro': (reader.metadata or {}).get('ros_distro', ''),
+        'messages': reader.message_count,
+        'start_ns': reader.start_ns,
+        'end_ns': reader.end_ns,
+        'duration_s': reader.duration_ns / 1e9,
+        'topics': [{'name': t.name, 'type': t.msg_type, 'count': t.count,
+                    'type_hash': t.type_hash, 'offered_qos_profiles': t.offered_qos_profiles}
+                   for t in reader.topics.values()],
+    }
+
+
+def _qos_short(profiles):
+    if not profiles:
+        return '-'
+    return ', '.join(f"{p['reliability']}/{p['durability']}/{p['history']}:{p['depth']}"
+                     for p in profiles)
+
+
+def format_info(info):
+    """Human-readable text of :func:`info_dict` (like ``ros2 bag info``)."""
+    start = datetime.datetime.fromtimestamp(info['start_ns'] / 1e9, datetime.timezone.utc)
+    lines = [
+        f"Files:             {info['path']}",
+        f"Bag size:          {info['size_bytes'] / 1024:.1f} KiB",
+        'Storage id:        mcap (profile {}, {})'.format(info['profile'] or '?',
+                                                          info['ros_distro'] or 'no distro'),
+        f"Complete:          {'yes' if info['complete'] else 'NO (truncated: sea_bag recover)'}",
+        f"Duration:          {info['duration_s']:.9f} s",
+        'Start:             {} ({}.{:09d})'.format(start.isoformat(),
+                                                   *divmod(info['start_ns'], 10 ** 9)),
+        f"Messages:          {info['messages']}",
+        'Topic information:',
+    ]
+    width = max((len(t['name']) for t in info['topics']), default=0)
+    for t in info['topics']:
+        lines.append(f"  {t['name']:<{width}}  {t['type']:<30} count {t['count']:>8}  "
+                     f"QoS {_qos_short(t['offered_qos_profiles'])}")
+    return '\n'.join(lines)
+
+
+def main(argv=None):
+    """Entry point of ``sea_bag``."""
+    parser = argparse.ArgumentParser(prog='sea_bag', description=__doc__.split('\n')[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest='command', required=True)
+    p_info = sub.add_parser('info', help='print topics, counts, duration and QoS')
+    p_info.add_argument('bag', help='.mcap file or bag folder')
+    p_info.add_argument('--json', action='store_true', help='print JSON')
+    p_rec = sub.add_parser('recover', help='rewrite a truncated bag as a complete one')
+    p_rec.add_argument('input', help='truncated .mcap (or bag folder)')
+    p_rec.add_argument('output', help='output .mcap file or bag folder')
+    p_rec.add_argument('--compression', choices=sorted(COMPRESSIONS), default='zstd')
+    p_rec.add_argument('--force', action='store_true', help='overwrite the output')
+    args = parser.parse_args(argv)
+    try:
+        if args.command == 'info':
+            info = info_dict(BagReader(args.bag))
+            print(json.dumps(info, indent=2) if args.json else format_info(info))
+        else:
+            reader, writer = recover(args.input, args.output, compression=args.compression,
+                                     overwrite=args.force)
+            state = 'complete already' if reader.complete else 'truncated'
+            print(f'{args.input} ({state}): {writer.message_count} messages on '
+                  f'{len(writer.topics)} topics -> {writer.path}')
+    except (OSError, ValueError) as exc:
+        print(f'sea_bag: error: {exc}', file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,442 @@
+"""MCAP recorder node: raw subscriptions -> rosbag2-compatible ``.mcap`` (ROS 2 Jazzy).
+
+Python API (for the bringup, tests and tools)
+---------------------------------------------
+::
+
+    from sea_adrc_ros.nodes.recorder_node import RecorderNode, make_recorder
+
+    recorder = make_recorder(context, 'run.mcap', topics=None, namespace=None,
+                             use_sim_time=True, compression='zstd')   # -> RecorderNode
+    executor.add_node(recorder)          # the same SingleThreadedExecutor as the other nodes
+    recorder.wait_until_subscribed(executor, timeout_sec=2.0)   # optional, before stepping
+    ...                                  # spin: the recorder's callbacks run in the executor
+    recorder.close()                     # drain, finish the file (also done by destroy_node)
+    recorder.stats()                     # {'messages': n, 'topics': {...}, 'lost': 0, ...}
+
+``RecorderNode(context=..., parameter_overrides=[Parameter('output', value='run.mcap'), ...])``
+is the same thing with plain rclpy arguments. Parameters (all read-only after start):
+
+``topics`` (string[], default :data:`DEFAULT_TOPICS`; ``['all']`` = every non-hidden topic),
+``output`` (``*.mcap`` file or a bag folder; '' = ``sea_<date>.mcap``), ``compression``
+(``zstd``|``lz4``|``none``), ``chunk_size`` [bytes], ``qos_depth`` [messages],
+``discovery_period`` [s], ``flush_period`` [s], ``max_batch`` [messages].
+
+How it records
+--------------
+- Every topic is subscribed with ``raw=True``: the CDR bytes from DDS go to the file as they
+  are (no deserialize/serialize round trip; see DESIGN.md section 7).
+- The subscription QoS follows rosbag2: reliable only if all publishers offer reliable,
+  transient-local only if all offer it; keep-last ``qos_depth`` (deep: a lockstep sim can
+  publish many steps between two executor turns of the recorder).
+- A topic that has no publisher yet is subscribed when one appears (graph poll every
+  ``discovery_period`` on the steady clock, and at construction).
+- Each callback drains *all* recorder subscriptions (``take_message`` until empty) and writes
+  the batch in DDS reception order, so the executor pays one callback per burst, not one per
+  message.
+- ``log_time`` is the reception time on the node's clock: with ``use_sim_time`` it is the last
+  ``/clock`` value received before the message (the recorder keeps a raw ``/clock``
+  subscription of its own for this); otherwise the DDS reception timestamp (system time).
+  ``publish_time`` is the DDS source timestamp; ``sequence`` the publication sequence number.
+- The open chunk is finished at least every ``flush_period`` seconds, so a SIGKILL loses at
+  most that much; SIGINT/SIGTERM in :func:`main` close the file properly.
+"""
+import datetime
+import importlib
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+
+from sea_adrc_ros.bag.qos_yaml import adapt_request_to_offers, profile_from_rclpy, \
+    profile_to_rclpy
+from sea_adrc_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter
+
+__all__ = ['DEFAULT_TOPICS', 'RecorderNode', 'main', 'make_recorder']
+
+#: The package's topics (DESIGN.md section 5), relative to the recorder's namespace.
+DEFAULT_TOPICS = ['motor/joint_state', 'load/joint_state', 'setpoint', 'motor/torque_command',
+                  'controller/estimates', 'plant/true_state', '/clock', '/diagnostics']
+CLOCK_TOPIC = '/clock'
+CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
+# Keep-last depth of every recorder subscription: a lockstep sim may publish hundreds of steps
+# between two turns of the recorder in a busy executor; 1000 keeps a burst of 1 s at 1 kHz.
+DEFAULT_QOS_DEPTH = 1000
+# The recorder's own /clock subscription (sim-time log_time): reliable would not match a
+# best-effort /clock publisher, so it follows the publishers like every recorded topic.
+DEFAULT_DISCOVERY_PERIOD = 0.1  # [s] graph poll for late topics (steady clock)
+DEFAULT_FLUSH_PERIOD = 1.0      # [s] max age of an unfinished chunk (bounds SIGKILL loss)
+DEFAULT_MAX_BATCH = 20000       # [messages] taken per callback before yielding the executor
+
+
+def message_class(type_name):
+    """Import the Python class of ``pkg/msg/Type``.
+
+    Raises
+    ------
+    ValueError
+        For a name that is not ``pkg/msg/Type``; ImportError/AttributeError if not installed.
+    """
+    parts = type_name.split('/')
+    if len(parts) != 3 or not all(parts):
+        raise ValueError(f'not a pkg/msg/Type name: {type_name!r}')
+    return getattr(importlib.import_module(f'{parts[0]}.{parts[1]}'), parts[2])
+
+
+def _is_hidden(topic):
+    return any(part.startswith('_') for part in topic.split('/') if part)
+
+
+def _clock_ns(cdr):
+    """Time [ns] in a serialized ``rosgraph_msgs/Clock`` (CDR: header, int32 sec, uint32 ns)."""
+    order = 'little' if cdr[1] == 1 else 'big'
+    sec = int.from_bytes(cdr[4:8], order, signed=True)
+    nsec = int.from_bytes(cdr[8:12], order)
+    return sec * 1_000_000_000 + nsec
+
+
+class _Recorded:
+    """One subscribed topic: subscription, channel id (None: clock-only), bookkeeping."""
+
+    __slots__ = ('topic', 'msg_type', 'sub', 'channel', 'is_clock', 'count', 'last_seq',
+                 'publishers', 'gaps')
+
+    def __init__(self, topic, msg_type, channel, is_clock, publishers):
+        self.topic, self.msg_type = topic, msg_type
+        self.sub = None
+        self.channel, self.is_clock = channel, is_clock
+        self.count = 0
+        self.last_seq = None
+        self.publishers = publishers
+        self.gaps = 0
+
+
+class RecorderNode(Node):
+    """Record topics to a rosbag2-compatible MCAP file from raw subscriptions.
+
+    Parameters
+    ----------
+    node_name : str
+        Node name.
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``, ``cli_args``,
+        ``parameter_overrides``, ...).
+    """
+
+    def __init__(self, node_name='recorder', **kwargs):
+        super().__init__(node_name, **kwargs)
+        ro = {'read_only': True}
+        self.declare_parameter('topics', list(DEFAULT_TOPICS), ParameterDescriptor(
+            description="topics to record (relative names resolve in this node's namespace); "
+                        "['all'] records every non-hidden topic", **ro))
+        self.declare_parameter('output', '', ParameterDescriptor(
+            description="output *.mcap file or bag folder; '' = sea_<date>.mcap", **ro))
+        self.declare_parameter('compression', 'zstd', ParameterDescriptor(
+            description='chunk compression: zstd | lz4 | none', **ro))
+        self.declare_parameter('chunk_size', DEFAULT_CHUNK_SIZE, ParameterDescriptor(
+            description='uncompressed chunk size [bytes]',
+            integer_range=[IntegerRange(from_value=1024, to_value=1 << 30, step=1)], **ro))
+        self.declare_parameter('qos_depth', DEFAULT_QOS_DEPTH, ParameterDescriptor(
+            description='keep-last depth of each recorder subscription [messages]',
+            integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)], **ro))
+        self.declare_parameter('discovery_period', DEFAULT_DISCOVERY_PERIOD, ParameterDescriptor(
+            description='graph poll period for topics appearing later [s] (steady clock)', **ro))
+        self.declare_parameter('flush_period', DEFAULT_FLUSH_PERIOD, ParameterDescriptor(
+            description='finish an open chunk older than this [s] (bounds loss on SIGKILL)',
+            **ro))
+        self.declare_parameter('max_batch', DEFAULT_MAX_BATCH, ParameterDescriptor(
+            description='max messages taken per callback [messages]',
+            integer_range=[IntegerRange(from_value=1, to_value=10 ** 7, step=1)], **ro))
+
+        topics = list(self.get_parameter('topics').value or [])
+        compression = self.get_parameter('compression').value
+        if compression not in COMPRESSIONS:
+            raise ValueError(f'compression must be one of {sorted(COMPRESSIONS)}, '
+                             f'got {compression!r}')
+        self._depth = int(self.get_parameter('qos_depth').value)
+        self._max_batch = int(self.get_parameter('max_batch').value)
+        self._flush_period = float(self.get_parameter('flush_period').value)
+        discovery = float(self.get_parameter('discovery_period').value)
+        if discovery <= 0 or self._flush_period <= 0:
+            raise ValueError('discovery_period and flush_period must be > 0 s')
+        self._record_all = topics == ['all']
+        self._wanted = [] if self._record_all else \
+            list(dict.fromkeys(self.resolve_topic_name(t) for t in topics))
+        output = self.get_parameter('output').value or datetime.datetime.now().strftime(
+            'sea_%Y_%m_%d-%H_%M_%S.mcap')
+        self._writer = BagWriter(output, compression=compression,
+                                 chunk_size=int(self.get_parameter('chunk_size').value))
+        self.output = self._writer.path
+        self._sim_time = bool(self.get_parameter('use_sim_time').value)
+        self._sim_ns = None  # last /clock value seen in reception order [ns]
+        self._entries = {}   # topic -> _Recorded
+        self._lost = 0
+        self._warned = set()
+        self._closed = False
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._discovery_timer = self.create_timer(discovery, self.refresh, clock=steady)
+        self._flush_timer = self.create_timer(min(self._flush_period, 0.5), self._on_flush,
+                                              clock=steady)
+        self.refresh()
+        self.get_logger().info(
+            f'recording {"all topics" if self._record_all else self._wanted} to {self.output}')
+
+    # -- discovery ---------------------------------------------------------------------------
+    def refresh(self):
+        """Subscribe to wanted topics that have publishers now; return how many were added."""
+        if self._closed:
+            return 0
+        if self._record_all:
+            candidates = [name for name, _ in self.get_topic_names_and_types()
+                          if not _is_hidden(name)]
+        else:
+            candidates = list(self._wanted)
+        if self._sim_time and CLOCK_TOPIC not in candidates:
+            candidates.append(CLOCK_TOPIC)  # clock-only: log_time source, not recorded
+        added = 0
+        for topic in candidates:
+            if topic in self._entries:
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            types = sorted({i.topic_type for i in infos})
+            if len(types) != 1:
+                self._warn_once(topic, f'{topic} has several types {types}: not recorded')
+                continue
+            record = self._record_all or topic in self._wanted
+            if self._subscribe(topic, types[0], infos, record):
+                added += 1
+        return added
+
+    def _subscribe(self, topic, msg_type, infos, record):
+        try:
+            cls = message_class(msg_type)
+        except (ImportError, AttributeError, ValueError) as exc:
+            self._warn_once(topic, f'cannot record {topic} [{msg_type}]: {exc}')
+            return False
+        offers = [profile_from_rclpy(i.qos_profile) for i in infos]
+        hashes = sorted({str(i.topic_type_hash) for i in infos})
+        reliabilities = {p['reliability'] for p in offers}
+        if len(reliabilities) > 1:
+            self.get_logger().warning(
+                f'{topic}: publishers offer {sorted(reliabilities)}; subscribing best effort '
+                'to match all (messages from reliable publishers may be dropped)')
+        channel = None
+        if record:
+            channel = self._writer.add_topic(topic, msg_type, offers,
+                                             hashes[0] if len(hashes) == 1 else '')
+        entry = _Recorded(topic, msg_type, channel, topic == CLOCK_TOPIC and self._sim_time,
+                          len(infos))
+        qos = profile_to_rclpy(adapt_request_to_offers(offers, self._depth))
+        events = SubscriptionEventCallbacks(
+            message_lost=lambda status, e=entry: self._on_lost(e, status),
+            incompatible_qos=lambda status, t=topic: self._warn_once(
+                ('qos', t), f'{t}: a publisher has an incompatible QoS; its messages are '
+                            f'not recorded (policy {status.last_policy_kind})'),
+            use_default_callbacks=False)
+
+        def callback(data, info, e=entry):
+            self._on_message(e, data, info)
+
+        try:
+            entry.sub = self.create_subscription(cls, topic, callback, qos, raw=True,
+                                                 event_callbacks=events)
+        except UnsupportedEventTypeError:
+            entry.sub = self.create_subscription(cls, topic, callback, qos, raw=True)
+        self._entries[topic] = entry
+        self.get_logger().debug(f'subscribed {topic} [{msg_type}] {qos}')
+        return True
+
+    def wait_until_subscribed(self, executor=None, topics=None, timeout_sec=2.0):
+        """Spin (or wait) until the given topics are subscribed and matched to all publishers.
+
+        Parameters
+        ----------
+        executor : rclpy executor or None
+            Spun with ``spin_once(0.01)`` while waiting (the executor this node is in);
+            None: only the graph is polled.
+        topics : list of str or None
+            Topics to wait for (resolved names or relative); default: the wanted list.
+        timeout_sec : float
+            Give up after this long [s] (steady clock).
+
+        Returns
+        -------
+        bool
+            True if all are subscribed and matched in time.
+        """
+        import time
+        names = self._wanted if topics is None else [self.resolve_topic_name(t)
+                                                      for t in topics]
+        deadline = time.monotonic() + timeout_sec
+        while True:
+            self.refresh()
+            ready = True
+            for name in names:
+                entry = self._entries.get(name)
+                if entry is None or entry.sub.get_publisher_count() < \
+                        len(self.get_publishers_info_by_topic(name)):
+                    ready = False
+                    break
+            if ready:
+                return True
+            if time.monotonic() >= deadline:
+                return False
+            if executor is not None:
+                executor.spin_once(timeout_sec=0.01)
+            else:
+                time.sleep(0.01)
+
+    # -- recording ---------------------------------------------------------------------------
+    def _on_message(self, entry, data, info):
+        if self._closed:
+            return
+        batch = [(info.get('received_timestamp') or 0, 0, entry, data, info)]
+        n = 1
+        for other in self._entries.values():
+            sub = other.sub
+            handle, cls = sub.handle, sub.msg_type
+            with handle:
+                while n < self._max_batch:
+                    taken = handle.take_message(cls, True)
+                    if taken is None:
+                        break
+                    batch.append((taken[1].get('received_timestamp') or 0, n, other,
+                                  taken[0], taken[1]))
+                    n += 1
+        if n > 1:
+            batch.sort(key=lambda item: (item[0], item[1]))
+        self._write_batch(batch)
+
+    def _write_batch(self, batch):
+        writer = self._writer
+        for received, _, entry, data, info in batch:
+            if self._sim_time:
+                if entry.is_clock:
+                    self._sim_ns = _clock_ns(data)
+                if self._sim_ns is None:
+                    self._sim_ns = self.get_clock().now().nanoseconds
+                log_time = self._sim_ns
+            else:
+                log_time = received or self.get_clock().now().nanoseconds
+            seq = info.get('publication_sequence_number') or 0
+            if entry.last_seq is not None and entry.publishers == 1 and seq > entry.last_seq + 1:
+                entry.gaps += seq - entry.last_seq - 1
+            entry.last_seq = seq
+            if entry.channel is not None:
+                writer.write(entry.channel, data, log_time,
+                             info.get('source_timestamp') or log_time, seq)
+                entry.count += 1
+
+    def drain(self):
+        """Take and write everything waiting in the subscriptions; return how many."""
+        if self._closed:
+            return 0
+        batch = []
+        for other in self._entries.values():
+            handle, cls = other.sub.handle, other.sub.msg_type
+            with handle:
+                while True:
+                    taken = handle.take_message(cls, True)
+                    if taken is None:
+                        break
+                    batch.append((taken[1].get('received_timestamp') or 0, len(batch), other,
+                                  taken[0], taken[1]))
+        batch.sort(key=lambda item: (item[0], item[1]))
+        self._write_batch(batch)
+        return len(batch)
+
+    def _on_lost(self, entry, status):
+        self._lost += status.total_count_change
+        self.get_logger().error(f'{entry.topic}: {status.total_count_change} messages lost '
+                                f'in DDS (total {status.total_count})')
+
+    def _on_flush(self):
+        if not self._closed:
+            self._writer.flush_if_older(self._flush_period)
+
+    def _warn_once(self, key, text):
+        if key not in self._warned:
+            self._warned.add(key)
+            self.get_logger().warning(text)
+
+    # -- results / shutdown ------------------------------------------------------------------
+    def stats(self):
+        """Counters: messages written, per-topic counts, DDS-reported losses, sequence gaps."""
+        return {
+            'output': self.output,
+            'messages': self._writer.message_count,
+            'topics': {e.topic: e.count for e in self._entries.values() if e.channel},
+            'lost': self._lost,
+            'sequence_gaps': sum(e.gaps for e in self._entries.values()),
+        }
+
+    def close(self):
+        """Drain the subscriptions and finish the file (idempotent)."""
+        if self._closed:
+            return
+        try:
+            self.drain()
+        except Exception as exc:  # context already shut down: keep what was written
+            self.get_logger().warning(f'final drain skipped: {exc}')
+        self._closed = True
+        self._writer.close()
+        self.get_logger().info(f'closed {self.output}: {self._writer.message_count} messages')
+
+    def destroy_node(self):
+        """Close the bag, then destroy the node."""
+        self.close()
+        return super().destroy_node()
+
+
+def make_recorder(context, output, topics=None, namespace=None, use_sim_time=False, **params):
+    """Create a :class:`RecorderNode` for an existing context (bringup helper).
+
+    Parameters
+    ----------
+    context : rclpy.context.Context
+        Initialised context shared with the other nodes.
+    output : str
+        ``*.mcap`` file or bag folder.
+    topics : list of str or None
+        Topics to record (default :data:`DEFAULT_TOPICS`; ``['all']`` for every topic).
+    namespace : str or None
+        Namespace in which relative topic names resolve.
+    use_sim_time : bool
+        Stamp ``log_time`` with ``/clock`` time.
+    **params
+        Other recorder parameters (``compression``, ``chunk_size``, ``qos_depth``, ...).
+    """
+    overrides = [Parameter('output', value=str(output)),
+                 Parameter('use_sim_time', value=bool(use_sim_time))]
+    if topics is not None:
+        overrides.append(Parameter('topics', value=list(topics)))
+    overrides += [Parameter(k, value=v) for k, v in params.items()]
+    return RecorderNode(context=context, namespace=namespace, parameter_overrides=overrides)
+
+
+def main(args=None):
+    """Run the recorder until SIGINT/SIGTERM, then close the bag."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RecorderNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

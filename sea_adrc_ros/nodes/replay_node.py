@@ -1,0 +1,289 @@
+"""Replay node: publish a recorded MCAP bag back onto its topics with the original timing.
+
+Python API
+----------
+::
+
+    from sea_adrc_ros.nodes.replay_node import ReplayNode, make_replay
+
+    node = make_replay(context, 'run.mcap', rate=2.0, topics=['/setpoint'],
+                       remap={'/setpoint': '/replayed/setpoint'}, publish_clock=True)
+    executor.add_node(node)
+    node.play(executor)      # blocking; spins the executor while waiting between messages
+    node.stats()             # {'published': n, 'loops': 1, 'max_late_ms': ..., ...}
+
+Call :meth:`ReplayNode.play` from the thread that owns the executor, not from a callback.
+
+Parameters: ``bag`` (``.mcap`` file or bag folder), ``rate`` (speed factor > 0),
+``topics`` (string[]; empty = all), ``remap`` (string[] of ``old:=new``), ``start_offset``
+[s] from the bag start, ``loop`` (bool), ``publish_clock`` (bool: publish ``/clock`` with
+each message's log time; a recorded ``/clock`` is then not replayed), ``qos_depth``
+[messages], ``wait_for_subscribers`` [s] (wait up to this long for a subscriber on every
+played topic before starting).
+
+Timing: message k is due at ``t0 + (log_time_k - origin) / rate`` on the steady clock
+(:class:`~sea_adrc_ros.bag.schedule.ReplaySchedule`); the wait spins the executor until ~1 ms
+before the deadline, then busy-waits, so inter-message intervals follow the recording to well
+under a millisecond and errors do not accumulate. Messages are published as the recorded
+CDR bytes (``Publisher.publish(bytes)`` -> ``publish_raw``), with the QoS recorded in the
+bag's ``offered_qos_profiles`` (rosbag2's rule: the common profile if all publishers agreed,
+else reliable/volatile; keep-last ``qos_depth``).
+"""
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import ParameterDescriptor
+from rosgraph_msgs.msg import Clock
+
+from sea_adrc_ros.bag.qos_yaml import adapt_offer_to_recorded, profile_to_rclpy
+from sea_adrc_ros.bag.reader import BagReader
+from sea_adrc_ros.bag.schedule import ReplaySchedule, parse_remaps
+from sea_adrc_ros.nodes.recorder_node import message_class
+
+__all__ = ['CLOCK_QOS', 'ReplayNode', 'main', 'make_replay']
+
+# /clock as rclpy's TimeSource subscribes to it (best effort, depth 1): only the latest time
+# matters, and best effort never blocks the player.
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                       reliability=ReliabilityPolicy.BEST_EFFORT)
+DEFAULT_QOS_DEPTH = 100  # [messages] keep-last depth of the replay publishers
+_SPIN_MARGIN_NS = 1_000_000  # [ns] stop spinning this long before a deadline, then busy-wait
+
+
+class ReplayNode(Node):
+    """Publish a bag's messages with their recorded timing.
+
+    Parameters
+    ----------
+    node_name : str
+        Node name.
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
+    """
+
+    def __init__(self, node_name='replay', **kwargs):
+        super().__init__(node_name, **kwargs)
+        ro = {'read_only': True}
+        self.declare_parameter('bag', '', ParameterDescriptor(
+            description='bag to play: *.mcap file or bag folder', **ro))
+        self.declare_parameter('rate', 1.0, ParameterDescriptor(
+            description='playback speed factor (> 0; 2.0 = twice as fast)', **ro))
+        self.declare_parameter('topics', [''], ParameterDescriptor(
+            description='recorded topics to play; empty = all', **ro))
+        self.declare_parameter('remap', [''], ParameterDescriptor(
+            description='old:=new topic remappings', **ro))
+        self.declare_parameter('start_offset', 0.0, ParameterDescriptor(
+            description='skip this much of the bag from its start [s]', **ro))
+        self.declare_parameter('loop', False, ParameterDescriptor(
+            description='play the bag again and again', **ro))
+        self.declare_parameter('publish_clock', False, ParameterDescriptor(
+            description='publish /clock with the log time of each message', **ro))
+        self.declare_parameter('qos_depth', DEFAULT_QOS_DEPTH, ParameterDescriptor(
+            description='keep-last depth of the replay publishers [messages]', **ro))
+        self.declare_parameter('wait_for_subscribers', 0.0, ParameterDescriptor(
+            description='wait up to this long for a subscriber on every topic [s]', **ro))
+
+        bag = self.get_parameter('bag').value
+        if not bag:
+            raise ValueError("parameter 'bag' is required")
+        self.rate = float(self.get_parameter('rate').value)
+        self._schedule_check = ReplaySchedule(0, self.rate)  # validates rate
+        offset = float(self.get_parameter('start_offset').value)
+        if offset < 0:
+            raise ValueError(f'start_offset must be >= 0 s, got {offset}')
+        self.loop = bool(self.get_parameter('loop').value)
+        self.publish_clock = bool(self.get_parameter('publish_clock').value)
+        depth = int(self.get_parameter('qos_depth').value)
+        self._wait_subs = float(self.get_parameter('wait_for_subscribers').value)
+        remaps = parse_remaps([r for r in self.get_parameter('remap').value if r])
+
+        self.reader = BagReader(bag)
+        selected = [t for t in self.get_parameter('topics').value if t]
+        selected = [t if t.startswith('/') else '/' + t for t in selected]
+        unknown = sorted(set(selected) - set(self.reader.topics))
+        if unknown:
+            raise ValueError(f'topics not in {bag}: {unknown} '
+                             f'(recorded: {sorted(self.reader.topics)})')
+        names = selected or sorted(self.reader.topics)
+        if self.publish_clock:
+            names = [t for t in names if t != '/clock']
+        self.origin_ns = self.reader.start_ns + round(offset * 1e9)
+        self._publishers = {}  # recorded topic -> publisher
+        for topic in names:
+            info = self.reader.topics[topic]
+            qos = profile_to_rclpy(adapt_offer_to_recorded(info.offered_qos_profiles, depth))
+            self._publishers[topic] = self.create_publisher(
+                message_class(info.msg_type), remaps.get(topic, topic), qos)
+        self._clock_pub = self.create_publisher(Clock, '/clock', CLOCK_QOS) \
+            if self.publish_clock else None
+        self._stop = False
+        self._counts = {t: 0 for t in names}
+        self._clock_count = 0
+        self._loops = 0
+        self._max_late_ns = 0
+        self.get_logger().info(
+            f'replaying {bag}: {names} at rate {self.rate}'
+            + (f', remapped {remaps}' if remaps else '') + (', loop' if self.loop else ''))
+
+    @property
+    def topic_names(self):
+        """Recorded topic -> published (remapped) topic name."""
+        return {t: p.topic_name for t, p in self._publishers.items()}
+
+    def stop(self):
+        """Ask :meth:`play` to return after the current message."""
+        self._stop = True
+
+    def wait_for_subscribers(self, executor=None, timeout_sec=None):
+        """Wait until every replay publisher has a subscriber; return True if they all do."""
+        timeout = self._wait_subs if timeout_sec is None else timeout_sec
+        deadline = time.monotonic() + timeout
+        while True:
+            if all(p.get_subscription_count() > 0 for p in self._publishers.values()):
+                return True
+            if time.monotonic() >= deadline or self._stop:
+                return False
+            if executor is not None:
+                executor.spin_once(timeout_sec=0.01)
+            else:
+                time.sleep(0.01)
+
+    def _running(self):
+        return not self._stop and self.context.ok()
+
+    def _wait_until(self, due_ns, executor):
+        while self._running():
+            remaining = due_ns - time.monotonic_ns()
+            if remaining <= 0:
+                return
+            if remaining > 2 * _SPIN_MARGIN_NS:
+                timeout = (remaining - _SPIN_MARGIN_NS) / 1e9
+                if executor is not None:
+                    executor.spin_once(timeout_sec=timeout)
+                else:
+                    time.sleep(timeout)
+
+    def play(self, executor=None, loops=None):
+        """Play the bag (blocking).
+
+        Parameters
+        ----------
+        executor : rclpy executor or None
+            Spun while waiting between messages (the executor this node and its peers are in).
+        loops : int or None
+            Number of passes; default 1, or unlimited with the ``loop`` parameter.
+
+        Returns
+        -------
+        dict
+            :meth:`stats`.
+        """
+        if self._wait_subs > 0:
+            self.wait_for_subscribers(executor)
+        passes = loops if loops is not None else (None if self.loop else 1)
+        schedule = ReplaySchedule(self.origin_ns, self.rate)
+        schedule.start(time.monotonic_ns())
+        topics = list(self._publishers)
+        if self._clock_pub is not None and not topics:
+            topics = None
+        while self._running() and (passes is None or self._loops < passes):
+            last_log = None
+            last_clock = None
+            for msg in self.reader.messages(topics=topics, start_ns=self.origin_ns):
+                if not self._running():
+                    break
+                pub = self._publishers.get(msg.topic)
+                if pub is None and self._clock_pub is None:
+                    continue
+                due = schedule.due_ns(msg.log_time)
+                self._wait_until(due, executor)
+                if not self._running():
+                    break
+                late = time.monotonic_ns() - due
+                if late > self._max_late_ns:
+                    self._max_late_ns = late
+                if self._clock_pub is not None and msg.log_time != last_clock:
+                    clock = Clock()
+                    clock.clock.sec, clock.clock.nanosec = divmod(msg.log_time, 1_000_000_000)
+                    self._clock_pub.publish(clock)
+                    self._clock_count += 1
+                    last_clock = msg.log_time
+                if pub is not None:
+                    pub.publish(msg.data)
+                    self._counts[msg.topic] += 1
+                last_log = msg.log_time
+            self._loops += 1
+            if last_log is None:
+                break  # nothing to play
+            schedule.restart(last_log)
+        return self.stats()
+
+    def stats(self):
+        """Messages published per topic, /clock messages, passes, worst lateness [ms]."""
+        return {'published': sum(self._counts.values()), 'topics': dict(self._counts),
+                'clock': self._clock_count, 'loops': self._loops,
+                'max_late_ms': self._max_late_ns / 1e6}
+
+
+def make_replay(context, bag, rate=1.0, topics=None, remap=None, start_offset=0.0, loop=False,
+                publish_clock=False, **params):
+    """Create a :class:`ReplayNode` in an existing context.
+
+    Parameters
+    ----------
+    context : rclpy.context.Context
+        Initialised context.
+    bag : str
+        ``.mcap`` file or bag folder.
+    rate : float > 0
+        Speed factor.
+    topics : list of str or None
+        Recorded topics to play (all if None).
+    remap : dict or list of str or None
+        ``{'/old': '/new'}`` or ``['/old:=/new']``.
+    start_offset : float
+        Skip this much of the bag [s].
+    loop : bool
+        Repeat forever (``play(loops=n)`` bounds it).
+    publish_clock : bool
+        Publish ``/clock`` from the log times.
+    **params
+        ``qos_depth``, ``wait_for_subscribers``.
+    """
+    if isinstance(remap, dict):
+        remap = [f'{k}:={v}' for k, v in remap.items()]
+    overrides = [Parameter('bag', value=str(bag)), Parameter('rate', value=float(rate)),
+                 Parameter('topics', value=list(topics or ['']) or ['']),
+                 Parameter('remap', value=list(remap or ['']) or ['']),
+                 Parameter('start_offset', value=float(start_offset)),
+                 Parameter('loop', value=bool(loop)),
+                 Parameter('publish_clock', value=bool(publish_clock))]
+    overrides += [Parameter(k, value=v) for k, v in params.items()]
+    return ReplayNode(context=context, parameter_overrides=overrides)
+
+
+def main(args=None):
+    """Play the bag given by the ``bag`` parameter; SIGINT/SIGTERM stop it."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ReplayNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        stats = node.play(executor)
+        node.get_logger().info(f'replay done: {stats}')
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
