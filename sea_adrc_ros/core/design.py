@@ -3,7 +3,6 @@ import math
 
 import numpy as np
 from scipy.linalg import expm, matrix_balance
-from scipy.optimize import least_squares
 
 __all__ = ['DesignError', 'zoh', 'zoh_delta', 'acker', 'place_observer', 'place_observer_structured',
            'check_poles', 'char_poly']
@@ -78,18 +77,41 @@ def char_poly(M):
     return np.real(np.poly(M))
 
 
-def place_observer_structured(Phi, C, poles, free, L0):
+def _faddeev_leverrier(M):
+    """Characteristic polynomial coefficients of ``M`` by the Faddeev-LeVerrier recursion.
+
+    Written here rather than ``numpy.poly`` on purpose: ``numpy.poly`` goes through the
+    eigenvalues, which near a pole of multiplicity ``n`` carry noise of order
+    ``eps^(1/n)``; that noise stalls a least-squares solver. The recursion uses products and
+    traces only (a polynomial in the entries), accurate for the small, scaled matrices here.
+    """
+    n = M.shape[0]
+    coefficients = np.zeros(n + 1)
+    coefficients[0] = 1.0
+    B = np.eye(n)
+    for k in range(1, n + 1):
+        AB = M @ B
+        coefficients[k] = -np.trace(AB) / k
+        B = AB + coefficients[k] * np.eye(n)
+    return coefficients
+
+
+def place_observer_structured(Phi, C, poles, free, L0, max_iterations=50):
     """Multi-output observer gain with a prescribed pattern, solved numerically.
 
     Finds ``L`` with ``L[~free] = L0[~free]`` and ``char_poly(Phi - L C) = prod(z - poles)``
-    by least squares on the polynomial coefficients (the paper solved the same
-    equations with Matlab's ``vpasolve``), starting from ``L0``. The system is underdetermined
-    when ``free`` has more entries than states; the solver then stays close to ``L0``.
+    (the paper solved the same equations with Matlab's ``vpasolve``), starting from ``L0``.
+
+    The solver is written here: minimum-norm Gauss-Newton steps (``lstsq`` on a central
+    difference Jacobian) on the characteristic polynomial of the balanced matrix scaled to
+    unit pole radius. The system is underdetermined (``2n`` gains, ``n`` coefficients);
+    minimum-norm steps stay close to the Remark-1 initial guess and converge quadratically,
+    where ``scipy.optimize.least_squares`` ('trf') stalled on a quarter of the cases tried.
 
     Parameters
     ----------
     Phi : ndarray (n, n)
-        State matrix of the (discrete or continuous) model.
+        State matrix of the (continuous or delta-operator) model.
     C : ndarray (p, n)
     poles : array_like (n,)
     free : bool ndarray (n, p)
@@ -102,28 +124,38 @@ def place_observer_structured(Phi, C, poles, free, L0):
     DesignError
         If the solver does not reach the target polynomial.
     """
-    # Work on M / |pole| so that the target polynomial has binomial-sized coefficients.
+    poles = np.asarray(poles)
     radius = float(np.max(np.abs(poles)))
-    target = np.real(np.poly(np.asarray(poles) / radius))
-    scale = np.where(np.abs(L0[free]) > 0, np.abs(L0[free]), 1.0)
+    target = np.real(np.poly(poles / radius))
+    # Balanced, radius-scaled coordinates: M = T^-1 (Phi - L C) T / radius.
+    _, (scaling, _) = matrix_balance((Phi - L0 @ C) / radius, permute=False, separate=True)
+    Phi_b = Phi / radius * (1.0 / scaling)[:, None] * scaling[None, :]
+    C_b = C * scaling[None, :]
+    L_b = (L0 * (1.0 / scaling)[:, None] / radius).ravel()
+    index = np.flatnonzero(np.asarray(free).ravel())
+    shape = L0.shape
 
-    def gains(theta):
-        L = L0.copy()
-        L[free] = theta * scale
-        return L
+    def residual(flat):
+        return _faddeev_leverrier(Phi_b - flat.reshape(shape) @ C_b)[1:] - target[1:]
 
-    def residual(theta):
-        return char_poly((Phi - gains(theta) @ C) / radius)[1:] - target[1:]
-
-    square = int(free.sum()) == len(target) - 1
-    solution = least_squares(residual, L0[free] / scale, method='lm' if square else 'trf',
-                             xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=5000)
-    L = gains(solution.x)
-    error = np.max(np.abs(residual(solution.x)))
-    if not np.isfinite(error) or error > 1e-9:
-        raise DesignError(f'structured observer placement did not converge: largest '
-                          f'normalized '
-                          f'polynomial coefficient error {error:.3g} (solver: {solution.message})')
+    r = residual(L_b)
+    for _ in range(max_iterations):
+        if np.max(np.abs(r)) < 1e-13:
+            break
+        J = np.empty((r.size, index.size))
+        for column, i in enumerate(index):
+            h = 1e-7 * max(1.0, abs(L_b[i]))
+            up, down = L_b.copy(), L_b.copy()
+            up[i] += h
+            down[i] -= h
+            J[:, column] = (residual(up) - residual(down)) / (2.0 * h)
+        L_b[index] -= np.linalg.lstsq(J, r, rcond=None)[0]
+        r = residual(L_b)
+    L = L_b.reshape(shape) * scaling[:, None] * radius
+    error = np.max(np.abs(char_poly((Phi - L @ C) / radius) - target))
+    if not np.isfinite(error) or error > 1e-8:
+        raise DesignError(f'structured observer placement did not converge: normalized '
+                          f'characteristic polynomial off by {error:.3g}')
     return L
 
 
