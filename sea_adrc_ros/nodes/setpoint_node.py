@@ -15,7 +15,8 @@ from std_msgs.msg import Float64
 
 from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.msgs import stamp_to_ns
-from sea_adrc_ros.nodes.common import float_descriptor, parse_spec, plain_descriptor, run_main
+from sea_adrc_ros.nodes.common import (float_descriptor, int_descriptor, parse_spec,
+                                       plain_descriptor, run_main)
 from sea_adrc_ros.qos import CLOCK_QOS, SETPOINT_QOS
 
 __all__ = ['SetpointNode', 'main']
@@ -35,10 +36,12 @@ class SetpointNode(Node):
     sync_to_clock : bool, read only
         Publish on every ``/clock`` message instead of a timer, only when the value changes:
         the deterministic mode used by the lockstep bringup.
-    lookahead : float, s
-        With ``sync_to_clock``: publish the value at ``clock + lookahead``. The lockstep
-        bringup sets one control period, so the value for sample k reaches the controller
-        before sample k's measurements, whatever order one executor runs the nodes in.
+    lookahead_steps : int
+        With ``sync_to_clock``: on ``/clock`` = t_k publish the value at sample
+        ``k + lookahead_steps``, where ``k = round(t_k * rate)`` and the sample time is
+        ``k * (1 / rate)``, computed exactly like the plant and the offline runner. The
+        lockstep bringup uses 1, so the value for sample k reaches the controller before
+        sample k's measurements, whatever order one executor runs the nodes in.
     """
 
     def __init__(self, **kwargs):
@@ -48,15 +51,17 @@ class SetpointNode(Node):
             'final: 0.1}"; types constant|step|sine|piecewise, a list is a sum. [N m] in '
             'force mode, [rad] in position mode', dynamic_typing=True))
         self.declare_parameter('rate', 100.0, float_descriptor(
-            'Publication rate [Hz] on the node clock (ignored with sync_to_clock)',
+            'Publication rate [Hz] on the node clock; with sync_to_clock the sample rate',
             0.1, 10000.0, read_only=True))
         self.declare_parameter('sync_to_clock', False, plain_descriptor(
             'Publish on each /clock message (only on change) instead of a timer',
             read_only=True))
-        self.declare_parameter('lookahead', 0.0, float_descriptor(
-            'With sync_to_clock: publish the value at clock + lookahead [s]', 0.0, 1.0))
+        self.declare_parameter('lookahead_steps', 0, int_descriptor(
+            'With sync_to_clock: publish the value of sample k + lookahead_steps on /clock '
+            '= t_k (samples of 1/rate s)', 0, 1000))
         self._profile = self._build(self.get_parameter('profile').value)
-        self._lookahead = float(self.get_parameter('lookahead').value)
+        self._lookahead = int(self.get_parameter('lookahead_steps').value)
+        self._rate = float(self.get_parameter('rate').value)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._pub = self.create_publisher(Float64, 'setpoint', SETPOINT_QOS)
@@ -70,7 +75,7 @@ class SetpointNode(Node):
                                                        CLOCK_QOS)
             self._publish(self._profile.value(0.0))  # initial value, before any /clock
         else:
-            period = 1.0 / float(self.get_parameter('rate').value)
+            period = 1.0 / self._rate
             self._timer = self.create_timer(period, self._on_timer)
             self._on_timer()
 
@@ -88,8 +93,8 @@ class SetpointNode(Node):
                 except (ValueError, TypeError) as exc:
                     return SetParametersResult(successful=False,
                                                reason=f'invalid profile: {exc}')
-            elif p.name == 'lookahead':
-                candidate['lookahead'] = float(p.value)
+            elif p.name == 'lookahead_steps':
+                candidate['lookahead'] = int(p.value)
         self._profile = candidate.get('profile', self._profile)
         self._lookahead = candidate.get('lookahead', self._lookahead)
         self._last_value = None  # publish the new value at the next opportunity
@@ -108,7 +113,8 @@ class SetpointNode(Node):
         self._publish(self._profile.value(t))
 
     def _on_clock(self, msg: Clock):
-        t = stamp_to_ns(msg.clock) * 1e-9 + self._lookahead
+        k = round(stamp_to_ns(msg.clock) * self._rate * 1e-9)
+        t = (k + self._lookahead) * (1.0 / self._rate)
         value = self._profile.value(t)
         if value != self._last_value:
             self._publish(value)

@@ -1,0 +1,320 @@
+"""Compose the plant, controller and setpoint nodes (and optionally a recorder) in ONE executor.
+
+``sea_bringup SCENARIO.yaml [--controller NAME]... [--csv OUT.csv] [--record PATH.mcap]``
+runs a scenario (``sea_adrc_ros.core.scenario``) through the ROS nodes in lockstep and writes
+the offline runner's CSV columns (``sea_sim``), plus a ``controller`` column.
+
+Who steps what (lockstep): the plant node publishes ``/clock`` = t_k and sample k; the
+setpoint node answers ``/clock`` with the setpoint of sample k+1 (so the one for sample k
+arrived a cycle earlier); the controller node computes on the motor/load pair stamped t_k and
+publishes the command stamped t_k; the plant applies it for one exact ZOH step and publishes
+sample k+1. The per-step order is the offline runner's: measure, setpoint(t_k), controller
+step, plant step -- so noise-free runs agree with ``run_scenario`` to rounding.
+"""
+import argparse
+import csv
+import json
+import math
+import sys
+import time
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+import rclpy
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from sea_adrc_ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns
+from sea_adrc_ros.nodes.common import make_executor, spin_until
+from sea_adrc_ros.qos import ANALYSIS_QOS, COMMAND_QOS, SENSOR_QOS
+
+__all__ = ['Composition', 'compose', 'run_ros_scenario', 'CSV_COLUMNS', 'main']
+
+#: The offline runner's columns (``sea_adrc_ros.core.runner.CSV_COLUMNS``).
+CSV_COLUMNS = ('t', 'theta_m', 'theta_l', 'tau_m', 'setpoint', 'tau_spring', 'tau_load',
+               'theta_m_meas', 'theta_l_meas', 'omega_m', 'omega_l', 'f1_true', 'f2_true')
+_CONFIG_TO_PARAM = {'variant': 'controller', 'observer_bandwidth': 'observer_bandwidth',
+                    'control_bandwidth': 'control_bandwidth',
+                    'feedforward_cutoff': 'feedforward_cutoff',
+                    'q_filter_cutoff': 'q_filter_cutoff', 'torque_limit': 'torque_limit',
+                    'torque_rate_limit': 'torque_rate_limit', 'eso_form': 'eso_form'}
+_SEA_FIELDS = ('I_M', 'I_L', 'C_M', 'C_L', 'K_L', 'k', 'N')
+
+
+def _spec(value) -> str:
+    """A profile spec as the JSON string parameter the nodes take ('' for none)."""
+    return '' if value is None else json.dumps(value)
+
+
+def plant_parameters(scenario, duration=None) -> List[Parameter]:
+    """The plant node's parameters for ``scenario`` (lockstep, started by :func:`compose`)."""
+    p = scenario.plant
+    return [Parameter('timing', value='lockstep'),
+            Parameter('rate', value=float(scenario.rate)),
+            Parameter('duration', value=float(duration or scenario.duration)),
+            Parameter('load_torque', value=_spec(scenario.load_torque)),
+            Parameter('motor_torque', value=_spec(scenario.motor_torque)),
+            Parameter('noise_std_deg', value=[float(v) for v in scenario.noise_std_deg]),
+            Parameter('seed', value=int(scenario.seed)),
+            Parameter('initial_state', value=[float(v) for v in scenario.initial_state]),
+            Parameter('autostart', value=False)] + \
+        [Parameter('sea.' + f, value=float(getattr(p, f))) for f in _SEA_FIELDS]
+
+
+def controller_parameters(scenario, variant: str, sim_time=True,
+                          publish_estimates=True) -> List[Parameter]:
+    """The controller node's parameters for ``variant`` of ``scenario`` (same config as the
+    offline runner: ``scenario.controller_config(variant)``)."""
+    cfg = scenario.controller_config(variant)
+    params = [Parameter('mode', value=cfg.mode), Parameter('rate', value=float(cfg.rate)),
+              Parameter('use_sim_time', value=bool(sim_time)),
+              Parameter('publish_estimates', value=bool(publish_estimates)),
+              # lockstep: the plant waits for us, however slow the wall clock is
+              Parameter('measurement_timeout', value=60.0)]
+    for field, name in _CONFIG_TO_PARAM.items():
+        value = getattr(cfg, field)
+        params.append(Parameter(name, value=float(value) if isinstance(value, (int, float))
+                                else value))
+    params += [Parameter('model.' + f, value=float(getattr(cfg.model, f))) for f in _SEA_FIELDS]
+    return params
+
+
+def setpoint_parameters(scenario) -> List[Parameter]:
+    """The setpoint node's parameters: the scenario profile, synchronised to /clock."""
+    return [Parameter('profile', value=_spec(scenario.setpoint) or '0.0'),
+            Parameter('rate', value=float(scenario.rate)),
+            Parameter('sync_to_clock', value=True), Parameter('lookahead_steps', value=1)]
+
+
+class RunLogger(Node):
+    """Collects, per sample stamp, what the offline runner records (for the CSV)."""
+
+    def __init__(self, motor_joint='motor_joint', load_joint='load_joint', **kwargs):
+        super().__init__('run_logger', **kwargs)
+        self._joints = {'motor': motor_joint, 'load': load_joint}
+        self.rows: Dict[int, dict] = {}
+        self.create_subscription(JointState, 'plant/true_state', self._on_truth, ANALYSIS_QOS)
+        self.create_subscription(JointState, 'controller/estimates', self._on_est,
+                                 ANALYSIS_QOS)
+        self.create_subscription(JointState, 'motor/joint_state',
+                                 lambda m: self._on_meas('theta_m_meas', 'motor', m), SENSOR_QOS)
+        self.create_subscription(JointState, 'load/joint_state',
+                                 lambda m: self._on_meas('theta_l_meas', 'load', m), SENSOR_QOS)
+        self.create_subscription(JointState, 'motor/torque_command', self._on_cmd, COMMAND_QOS)
+
+    def _row(self, msg):
+        return self.rows.setdefault(stamp_to_ns(msg.header.stamp), {})
+
+    def _on_truth(self, msg):
+        v = named_values_to_dict(msg)
+        self._row(msg).update(theta_m=v['theta_m'], theta_l=v['theta_l'],
+                              tau_spring=v['tau_spring'], tau_load=v['tau_load'],
+                              omega_m=v['omega_m'], omega_l=v['omega_l'], f1_true=v['f1'],
+                              f2_true=v['f2'])
+
+    def _on_est(self, msg):
+        self._row(msg)['setpoint'] = named_values_to_dict(msg)['setpoint']
+
+    def _on_meas(self, column, which, msg):
+        self._row(msg)[column] = pick_joint(msg, self._joints[which])[0]
+
+    def _on_cmd(self, msg):
+        self._row(msg)['tau_m'] = float(msg.effort[0])
+
+    def columns(self, n_steps: int, dt: float) -> Dict[str, np.ndarray]:
+        """Arrays of :data:`CSV_COLUMNS` for samples 0..n_steps-1 (NaN where missing)."""
+        stamps = sorted(self.rows)[:n_steps]
+        out = {c: np.full(len(stamps), np.nan) for c in CSV_COLUMNS}
+        for i, s in enumerate(stamps):
+            out['t'][i] = s * 1e-9
+            for c, v in self.rows[s].items():
+                out[c][i] = v
+        return out
+
+
+class Composition:
+    """The nodes of one lockstep run in one executor; :meth:`run` steps it to the end."""
+
+    def __init__(self, context, executor, plant, controller, setpoint, logger=None,
+                 recorder=None):
+        self.context, self.executor = context, executor
+        self.plant, self.controller, self.setpoint = plant, controller, setpoint
+        self.logger, self.recorder = logger, recorder
+
+    @property
+    def nodes(self):
+        """Every node of the composition."""
+        return [n for n in (self.plant, self.controller, self.setpoint, self.logger,
+                            self.recorder) if n is not None]
+
+    def run(self, timeout: float = 600.0) -> float:
+        """Start the plant once the controller has its setpoint; spin until the plant is done.
+
+        Returns the wall time of the loop [s]. Raises the plant's
+        :class:`~sea_adrc_ros.nodes.plant_node.LockstepTimeout` if the loop stalls.
+        """
+        ready = spin_until(self.executor, lambda: self.controller.has_setpoint
+                           and self.plant._controller_connected()
+                           and (self.logger is None or self._logger_connected()), timeout=10.0)
+        if not ready:
+            raise RuntimeError('bringup: the controller did not connect to the plant and the '
+                               'setpoint source within 10 s')
+        if self.recorder is not None and hasattr(self.recorder, 'wait_until_subscribed'):
+            self.recorder.wait_until_subscribed(self.executor, timeout_sec=2.0)
+        start = time.perf_counter()
+        self.plant.start()
+        done = spin_until(self.executor, lambda: self.plant.finished, timeout=timeout,
+                          period=1.0)
+        wall = time.perf_counter() - start
+        if not done:
+            raise RuntimeError(f'bringup: the run did not finish within {timeout} s (plant at '
+                               f'sample {self.plant.k})')
+        # let the last analysis messages arrive
+        spin_until(self.executor, lambda: False, timeout=0.05, period=0.01)
+        return wall
+
+    def _logger_connected(self):
+        return all(s.get_publisher_count() > 0 for s in self.logger.subscriptions)
+
+    def destroy(self):
+        """Close the recorder and destroy every node."""
+        if self.recorder is not None and hasattr(self.recorder, 'close'):
+            self.recorder.close()
+        for node in self.nodes:
+            self.executor.remove_node(node)
+            node.destroy_node()
+
+
+def compose(scenario, variant: str, context, *, duration: Optional[float] = None,
+            log: bool = True, record: Optional[str] = None, executor: str = 'events',
+            sim_time: bool = True) -> Composition:
+    """Create the nodes of ``scenario`` with controller ``variant`` in one executor.
+
+    Parameters
+    ----------
+    scenario : sea_adrc_ros.core.scenario.Scenario
+    variant : str
+        Controller name (``VARIANTS[scenario.mode]``).
+    context : rclpy.context.Context
+        An initialised context (the nodes and the executor use it).
+    duration : float, optional
+        Simulated time [s] (default: the scenario's).
+    log : bool
+        Add a :class:`RunLogger` (needed for :meth:`columns`).
+    record : str, optional
+        Also record every topic to this MCAP file, with
+        ``sea_adrc_ros.nodes.recorder_node.make_recorder``.
+    executor : {'events', 'single_threaded'}
+    sim_time : bool
+        ``use_sim_time`` on the controller (its clock follows ``/clock``).
+    """
+    from sea_adrc_ros.nodes.controller_node import ControllerNode
+    from sea_adrc_ros.nodes.plant_node import PlantNode
+    from sea_adrc_ros.nodes.setpoint_node import SetpointNode
+
+    ex = make_executor(context, executor)
+    plant = PlantNode(context=context,
+                      parameter_overrides=plant_parameters(scenario, duration))
+    controller = ControllerNode(context=context, parameter_overrides=controller_parameters(
+        scenario, variant, sim_time=sim_time, publish_estimates=log or record is not None))
+    setpoint = SetpointNode(context=context, parameter_overrides=setpoint_parameters(scenario))
+    logger = RunLogger(context=context) if log else None
+    recorder = None
+    if record is not None:
+        try:
+            from sea_adrc_ros.nodes.recorder_node import make_recorder
+        except ImportError as exc:   # the recorder is another layer; report, do not crash
+            raise RuntimeError(f'--record needs sea_adrc_ros.nodes.recorder_node: {exc}')
+        recorder = make_recorder(context, str(record), use_sim_time=True)
+    comp = Composition(context, ex, plant, controller, setpoint, logger, recorder)
+    for node in comp.nodes:
+        ex.add_node(node)
+    return comp
+
+
+def run_ros_scenario(scenario, variant: str, *, duration: Optional[float] = None,
+                     record: Optional[str] = None, executor: str = 'events',
+                     sim_time: bool = True, domain_id: Optional[int] = None,
+                     context=None) -> dict:
+    """Run one controller of ``scenario`` through the ROS nodes (lockstep, one executor).
+
+    Returns ``{'columns': {...CSV_COLUMNS arrays}, 'wall_time': s, 'steps': n,
+    'plant': counters}``. A private context is created (and shut down) unless one is given.
+    """
+    own = context is None
+    if own:
+        context = Context()
+        rclpy.init(context=context, domain_id=domain_id)
+    try:
+        comp = compose(scenario, variant, context, duration=duration, record=record,
+                       executor=executor, sim_time=sim_time)
+        try:
+            wall = comp.run()
+            steps = comp.plant.k
+            columns = comp.logger.columns(steps, 1.0 / scenario.rate)
+            counters = comp.plant.describe()
+        finally:
+            comp.destroy()
+    finally:
+        if own:
+            rclpy.try_shutdown(context=context)
+    return {'columns': columns, 'wall_time': wall, 'steps': steps, 'plant': counters}
+
+
+def write_csv(path, runs: Sequence[tuple]):
+    """Write ``[(controller, columns), ...]`` as one CSV (a ``controller`` column if several)."""
+    several = len(runs) > 1
+    with open(path, 'w', newline='') as stream:
+        writer = csv.writer(stream)
+        writer.writerow((['controller'] if several else []) + list(CSV_COLUMNS))
+        for name, cols in runs:
+            n = len(cols['t'])
+            for i in range(n):
+                row = [repr(float(cols[c][i])) for c in CSV_COLUMNS]
+                writer.writerow(([name] if several else []) + row)
+
+
+def main(argv=None) -> int:
+    """``sea_bringup SCENARIO.yaml [--controller NAME]... [--csv OUT] [--record BAG.mcap]``."""
+    parser = argparse.ArgumentParser(prog='sea_bringup', description=__doc__.split('\n')[0])
+    parser.add_argument('scenario', help='scenario YAML (config/scenarios/*.yaml)')
+    parser.add_argument('--controller', action='append', default=None,
+                        help="controller variant (repeatable; default: the scenario's list)")
+    parser.add_argument('--csv', help='write the per-step CSV here')
+    parser.add_argument('--record', help='record every topic to this MCAP file')
+    parser.add_argument('--duration', type=float, help='simulated time [s] (override)')
+    parser.add_argument('--executor', default='events', choices=('events', 'single_threaded'))
+    args, ros_args = parser.parse_known_args(argv)
+    from sea_adrc_ros.core.scenario import load_scenario
+    try:
+        scenario = load_scenario(args.scenario)
+    except (OSError, ValueError) as exc:
+        print(f'sea_bringup: {exc}', file=sys.stderr)
+        return 2
+    variants = args.controller or list(scenario.controllers)
+    if args.record and len(variants) > 1:
+        print('sea_bringup: --record takes one --controller', file=sys.stderr)
+        return 2
+    runs = []
+    for variant in variants:
+        try:
+            result = run_ros_scenario(scenario, variant, duration=args.duration,
+                                      record=args.record, executor=args.executor)
+        except Exception as exc:   # a clear one-line error, exit code 1
+            print(f'sea_bringup: {scenario.name}/{variant}: {exc}', file=sys.stderr)
+            return 1
+        sim = result['steps'] / scenario.rate
+        print(f'{scenario.name} {variant}: {result["steps"]} steps, {sim:g} s simulated in '
+              f'{result["wall_time"]:.2f} s (real-time factor '
+              f'{sim / max(result["wall_time"], 1e-9):.1f})')
+        runs.append((variant, result['columns']))
+    if args.csv:
+        write_csv(args.csv, runs)
+        print(f'wrote {args.csv}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

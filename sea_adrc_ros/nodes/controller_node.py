@@ -1,0 +1,386 @@
+"""SEA controller node: joint states and setpoint in, motor torque command out.
+
+Thin wrapper around :func:`sea_adrc_ros.core.controllers.make_controller`. Callbacks only
+validate and store; the triggered step (a measurement pair with matching stamps, or a timer
+tick) computes the torque, publishes it stamped with the measurement it answers, and
+publishes the estimates. A parameter change is validated by designing a candidate controller
+with the core; it is swapped in bumplessly (``transfer_state_from``) only if that succeeds.
+"""
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock as RclpyClock, ClockType
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray
+
+from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VARIANTS
+from sea_adrc_ros.core.params import SeaParameters
+from sea_adrc_ros.msgs import (forward_command, MessageRejected, named_values, pick_joint,
+                               REJECT_REASONS, sec_to_ns, setpoint_value, stamp_to_ns,
+                               torque_command)
+from sea_adrc_ros.nodes.common import float_descriptor, plain_descriptor, run_main, Throttle
+from sea_adrc_ros.qos import (ANALYSIS_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS,
+                              SETPOINT_QOS)
+
+__all__ = ['ControllerNode', 'CONFIG_PARAMETERS', 'MODEL_FIELDS', 'EXTRA_ESTIMATES', 'main']
+
+MODEL_FIELDS = ('I_M', 'I_L', 'C_M', 'C_L', 'K_L', 'k', 'N')
+_MODEL_UNITS = {'I_M': 'kg m^2', 'I_L': 'kg m^2', 'C_M': 'N m s/rad', 'C_L': 'N m s/rad',
+                'K_L': 'N m/rad', 'k': 'N m/rad', 'N': '-'}
+#: ROS parameter -> ControllerConfig field, for the parameters that define the controller.
+CONFIG_PARAMETERS = {
+    'controller': 'variant', 'observer_bandwidth': 'observer_bandwidth',
+    'control_bandwidth': 'control_bandwidth', 'feedforward_cutoff': 'feedforward_cutoff',
+    'q_filter_cutoff': 'q_filter_cutoff', 'torque_limit': 'torque_limit',
+    'torque_rate_limit': 'torque_rate_limit', 'eso_form': 'eso_form',
+}
+#: Values appended to ``controller/estimates`` after the controller's own estimates.
+EXTRA_ESTIMATES = ('setpoint', 'tau_m', 'tau_unsaturated')
+
+
+class ControllerNode(Node):
+    """ADRC controller of a series elastic actuator (see docs/ros.md for the contract)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('controller_node', **kwargs)
+        self._declare()
+        gp = self.get_parameter
+        self.mode = gp('mode').value
+        self.rate = float(gp('rate').value)
+        self.trigger = gp('trigger').value
+        if self.trigger not in ('measurement', 'timer'):
+            raise ValueError(f"trigger must be 'measurement' or 'timer', got {self.trigger!r}")
+        self.motor_joint = gp('motor_joint').value
+        self.load_joint = gp('load_joint').value
+        self._timeout = float(gp('measurement_timeout').value)
+        self._tolerance_ns = sec_to_ns(gp('stamp_tolerance').value)
+        self.controller = make_controller(self._config_from(self._current_values()))
+        self._candidate = None
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+
+        # latest inputs: (stamp_ns, position, arrival wall time)
+        self._motor = None
+        self._load = None
+        self._setpoint = 0.0
+        self.has_setpoint = False
+        self._last_stamp_ns = -1          # stamp of the last answered measurement pair
+        self._last_step_wall = None       # wall time of the last computed step
+        self.stale = False
+        self.steps = 0
+        self.stale_commands = 0
+        self.saturated_steps = 0
+        self.output_faults = 0
+        self.rejected = {topic: dict.fromkeys(REJECT_REASONS + ('old_stamp',), 0)
+                         for topic in ('motor', 'load', 'setpoint')}
+        self.received = {'motor': 0, 'load': 0, 'setpoint': 0}
+        self._window = {'steps': 0, 'saturated': 0, 'wall': time.monotonic(),
+                        'received': dict(self.received), 'rejected': 0}
+        self._throttle = {topic: Throttle(2.0) for topic in ('motor', 'load', 'setpoint',
+                                                             'stale', 'fault')}
+
+        self._pub_cmd = self.create_publisher(JointState, 'motor/torque_command', COMMAND_QOS)
+        self._pub_fwd = (self.create_publisher(Float64MultiArray, 'forward_command',
+                                               COMMAND_QOS)
+                         if gp('forward_command').value else None)
+        self._pub_est = (self.create_publisher(JointState, 'controller/estimates', ANALYSIS_QOS)
+                         if gp('publish_estimates').value else None)
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
+        self.create_subscription(Float64, 'setpoint', self._on_setpoint, SETPOINT_QOS)
+        self.create_subscription(JointState, 'motor/joint_state', self._on_motor, SENSOR_QOS)
+        self.create_subscription(JointState, 'load/joint_state', self._on_load, SENSOR_QOS)
+
+        steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
+        if self.trigger == 'timer':
+            self._timer = self.create_timer(1.0 / self.rate, self._on_timer, clock=steady)
+        self._watchdog = self.create_timer(max(self._timeout / 4.0, 0.002), self._on_watchdog,
+                                           clock=steady)
+        self._diag_timer = self.create_timer(float(gp('diagnostics_period').value),
+                                             self._publish_diagnostics, clock=steady)
+        self.get_logger().info(
+            f'{self.mode} controller {self.controller.config.variant!r} at {self.rate:g} Hz, '
+            f'trigger {self.trigger}, joints {self.motor_joint!r}/{self.load_joint!r}')
+
+    # -- parameters ------------------------------------------------------------------------
+    def _declare(self):
+        d = self.declare_parameter
+        d('mode', 'force', plain_descriptor(
+            "'force' (setpoint: spring torque tau_d [N m]) or 'position' (setpoint: load "
+            'angle [rad])', read_only=True, additional_constraints='force | position'))
+        mode = self.get_parameter('mode').value
+        if mode not in VARIANTS:
+            raise ValueError(f'mode must be one of {sorted(VARIANTS)}, got {mode!r}')
+        default = ControllerConfig.default(mode)
+        d('controller', default.variant, plain_descriptor(
+            f'Controller variant; {mode} mode: {" | ".join(VARIANTS[mode])}. Changeable at '
+            'runtime (bumpless)', additional_constraints=' | '.join(VARIANTS[mode])))
+        d('rate', 1000.0, float_descriptor(
+            'Control rate [Hz]; the design period is 1/rate. With trigger=measurement it must '
+            'equal the measurement rate', 1.0, 100000.0, read_only=True))
+        d('observer_bandwidth', default.observer_bandwidth, float_descriptor(
+            'ESO bandwidth omega_o [rad/s] (paper: 40)', 1e-3, 1e6))
+        d('control_bandwidth', default.control_bandwidth, float_descriptor(
+            f'Closed-loop bandwidth omega_c [rad/s] (paper: {default.control_bandwidth:g} in '
+            f'{mode} mode)', 1e-3, 1e6))
+        d('feedforward_cutoff', default.feedforward_cutoff, float_descriptor(
+            'Force mode: Butterworth cutoff of the feedforward filter P_F (eq 46) [rad/s]',
+            1e-3, 1e6))
+        d('q_filter_cutoff', default.q_filter_cutoff, float_descriptor(
+            'Force dob: Q-filter cutoff of the disturbance observer [rad/s]', 1e-3, 1e6))
+        d('torque_limit', default.torque_limit, float_descriptor(
+            'Motor torque saturation |tau_m| <= limit [N m] (.inf: none)', 1e-12, math.inf))
+        d('torque_rate_limit', default.torque_rate_limit, float_descriptor(
+            'Largest torque change per second [N m/s] (.inf: none)', 1e-12, math.inf))
+        d('eso_form', default.eso_form, plain_descriptor(
+            "Discrete ESO form: 'current' or 'predictor'",
+            additional_constraints='current | predictor'))
+        for f in MODEL_FIELDS:
+            lo = 1e-12 if f in ('I_M', 'I_L', 'k', 'N') else 0.0
+            d('model.' + f, getattr(default.model, f), float_descriptor(
+                f"Controller's model parameter {f} [{_MODEL_UNITS[f]}] (default: paper "
+                "Table 1; independent of the plant's)", lo, 1e9))
+        d('motor_joint', 'motor_joint', plain_descriptor(
+            'Name of the motor joint in motor/joint_state (and of the command)', read_only=True))
+        d('load_joint', 'load_joint', plain_descriptor(
+            'Name of the load joint in load/joint_state', read_only=True))
+        d('trigger', 'measurement', plain_descriptor(
+            "'measurement': one command per motor/load pair with matching stamps; 'timer': "
+            'a steady-clock timer at rate, holding the latest measurements', read_only=True,
+            additional_constraints='measurement | timer'))
+        d('stamp_tolerance', 0.0, float_descriptor(
+            'Largest stamp difference [s] between a motor and a load sample of one pair', 0.0,
+            1.0))
+        d('measurement_timeout', 0.05, float_descriptor(
+            'Wall time [s] without a fresh measurement pair before commanding zero torque '
+            '(ERROR diagnostic)', 1e-3, 60.0))
+        d('publish_estimates', True, plain_descriptor(
+            'Publish controller/estimates (named ESO estimates, setpoint, torque)',
+            read_only=True))
+        d('forward_command', False, plain_descriptor(
+            'Also publish std_msgs/Float64MultiArray on forward_command (ros2_control '
+            'forward command controller)', read_only=True))
+        d('diagnostics_period', 1.0, float_descriptor(
+            'Period of /diagnostics [s] (wall)', 0.01, 60.0, read_only=True))
+
+    def _current_values(self) -> dict:
+        names = list(CONFIG_PARAMETERS) + ['model.' + f for f in MODEL_FIELDS]
+        return {n: self.get_parameter(n).value for n in names}
+
+    def _config_from(self, values: dict) -> ControllerConfig:
+        settings = {field: values[name] for name, field in CONFIG_PARAMETERS.items()}
+        model = SeaParameters.from_mapping({f: values['model.' + f] for f in MODEL_FIELDS})
+        return ControllerConfig.default(self.mode, rate=self.rate, model=model, **settings)
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        values = self._current_values()
+        changed = False
+        for p in params:
+            if p.name in values:
+                values[p.name] = p.value
+                changed = True
+            elif p.name == 'measurement_timeout' and not p.value > 0:
+                return SetParametersResult(successful=False, reason='timeout must be > 0')
+        self._candidate = None
+        if changed:
+            try:
+                self._candidate = make_controller(self._config_from(values))
+            except (ValueError, TypeError) as exc:   # DesignError is a ValueError
+                return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, params):
+        for p in params:
+            if p.name == 'measurement_timeout':
+                self._timeout = float(p.value)
+            elif p.name == 'stamp_tolerance':
+                self._tolerance_ns = sec_to_ns(p.value)
+        if self._candidate is not None:
+            new, self._candidate = self._candidate, None
+            new.transfer_state_from(self.controller)
+            old = self.controller.config
+            self.controller = new
+            self.get_logger().info(
+                f'controller reconfigured: {old.variant} -> {new.config.variant} '
+                f'({", ".join(p.name for p in params)})')
+
+    # -- inputs: validate and store --------------------------------------------------------
+    def _reject(self, topic, exc: MessageRejected):
+        self.rejected[topic][exc.category] += 1
+        if self._throttle[topic].ready():
+            self.get_logger().warn(f'rejected {topic} message ({exc.category}): {exc.reason}')
+
+    def _on_setpoint(self, msg: Float64):
+        try:
+            self._setpoint = setpoint_value(msg)
+        except MessageRejected as exc:
+            self._reject('setpoint', exc)
+            return
+        self.has_setpoint = True
+        self.received['setpoint'] += 1
+
+    def _on_motor(self, msg: JointState):
+        sample = self._take('motor', msg, self.motor_joint)
+        if sample is not None:
+            self._motor = sample
+            if self.trigger == 'measurement':
+                self._try_pair()
+
+    def _on_load(self, msg: JointState):
+        sample = self._take('load', msg, self.load_joint)
+        if sample is not None:
+            self._load = sample
+            if self.trigger == 'measurement':
+                self._try_pair()
+
+    def _take(self, topic, msg, joint):
+        try:
+            position, _ = pick_joint(msg, joint)
+        except MessageRejected as exc:
+            self._reject(topic, exc)
+            return None
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        if stamp_ns <= self._last_stamp_ns and self.trigger == 'measurement':
+            self._reject(topic, MessageRejected('old_stamp', f'stamp {stamp_ns} ns is not newer '
+                                                f'than the last answered {self._last_stamp_ns}'))
+            return None
+        self.received[topic] += 1
+        return stamp_ns, position, time.monotonic()
+
+    def _try_pair(self):
+        m, ld = self._motor, self._load
+        if m is None or ld is None or abs(m[0] - ld[0]) > self._tolerance_ns:
+            return
+        stamp_ns = max(m[0], ld[0])
+        if stamp_ns <= self._last_stamp_ns:
+            return
+        self._step(stamp_ns, m[1], ld[1])
+
+    # -- the step --------------------------------------------------------------------------
+    def _on_timer(self):
+        m, ld = self._motor, self._load
+        if m is None or ld is None:
+            return
+        now = time.monotonic()
+        if now - min(m[2], ld[2]) > self._timeout:
+            return   # the watchdog commands zero torque
+        self._step(max(m[0], ld[0]), m[1], ld[1])
+
+    def _step(self, stamp_ns: int, theta_m: float, theta_l: float):
+        ctrl = self.controller
+        try:
+            tau = ctrl.step((theta_m, theta_l), self._setpoint)
+        except ValueError as exc:
+            tau = math.nan
+            error = str(exc)
+        else:
+            error = None
+        if not math.isfinite(tau):
+            # the controller diverged (or refused its input): never send it, start afresh
+            self.output_faults += 1
+            if self._throttle['fault'].ready():
+                self.get_logger().error(f'controller output not finite ({error or tau}); '
+                                        'commanding zero torque and resetting the controller')
+            ctrl.reset()
+            tau = 0.0
+        self._last_stamp_ns = stamp_ns
+        self._last_step_wall = time.monotonic()
+        if self.stale:
+            self.stale = False
+            self.get_logger().info('fresh measurements again: control resumed')
+        self.steps += 1
+        if ctrl.saturated:
+            self.saturated_steps += 1
+        self._publish_command(stamp_ns, tau)
+        if self._pub_est is not None:
+            est = list(ctrl.estimates()) + [self._setpoint, tau, ctrl.unsaturated_torque]
+            self._pub_est.publish(named_values(
+                stamp_ns, names=ctrl.estimate_names + EXTRA_ESTIMATES, data=est))
+
+    def _publish_command(self, stamp_ns: int, tau: float):
+        self._pub_cmd.publish(torque_command(stamp_ns, self.motor_joint, tau))
+        if self._pub_fwd is not None:
+            self._pub_fwd.publish(forward_command([tau], self.motor_joint))
+
+    def _on_watchdog(self):
+        if self._last_step_wall is None:
+            return   # not started: nothing to hold
+        if time.monotonic() - self._last_step_wall <= self._timeout:
+            return
+        if not self.stale:
+            self.stale = True
+            self.get_logger().error(
+                f'no fresh measurement pair for {self._timeout} s: commanding zero torque')
+        self.stale_commands += 1
+        self._publish_command(self.get_clock().now().nanoseconds, 0.0)
+
+    # -- diagnostics -----------------------------------------------------------------------
+    def diagnostic_status(self) -> DiagnosticStatus:
+        """The current health report (also published on /diagnostics)."""
+        now = time.monotonic()
+        w = self._window
+        span = max(now - w['wall'], 1e-9)
+        steps = self.steps - w['steps']
+        rejected_total = sum(sum(c.values()) for c in self.rejected.values())
+        rejected_new = rejected_total - w['rejected']
+        saturated = self.saturated_steps - w['saturated']
+        rates = {t: (self.received[t] - w['received'][t]) / span for t in self.received}
+        self._window = {'steps': self.steps, 'saturated': self.saturated_steps, 'wall': now,
+                        'received': dict(self.received), 'rejected': rejected_total}
+        level, message = DiagnosticStatus.OK, 'running'
+        if self.stale:
+            level, message = DiagnosticStatus.ERROR, (
+                f'measurements stale (> {self._timeout} s): commanding zero torque')
+        elif self._last_step_wall is None:
+            level, message = DiagnosticStatus.WARN, 'waiting for motor and load measurements'
+        elif self.output_faults and steps == 0:
+            level, message = DiagnosticStatus.ERROR, 'controller output not finite'
+        elif rejected_new:
+            level, message = DiagnosticStatus.WARN, f'{rejected_new} input message(s) rejected'
+        elif not self.has_setpoint:
+            level, message = DiagnosticStatus.WARN, 'no setpoint received (using 0)'
+        elif saturated:
+            level, message = DiagnosticStatus.WARN, f'torque saturated in {saturated} step(s)'
+        cfg = self.controller.config
+        values = {
+            'mode': self.mode, 'controller': cfg.variant, 'trigger': self.trigger,
+            'command_rate_hz': f'{steps / span:.1f}',
+            'motor_rate_hz': f'{rates["motor"]:.1f}', 'load_rate_hz': f'{rates["load"]:.1f}',
+            'setpoint_rate_hz': f'{rates["setpoint"]:.1f}',
+            'steps': str(self.steps), 'stale': str(self.stale),
+            'stale_zero_commands': str(self.stale_commands),
+            'saturated_fraction': f'{saturated / steps:.4f}' if steps else '0',
+            'output_faults': str(self.output_faults),
+            'last_torque_nm': repr(self.controller.last_torque),
+            'setpoint': repr(self._setpoint),
+            'torque_limit_nm': repr(cfg.torque_limit),
+        }
+        for topic, counts in self.rejected.items():
+            for reason, n in counts.items():
+                values[f'rejected.{topic}.{reason}'] = str(n)
+        return DiagnosticStatus(
+            level=level, name=f'{self.get_name()}: SEA {self.mode} controller',
+            message=message, hardware_id=f'{self.motor_joint}+{self.load_joint}',
+            values=[KeyValue(key=k, value=v) for k, v in values.items()])
+
+    def _publish_diagnostics(self):
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [self.diagnostic_status()]
+        self._pub_diag.publish(msg)
+
+    @property
+    def rejected_total(self) -> int:
+        """All rejected input messages so far."""
+        return sum(sum(c.values()) for c in self.rejected.values())
+
+
+def main(args=None):
+    """Entry point of ``ros2 run sea_adrc_ros controller_node``."""
+    return run_main(ControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
