@@ -40,6 +40,7 @@ def main(argv=None):
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
+    from sea_adrc_ros.nodes.recorder_node import install_sigterm_handler
     from sea_adrc_ros.nodes.replay_node import ReplayNode
 
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -55,6 +56,7 @@ def main(argv=None):
                  Parameter('loop', value=args.loop), Parameter('publish_clock', value=args.clock),
                  Parameter('qos_depth', value=args.qos_depth),
                  Parameter('wait_for_subscribers', value=args.wait_for_subscribers)]
+    install_sigterm_handler()
     rclpy.init(args=['sea_replay'] + ros_args)
     node = None
     try:

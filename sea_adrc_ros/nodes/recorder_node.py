@@ -43,6 +43,8 @@ How it records
 """
 import datetime
 import importlib
+import signal
+import sys
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -56,7 +58,7 @@ from sea_adrc_ros.bag.qos_yaml import adapt_request_to_offers, profile_from_rclp
     profile_to_rclpy
 from sea_adrc_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter
 
-__all__ = ['DEFAULT_TOPICS', 'RecorderNode', 'main', 'make_recorder']
+__all__ = ['DEFAULT_TOPICS', 'RecorderNode', 'install_sigterm_handler', 'main', 'make_recorder']
 
 #: The package's topics (DESIGN.md section 5), relative to the recorder's namespace.
 DEFAULT_TOPICS = ['motor/joint_state', 'load/joint_state', 'setpoint', 'motor/torque_command',
@@ -383,10 +385,14 @@ class RecorderNode(Node):
         try:
             self.drain()
         except Exception as exc:  # context already shut down: keep what was written
-            self.get_logger().warning(f'final drain skipped: {exc}')
+            print(f'[recorder] final drain skipped: {exc}', file=sys.stderr)
         self._closed = True
         self._writer.close()
-        self.get_logger().info(f'closed {self.output}: {self._writer.message_count} messages')
+        text = f'closed {self.output}: {self._writer.message_count} messages'
+        if self.context.ok():
+            self.get_logger().info(text)
+        else:  # after a signal: rosout is gone, say it on stderr
+            print(f'[recorder] {text}', file=sys.stderr)
 
     def destroy_node(self):
         """Close the bag, then destroy the node."""
@@ -420,8 +426,24 @@ def make_recorder(context, output, topics=None, namespace=None, use_sim_time=Fal
     return RecorderNode(context=context, namespace=namespace, parameter_overrides=overrides)
 
 
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt(f'signal {signum}')
+
+
+def install_sigterm_handler():
+    """Make SIGTERM behave like SIGINT (call before ``rclpy.init``).
+
+    rclpy's own handler shuts the context down and then chains to the handler that was
+    installed before it; for SIGTERM that is the default action (terminate at once, file left
+    without its summary). With this Python handler installed first, SIGTERM raises
+    KeyboardInterrupt in the main thread after rclpy's shutdown, and ``main`` closes the bag.
+    """
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+
+
 def main(args=None):
     """Run the recorder until SIGINT/SIGTERM, then close the bag."""
+    install_sigterm_handler()
     rclpy.init(args=args)
     node = None
     try:

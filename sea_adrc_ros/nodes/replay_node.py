@@ -42,7 +42,7 @@ from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.bag.qos_yaml import adapt_offer_to_recorded, profile_to_rclpy
 from sea_adrc_ros.bag.reader import BagReader
 from sea_adrc_ros.bag.schedule import ReplaySchedule, parse_remaps
-from sea_adrc_ros.nodes.recorder_node import message_class
+from sea_adrc_ros.nodes.recorder_node import install_sigterm_handler, message_class
 
 __all__ = ['CLOCK_QOS', 'ReplayNode', 'main', 'make_replay']
 
@@ -268,6 +268,7 @@ def make_replay(context, bag, rate=1.0, topics=None, remap=None, start_offset=0.
 
 def main(args=None):
     """Play the bag given by the ``bag`` parameter; SIGINT/SIGTERM stop it."""
+    install_sigterm_handler()
     rclpy.init(args=args)
     node = None
     try:

@@ -1,0 +1,79 @@
+"""Helpers shared by the recorder/replay tests (real rclpy, no mocks)."""
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=ReliabilityPolicy.BEST_EFFORT)
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                         reliability=ReliabilityPolicy.RELIABLE)
+SETPOINT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+# topic -> (type, QoS the test publisher offers)
+PACKAGE_TOPICS = {
+    '/motor/joint_state': (JointState, SENSOR_QOS),
+    '/load/joint_state': (JointState, SENSOR_QOS),
+    '/setpoint': (Float64, SETPOINT_QOS),
+    '/motor/torque_command': (JointState, COMMAND_QOS),
+    '/controller/estimates': (JointState, SENSOR_QOS),
+    '/plant/true_state': (JointState, SENSOR_QOS),
+    '/clock': (Clock, SENSOR_QOS),
+    '/diagnostics': (DiagnosticArray, COMMAND_QOS),
+}
+
+
+def make_message(topic, k):
+    """A message for ``topic`` whose content encodes the step ``k`` (all fields used)."""
+    cls = PACKAGE_TOPICS[topic][0]
+    if cls is Float64:
+        return Float64(data=0.5 * k)
+    if cls is Clock:
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(1_000_000 * (k + 1), 1_000_000_000)
+        return msg
+    if cls is DiagnosticArray:
+        msg = DiagnosticArray()
+        msg.header.stamp.sec = k
+        msg.status = [DiagnosticStatus(level=DiagnosticStatus.WARN, name='sea/plant',
+                                       message=f'step {k}', hardware_id='sim',
+                                       values=[KeyValue(key='k', value=str(k))])]
+        return msg
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = k, 7
+    msg.header.frame_id = topic
+    if topic in ('/controller/estimates', '/plant/true_state'):
+        msg.name = ['theta_m', 'omega_m', 'f1_hat']
+        msg.position = [0.1 * k, -0.2 * k, 1e-3 * k]
+    elif topic == '/motor/torque_command':
+        msg.name = ['motor']
+        msg.effort = [0.01 * k]
+    else:
+        msg.name = ['joint']
+        msg.position = [0.001 * k]
+        msg.velocity = [2.0 * k]
+    return msg
+
+
+def step_of(topic, msg):
+    """Inverse of :func:`make_message`: the step a (deserialized) message was made for."""
+    if topic == '/setpoint':
+        return round(msg.data / 0.5)
+    if topic == '/clock':
+        return round((msg.clock.sec * 1_000_000_000 + msg.clock.nanosec) / 1_000_000) - 1
+    return msg.header.stamp.sec
+
+
+def spin_until(executor, predicate, timeout_sec):
+    """Spin ``executor`` until ``predicate()`` is true or the time is up; return the result."""
+    deadline = time.monotonic() + timeout_sec
+    while not predicate():
+        if time.monotonic() >= deadline:
+            return predicate()
+        executor.spin_once(timeout_sec=0.01)
+    return True
