@@ -1,0 +1,26 @@
+# Position control (paper section 5.2): setpoint = load angle reference [rad].
+/**:
+  ros__parameters:
+    mode: position
+    controller: gpio            # eladrc | gpio | gpio_steady | model_eso
+    rate: 1000.0                # [Hz], equal to the measurement rate with trigger=measurement
+    trigger: measurement        # measurement | timer
+    observer_bandwidth: 40.0    # omega_o [rad/s]
+    control_bandwidth: 20.0     # omega_c [rad/s]
+    feedforward_cutoff: 200.0   # force mode only [rad/s]
+    q_filter_cutoff: 40.0       # dob only [rad/s]
+    torque_limit: .inf          # [N m]
+    torque_rate_limit: .inf     # [N m/s]
+    eso_form: current
+    model:                      # the controller's model (Table 1); mismatch = change here
+      I_M: 5.25e-6
+      I_L: 0.0225
+      C_M: 4.5356e-6
+      C_L: 0.4697
+      K_L: 0.16
+      k: 0.48
+      N: 20.0
+    motor_joint: motor_joint
+    load_joint: load_joint
+    measurement_timeout: 0.05   # [s wall] then zero torque + ERROR diagnostic
+    stamp_tolerance: 0.0        # [s] motor/load stamps of one pair
