@@ -512,7 +512,7 @@ class SeaController:
             A_r, B_r, C_r, D_r, Q_g = d.reference
             p = states[len(blocks)]
             q = float(Q_g @ g)
-            u += d.k_r * float(C_r @ p + D_r[:, 0] * q)
+            u += d.k_r * float((C_r @ p + D_r[:, 0] * q)[0])
         for b, s in zip(blocks, states):
             new_states.append(b.update(s, g, u))
         if d.reference is not None:

@@ -1,0 +1,73 @@
+"""Benchmark: microseconds per controller step for every variant, against a bare numpy
+matrix-vector product of the same size, and the offline runner's real-time factor.
+
+Run: ``.venv/bin/python benchmarks/bench_core.py [--repeats 7] [--steps 20000]``.
+Prints medians of repeats; the baseline is measured in the same run.
+"""
+import argparse
+from pathlib import Path
+import statistics
+import sys
+import time
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from sea_adrc_ros.core.controllers import ControllerConfig, VARIANTS, make_controller  # noqa
+from sea_adrc_ros.core.runner import run_scenario  # noqa
+from sea_adrc_ros.core.scenario import load_scenario  # noqa
+
+
+def time_per_call(function, steps, repeats):
+    function(min(steps, 2000))  # warm-up
+    samples = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        function(steps)
+        samples.append((time.perf_counter() - start) / steps * 1e6)
+    return statistics.median(samples)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--repeats', type=int, default=7)
+    parser.add_argument('--steps', type=int, default=20000)
+    args = parser.parse_args()
+    rng = np.random.default_rng(0)
+    inputs = [((float(a), float(b)), float(c)) for a, b, c in rng.normal(0, 0.1, (1000, 3))]
+    print(f'{"controller":<22}{"states":>7}{"us/step":>10}{"baseline us":>13}{"ratio":>8}')
+    for mode, variants in VARIANTS.items():
+        for variant in variants:
+            controller = make_controller(ControllerConfig.default(mode, variant=variant))
+            n = controller._W.shape[0]
+            W = np.ascontiguousarray(rng.normal(size=controller._W.shape))
+            v = rng.normal(size=controller._W.shape[1])
+
+            def run_controller(steps, c=controller):
+                step = c.step
+                for i in range(steps):
+                    y, r = inputs[i % 1000]
+                    step(y, r)
+
+            def run_baseline(steps, W=W, v=v):
+                for _ in range(steps):
+                    W @ v
+
+            us = time_per_call(run_controller, args.steps, args.repeats)
+            base = time_per_call(run_baseline, args.steps, args.repeats)
+            print(f'{mode + " " + variant:<22}{len(controller.state_names):>7}{us:>10.2f}'
+                  f'{base:>13.2f}{us / base:>8.2f}   (W {n}x{controller._W.shape[1]})')
+    print()
+    print(f'{"offline runner":<32}{"steps":>8}{"wall s":>9}{"real-time factor":>18}')
+    for name, variant in (('force_nominal', 'model_eso'), ('position_nominal', 'gpio')):
+        scenario = load_scenario(ROOT / 'config' / 'scenarios' / f'{name}.yaml')
+        walls = [run_scenario(scenario, variant).wall_time for _ in range(3)]
+        wall = statistics.median(walls)
+        print(f'{name + " / " + variant:<32}{scenario.steps:>8}{wall:>9.3f}'
+              f'{scenario.duration / wall:>17.1f}x')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,117 @@
+"""``sea_sim``: run a scenario's controllers offline (no ROS), print metrics, write CSV/PNG.
+
+Usage::
+
+    sea_sim SCENARIO.yaml [--controller NAME]... [--rate HZ] [--seed N]
+            [--csv OUT.csv] [--plot OUT.png]
+
+The CSV has one row per control step and controller; the ``controller`` column names it.
+"""
+import argparse
+import csv
+import math
+import sys
+
+import numpy as np
+
+from .core.runner import CSV_COLUMNS, run_scenario
+from .core.scenario import load_scenario
+
+__all__ = ['main', 'format_metrics_table', 'write_csv', 'run_records', 'METRIC_COLUMNS']
+
+METRIC_COLUMNS = (
+    ('rms_error', 'RMS err'), ('peak_error', 'peak err'), ('overshoot_pct', 'overshoot %'),
+    ('settling_time', 'settle s'), ('steady_state_error', 'ss err'),
+    ('disturbance_peak_error', 'dist peak'), ('effort_rms', 'effort RMS'),
+    ('torque_noise_rms', 'dτ RMS'), ('diverged', 'diverged'))
+
+
+def load_torque_estimate(result, model):
+    """The controller's estimate of the external load torque, ``I_L f2_hat`` [N m], or NaN."""
+    if 'f2' in result.estimate_names:
+        return model.I_L * result.estimate('f2')
+    return np.full(len(result.columns['t']), np.nan)
+
+
+def run_records(scenario, result):
+    """A run as the plotting dict (see :func:`sea_adrc_ros.plotting.plot_runs`)."""
+    c = result.columns
+    return {'label': result.controller, 'mode': result.mode, 't': c['t'],
+            'output': result.output, 'setpoint': c['setpoint'], 'tau_m': c['tau_m'],
+            'tau_load': c['tau_load'],
+            'tau_load_estimate': load_torque_estimate(result, scenario.controller_model)}
+
+
+def format_metrics_table(name, rows):
+    """A fixed-width table: ``rows`` is a list of ``(controller, metrics)``."""
+    header = f"{'controller':<12}" + ''.join(f'{label:>12}' for _, label in METRIC_COLUMNS)
+    lines = [f'scenario {name}', header, '-' * len(header)]
+    for controller, metrics in rows:
+        cells = []
+        for key, _ in METRIC_COLUMNS:
+            value = metrics.get(key)
+            if isinstance(value, bool):
+                cells.append(f"{'yes' if value else 'no':>12}")
+            elif value is None or (isinstance(value, float) and math.isnan(value)):
+                cells.append(f"{'-':>12}")
+            else:
+                cells.append(f'{value:>12.4g}')
+        lines.append(f'{controller:<12}' + ''.join(cells))
+    return '\n'.join(lines)
+
+
+def write_csv(path, scenario, results):
+    """One CSV: a ``controller`` column, then :data:`CSV_COLUMNS` and ``tau_load_estimate``."""
+    with open(path, 'w', newline='') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(('controller',) + CSV_COLUMNS + ('tau_load_estimate',))
+        for result in results:
+            c = result.columns
+            estimate = load_torque_estimate(result, scenario.controller_model)
+            for k in range(len(c['t'])):
+                writer.writerow([result.controller] + [repr(float(c[name][k]))
+                                                       for name in CSV_COLUMNS]
+                                + [repr(float(estimate[k]))])
+
+
+def main(argv=None):
+    """Console entry point of ``sea_sim``."""
+    parser = argparse.ArgumentParser(prog='sea_sim', description=__doc__.split('\n')[0])
+    parser.add_argument('scenario', help='scenario YAML (see config/scenarios/)')
+    parser.add_argument('--controller', action='append', default=None,
+                        help="controller variant (repeatable; default: the scenario's list)")
+    parser.add_argument('--rate', type=float, default=None, help='control rate [Hz]')
+    parser.add_argument('--seed', type=int, default=None, help='noise seed')
+    parser.add_argument('--csv', default=None, help='write per-step CSV here')
+    parser.add_argument('--plot', default=None, help='write the paper-style PNG figure here')
+    args = parser.parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario)
+        if args.rate is not None:
+            scenario = scenario.with_rate(args.rate)
+        variants = args.controller or list(scenario.controllers)
+        results = []
+        for variant in variants:
+            print(f'running {scenario.name} / {variant} ({scenario.steps} steps at '
+                  f'{scenario.rate:g} Hz)', file=sys.stderr, flush=True)
+            results.append(run_scenario(scenario, variant, seed=args.seed))
+    except (ValueError, OSError) as error:
+        print(f'sea_sim: error: {error}', file=sys.stderr)
+        return 2
+    print(format_metrics_table(scenario.name, [(r.controller, r.metrics) for r in results]))
+    for r in results:
+        print(f'{r.controller}: {scenario.steps} steps in {r.wall_time:.3f} s wall, real-time '
+              f'factor {scenario.duration / max(r.wall_time, 1e-12):.1f}x', file=sys.stderr)
+    if args.csv:
+        write_csv(args.csv, scenario, results)
+        print(f'wrote {args.csv}', file=sys.stderr)
+    if args.plot:
+        from .plotting import plot_runs
+        plot_runs([run_records(scenario, r) for r in results], args.plot,
+                  title=scenario.name)
+        print(f'wrote {args.plot}', file=sys.stderr)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,262 @@
+"""Core (no ROS): control laws, the fused controller, limits, validation, paper claims."""
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.signal import lsim
+
+from sea_adrc_ros.core.controllers import (ControllerConfig, DesignError, SeaController,
+                                           VARIANTS, make_controller)
+from sea_adrc_ros.core.laws import (chain_gains, discretize_filter, disturbance_compensation,
+                                    feedforward_filter, reference_scaling, state_feedback)
+from sea_adrc_ros.core.model import state_space
+from sea_adrc_ros.core.params import SeaParameters
+from sea_adrc_ros.core.runner import run_scenario
+from sea_adrc_ros.core.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'
+ALL = [(m, v) for m, vs in VARIANTS.items() for v in vs]
+
+
+def metrics(scenario):
+    sc = load_scenario(SCENARIOS / f'{scenario}.yaml')
+    return {v: run_scenario(sc, v) for v in sc.controllers}
+
+
+@pytest.fixture(scope='module')
+def paper_runs():
+    names = ['force_nominal', 'force_dob_comparison', 'force_inertia_mismatch', 'force_noise',
+             'position_nominal', 'position_inertia_mismatch', 'position_noise']
+    return {name: metrics(name) for name in names}
+
+
+# -- laws -------------------------------------------------------------------------------------
+def test_chain_gains_are_the_binomial_ones_of_eqs_12_and_29():
+    np.testing.assert_allclose(chain_gains(2, 10.0), [100.0, 20.0])
+    w = 20.0
+    np.testing.assert_allclose(chain_gains(4, w), [w ** 4, 4 * w ** 3, 6 * w ** 2, 4 * w])
+
+
+def test_state_feedback_places_the_closed_loop_at_minus_omega_c():
+    m = state_space(SeaParameters())
+    K = state_feedback(m.A, m.B_u, 20.0)
+    np.testing.assert_allclose(np.poly(m.A + m.B_u @ K), np.poly([-20.0] * 4), rtol=1e-8)
+
+
+def test_u_d_removes_the_disturbances_from_the_output():
+    """Eqs 32-36: with exact f1, f2, f2', f2'' fed through u_d, theta_L ignores them."""
+    p = SeaParameters()
+    m = state_space(p)
+    K = state_feedback(m.A, m.B_u, 20.0)
+    D = disturbance_compensation(m.A, m.B_u, m.B_f, m.C[1:2], K)
+    assert D[0, 0] == pytest.approx(-p.I_M)                 # matched: cancels f1 directly
+    np.testing.assert_allclose(D[0, 1:], 0.0, atol=1e-18)   # no derivative of f1 needed
+    assert D[1, 3] == pytest.approx(0.0, abs=1e-18)         # f2''' not needed (eq 37)
+    assert D[1, 2] == pytest.approx(-p.N * p.I_M * p.I_L / p.k)
+
+    def f(t):      # f1, f2 and f2's derivatives, exactly
+        return (0.3 * np.cos(2 * t), np.sin(3 * t), 3 * np.cos(3 * t), -9 * np.sin(3 * t))
+
+    def rhs(t, x, disturbed):
+        f1, f2, df2, ddf2 = f(t) if disturbed else (0, 0, 0, 0)
+        u = float((K @ x)[0]) + D[0, 0] * f1 + D[1, 0] * f2 + D[1, 1] * df2 + D[1, 2] * ddf2
+        return m.A @ x + m.B_u[:, 0] * u + m.B_f @ np.array([f1, f2])
+
+    x0 = np.array([0.5, 0.02, 0.0, 0.0])
+    times = np.linspace(0, 3, 301)
+    with_f = solve_ivp(rhs, (0, 3), x0, t_eval=times, args=(True,), rtol=1e-11, atol=1e-13)
+    without = solve_ivp(rhs, (0, 3), x0, t_eval=times, args=(False,), rtol=1e-11, atol=1e-13)
+    # u_d = sum D f^(i) is the time-domain image of -G_f/G_u only from zero initial values
+    # of f's derivatives; f2' (0) = 3 leaves a transient that decays at the loop's -20 rad/s.
+    late = times > 1.5
+    np.testing.assert_allclose(with_f.y[1][late], without.y[1][late], atol=1e-8)
+    assert np.max(np.abs(with_f.y[0] - without.y[0])) > 1e-3   # the states do move
+
+
+def test_reference_scaling_gives_the_steady_state():
+    p = SeaParameters()
+    m = state_space(p)
+    N_x, N_u = reference_scaling(m.A, m.B_u, m.C[1:2])
+    np.testing.assert_allclose(N_x, [p.N * (p.K_L + p.k) / p.k, 1.0, 0.0, 0.0], atol=1e-12)
+    assert N_u == pytest.approx(p.K_L / p.N)
+
+
+@pytest.mark.parametrize('cutoff', [200.0, 40.0])
+def test_feedforward_filter_has_unit_dc_gain_and_no_half_sample_lag(cutoff):
+    dt = 1e-3
+    num, den = feedforward_filter(100.0, 20.0, cutoff)
+    assert np.polyval(num, 0) / np.polyval(den, 0) == pytest.approx(1.0)
+    t = np.arange(0, 3, dt)
+    q = np.sin(3 * t) + 0.3 * np.sin(11 * t)
+    _, continuous, _ = lsim((num, den), q, t)
+    errors = {}
+    for method in ('foh', 'zoh'):
+        A, B, C, D = discretize_filter(num, den, dt, method)
+        x = np.zeros(A.shape[0])
+        out = []
+        for value in q:
+            out.append(float((C @ x + D[:, 0] * value)[0]))
+            x = A @ x + B[:, 0] * value
+        errors[method] = np.max(np.abs(np.array(out) - continuous)[t > 0.2])
+    # foh is (near) exact for a smooth input; zoh lags by half a sample, times P_F's gain
+    assert errors['foh'] < 1e-3 * errors['zoh']
+    assert errors['foh'] < 1e-4
+
+
+# -- fused controller --------------------------------------------------------------------------
+@pytest.mark.parametrize('mode,variant', ALL)
+def test_fused_step_equals_the_readable_step(mode, variant):
+    controller = make_controller(ControllerConfig.default(mode, variant=variant))
+    d = controller.design
+    states = [np.zeros(b.P_s.shape[0]) for b in d.observers]
+    if d.reference is not None:
+        states.append(np.zeros(d.reference[0].shape[0]))
+    rng = np.random.default_rng(3)
+    for k in range(300):
+        y = (rng.normal(0, 0.5), rng.normal(0, 0.05))
+        r = 0.5 * math.sin(0.01 * k)
+        u = controller.step(y, r)
+        u_ref, est_ref, states = controller.reference_step(states, y, r)
+        assert u == pytest.approx(u_ref, rel=1e-10, abs=1e-12)
+        np.testing.assert_allclose(controller.estimates(), est_ref, rtol=1e-9,
+                                   atol=1e-9 * (1 + np.max(np.abs(est_ref))))
+
+
+@pytest.mark.parametrize('mode,variant', ALL)
+def test_torque_limit_always_holds_and_the_observer_sees_the_applied_torque(mode, variant):
+    limit = 0.02
+    controller = make_controller(ControllerConfig.default(mode, variant=variant,
+                                                          torque_limit=limit))
+    free = make_controller(ControllerConfig.default(mode, variant=variant))
+    torques = [controller.step((0.0, 0.0), 1.0) for _ in range(200)]
+    assert max(abs(u) for u in torques) <= limit
+    assert controller.saturated and abs(controller.unsaturated_torque) > limit
+    unsat = [free.step((0.0, 0.0), 1.0) for _ in range(200)]
+    assert not np.allclose(controller.state, free.state)   # anti-windup: different history
+    assert max(abs(u) for u in unsat) > limit
+
+
+def test_rate_limit_bounds_the_torque_change():
+    config = ControllerConfig.default('force', variant='model_eso', torque_rate_limit=5.0)
+    controller = make_controller(config)
+    torques = np.array([controller.step((0.0, 0.0), 1.0) for _ in range(100)])
+    assert np.max(np.abs(np.diff(np.concatenate([[0.0], torques])))) <= 5.0 * 1e-3 + 1e-15
+
+
+@pytest.mark.parametrize('changes,words', [
+    ({'variant': 'gpio'}, 'not a force controller'),
+    ({'mode': 'torque'}, 'mode must be'),
+    ({'observer_bandwidth': -1.0}, 'observer_bandwidth must be a number > 0'),
+    ({'rate': math.nan}, 'rate must be a number > 0'),
+    ({'rate': 10.0}, 'Nyquist'),
+    ({'feedforward_cutoff': 4000.0}, 'feedforward_cutoff 4000 rad/s is at or beyond'),
+    ({'torque_limit': 0.0}, 'torque_limit must be a number > 0'),
+    ({'eso_form': 'kalman'}, 'eso_form'),
+])
+def test_invalid_configurations_are_rejected_with_the_reason(changes, words):
+    with pytest.raises(DesignError, match=words):
+        make_controller(ControllerConfig.default('force').replace(**changes))
+
+
+def test_a_rate_where_the_discrete_loop_is_unstable_is_rejected():
+    """ELADRC at 20 Hz: every bandwidth is below Nyquist (62.8 rad/s), the sampled loop is not."""
+    with pytest.raises(DesignError, match='unstable'):
+        make_controller(ControllerConfig.default('position', variant='eladrc', rate=20.0))
+
+
+def test_non_finite_input_raises_and_changes_nothing():
+    controller = make_controller(ControllerConfig.default('force', variant='model_eso'))
+    controller.step((0.1, 0.0), 0.5)
+    before = controller.state
+    for bad in [((math.nan, 0.0), 0.0), ((0.0, math.inf), 0.0), ((0.0, 0.0), math.nan)]:
+        with pytest.raises(ValueError, match='finite'):
+            controller.step(*bad)
+    np.testing.assert_array_equal(controller.state, before)
+
+
+def test_transfer_state_is_bumpless_for_a_bandwidth_change():
+    config = ControllerConfig.default('force', variant='model_eso')
+    old = make_controller(config)
+    for k in range(500):
+        old.step((0.001 * k, 0.0001 * k), 0.5)
+    new = make_controller(config.replace(control_bandwidth=10.5))
+    new.transfer_state_from(old)
+    same = make_controller(config)
+    same.transfer_state_from(old)
+    y = (0.5, 0.05)
+    u_old, u_new = old.step(y, 0.5), new.step(y, 0.5)
+    assert same.step(y, 0.5) == pytest.approx(u_old, rel=1e-12)
+    assert abs(u_new - u_old) < 0.05 * abs(u_old)
+    fresh = make_controller(config.replace(control_bandwidth=10.5))
+    assert abs(fresh.step(y, 0.5) - u_old) > 10 * abs(u_new - u_old)
+
+
+# -- paper claims -----------------------------------------------------------------------------
+@pytest.mark.parametrize('scenario', ['position_nominal', 'position_noise'])
+def test_zero_steady_state_error_for_every_position_variant(paper_runs, scenario):
+    for variant, result in paper_runs[scenario].items():
+        assert not result.metrics['diverged'], variant
+        tail = result.columns['t'] > result.columns['t'][-1] - 1.0
+        error = np.mean(result.columns['setpoint'][tail] - result.columns['theta_l'][tail])
+        bound = 1e-6 if scenario == 'position_nominal' else 2e-3   # noise: a mean of noise
+        assert abs(error) < bound, (variant, error)
+
+
+@pytest.mark.parametrize('variant', ['eladrc', 'gpio', 'gpio_steady', 'model_eso'])
+def test_each_position_variant_on_the_nominal_model_has_no_steady_state_error(variant):
+    sc = load_scenario(SCENARIOS / 'position_nominal.yaml')
+    result = run_scenario(sc, variant)
+    assert abs(result.metrics['steady_state_error']) < 1e-6
+
+
+def test_claim_model_information_beats_conventional_ladrc(paper_runs):
+    """§5.1, Figs 3-4: the proposed ADRC tracks better than conventional LADRC."""
+    runs = paper_runs['force_nominal']
+    assert runs['model_eso'].metrics['rms_error'] < 0.5 * runs['ladrc'].metrics['rms_error']
+    assert runs['split_eso'].metrics['rms_error'] < 0.5 * runs['ladrc'].metrics['rms_error']
+
+
+def test_claim_adrc_beats_dob_with_and_without_noise(paper_runs):
+    """§5.1, Figs 6-7 and 9-10: lower interaction-force error than the DOB."""
+    for scenario in ('force_dob_comparison', 'force_noise'):
+        runs = paper_runs[scenario]
+        assert runs['model_eso'].metrics['rms_error'] < runs['dob'].metrics['rms_error']
+        assert runs['model_eso'].metrics['overshoot_pct'] < runs['dob'].metrics['overshoot_pct']
+
+
+def test_claim_force_control_survives_100x_load_inertia_mismatch(paper_runs):
+    """§5.1, Fig 8: still tracks with I_L 100x too large in the controller."""
+    nominal = paper_runs['force_nominal']['model_eso'].metrics['rms_error']
+    for result in paper_runs['force_inertia_mismatch'].values():
+        assert not result.metrics['diverged']
+        assert result.metrics['rms_error'] < 1.2 * nominal
+
+
+def test_claim_steady_compensation_uses_least_energy(paper_runs):
+    """§5.2, Fig 12: gpio_steady consumes the least control effort."""
+    runs = paper_runs['position_nominal']
+    effort = {v: r.metrics['effort_rms'] for v, r in runs.items()}
+    assert min(effort, key=effort.get) == 'gpio_steady'
+
+
+def test_claim_gpio_diverges_with_doubled_load_inertia_and_steady_does_not(paper_runs):
+    """§5.2, Figs 14-16: gpio does not converge; gpio_steady oscillates less than ELADRC
+    and uses much less energy."""
+    runs = paper_runs['position_inertia_mismatch']
+    assert runs['gpio'].metrics['diverged']
+    steady, eladrc = runs['gpio_steady'].metrics, runs['eladrc'].metrics
+    assert not steady['diverged'] and not eladrc['diverged']
+    assert steady['overshoot_pct'] < eladrc['overshoot_pct']
+    assert steady['disturbance_peak_error'] < eladrc['disturbance_peak_error']
+    assert steady['effort_rms'] < 0.5 * eladrc['effort_rms']
+
+
+def test_claim_under_noise_the_proposed_adrc_overshoots_less_with_less_control_noise(
+        paper_runs):
+    """§5.2, Figs 18-19 (omega_o 20, f1 and f2 only)."""
+    runs = paper_runs['position_noise']
+    proposed, eladrc = runs['model_eso'].metrics, runs['eladrc'].metrics
+    assert proposed['overshoot_pct'] < eladrc['overshoot_pct']
+    assert proposed['torque_noise_rms'] < eladrc['torque_noise_rms']
