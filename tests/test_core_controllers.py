@@ -260,3 +260,17 @@ def test_claim_under_noise_the_proposed_adrc_overshoots_less_with_less_control_n
     proposed, eladrc = runs['model_eso'].metrics, runs['eladrc'].metrics
     assert proposed['overshoot_pct'] < eladrc['overshoot_pct']
     assert proposed['torque_noise_rms'] < eladrc['torque_noise_rms']
+
+
+def test_open_loop_reevaluation_feeds_the_observer_the_recorded_torque():
+    config = ControllerConfig.default('force', variant='model_eso')
+    normal, replayed, other = (make_controller(config) for _ in range(3))
+    for k in range(200):
+        y, r = (0.01 * k, 0.001 * k), 0.5
+        u = normal.step(y, r)
+        assert replayed.step(y, r, applied=u) == u        # same torque fed back: identical
+        other.step(y, r, applied=0.0)
+    np.testing.assert_array_equal(replayed.state, normal.state)
+    assert not np.allclose(other.state, normal.state)
+    with pytest.raises(ValueError, match='applied torque must be finite'):
+        other.step((0.0, 0.0), 0.0, applied=math.nan)

@@ -435,7 +435,7 @@ class SeaController:
         self.saturated = False
         self.steps = 0
 
-    def step(self, measurement, setpoint) -> float:
+    def step(self, measurement, setpoint, applied=None) -> float:
         """One control period: the torque to apply now [N m].
 
         Parameters
@@ -444,6 +444,10 @@ class SeaController:
             ``(theta_M, theta_L)`` [rad], sampled now.
         setpoint : float
             ``tau_d`` [N m] (force mode) or the load-angle reference [rad] (position mode).
+        applied : float, optional
+            The torque the plant really receives this period, if not this controller's
+            (open-loop re-evaluation of a recorded run: the observers must see the recorded
+            torque). The returned value is still this controller's own command.
 
         Raises
         ------
@@ -469,11 +473,15 @@ class SeaController:
             du = cfg.torque_rate_limit * self.dt
             limited = min(max(limited, self.last_torque - du), self.last_torque + du)
         self.saturated = limited != u
-        buf[n + 3] = limited
+        if applied is not None:
+            applied = float(applied)
+            if not math.isfinite(applied):
+                raise ValueError(f'applied torque must be finite, got {applied}')
+        buf[n + 3] = limited if applied is None else applied
         out = self._W @ buf
         self._out = out
         buf[:n] = out[self._n_e:]
-        self.last_torque = limited
+        self.last_torque = limited if applied is None else applied
         self.steps += 1
         return limited
 
