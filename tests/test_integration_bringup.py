@@ -1,0 +1,77 @@
+"""All nodes in one executor (the bringup), every paper scenario, against the offline runner.
+
+Lockstep is deterministic: the ROS path must reproduce ``core.runner.run_scenario`` to 1e-9
+in every column (noise cases included: same seed, same draws per sample). Durations are
+shortened; for each scenario one controller runs past the scenario's last event (setpoint
+step, load step) so the events are compared too.
+"""
+from dataclasses import replace
+import glob
+import os
+
+import numpy as np
+import pytest
+
+from sea_adrc_ros.bringup import CSV_COLUMNS, main as bringup_main, run_ros_scenario
+from sea_adrc_ros.core.profiles import profile_from_spec
+from sea_adrc_ros.core.runner import run_scenario
+from sea_adrc_ros.core.scenario import load_scenario
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SCENARIOS = sorted(glob.glob(os.path.join(HERE, '..', 'config', 'scenarios', '*.yaml')))
+SHORT = 0.25   # [s] simulated, for the controllers after the first
+
+
+def _cases():
+    cases = []
+    for path in SCENARIOS:
+        sc = load_scenario(path)
+        events = (profile_from_spec(sc.setpoint).breakpoints()
+                  + profile_from_spec(sc.load_torque).breakpoints()
+                  + profile_from_spec(sc.motor_torque).breakpoints())
+        long = min(sc.duration, max(events, default=0.0) + 0.05)
+        for i, variant in enumerate(sc.controllers):
+            cases.append(pytest.param(path, variant, long if i == 0 else SHORT,
+                                      id=f'{sc.name}-{variant}'))
+    return cases
+
+
+def test_every_scenario_is_covered():
+    assert len(SCENARIOS) >= 7
+    assert len(_cases()) >= 14
+
+
+@pytest.mark.parametrize('path, variant, duration', _cases())
+def test_ros_lockstep_equals_offline_runner(path, variant, duration, domain_id):
+    scenario = replace(load_scenario(path), duration=duration)
+    offline = run_scenario(scenario, variant)
+    ros = run_ros_scenario(scenario, variant, domain_id=domain_id)
+    n = scenario.steps
+    assert ros['steps'] == n and ros['plant']['republished'] == 0
+    for column in CSV_COLUMNS:
+        a, b = offline.columns[column], ros['columns'][column]
+        assert len(b) == n and not np.isnan(b).any(), column
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-9, err_msg=column)
+    if duration > SHORT:   # the long case crossed the setpoint step: the loop did work
+        assert np.abs(ros['columns']['tau_m']).max() > 0
+        assert np.ptp(ros['columns']['setpoint']) > 0
+
+
+def test_bringup_cli_writes_the_runner_columns_for_two_controllers(tmp_path, domain_id,
+                                                                   monkeypatch):
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(domain_id))
+    path = os.path.join(HERE, '..', 'config', 'scenarios', 'force_nominal.yaml')
+    out = tmp_path / 'run.csv'
+    code = bringup_main([path, '--controller', 'ladrc', '--controller', 'model_eso',
+                         '--duration', '0.1', '--csv', str(out)])
+    assert code == 0
+    lines = out.read_text().splitlines()
+    assert lines[0].split(',') == ['controller'] + list(CSV_COLUMNS)
+    assert len(lines) == 1 + 2 * 100
+    assert {line.split(',')[0] for line in lines[1:]} == {'ladrc', 'model_eso'}
+
+
+def test_bringup_cli_reports_a_bad_scenario(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('name: x\nmode: speed\nduration: 1\n')
+    assert bringup_main([str(bad)]) == 2
