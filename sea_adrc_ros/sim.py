@@ -84,6 +84,8 @@ def main(argv=None):
     parser.add_argument('--seed', type=int, default=None, help='noise seed')
     parser.add_argument('--csv', default=None, help='write per-step CSV here')
     parser.add_argument('--plot', default=None, help='write the paper-style PNG figure here')
+    parser.add_argument('--design', action='store_true',
+                        help='also print each design: observer gains, u_d, N_x/N_u')
     args = parser.parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
@@ -99,6 +101,11 @@ def main(argv=None):
         print(f'sea_sim: error: {error}', file=sys.stderr)
         return 2
     print(format_metrics_table(scenario.name, [(r.controller, r.metrics) for r in results]))
+    if args.design:
+        from .core.controllers import SeaController
+        from .core.summary import design_summary
+        for variant in variants:
+            print(design_summary(SeaController(scenario.controller_config(variant))))
     for r in results:
         print(f'{r.controller}: {scenario.steps} steps in {r.wall_time:.3f} s wall, real-time '
               f'factor {scenario.duration / max(r.wall_time, 1e-12):.1f}x', file=sys.stderr)
