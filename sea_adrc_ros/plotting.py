@@ -1,9 +1,13 @@
 """Paper-style figures (PNG): tracking, control signal, disturbance against its estimate."""
-import math
-
 import numpy as np
 
-__all__ = ['plot_runs']
+__all__ = ['plot_runs', 'divergence_time']
+
+
+def divergence_time(t, output, limit=1e3):
+    """First time [s] the output leaves ``|y| < limit`` or stops being finite, else None."""
+    bad = ~np.isfinite(output) | (np.abs(np.nan_to_num(output)) > limit)
+    return float(t[np.argmax(bad)]) if bad.any() else None
 
 
 def plot_runs(runs, path, title=None):
@@ -14,7 +18,8 @@ def plot_runs(runs, path, title=None):
     runs : list of dict
         Each with ``label``, ``mode`` ('force' | 'position') and arrays ``t``, ``output``
         (spring torque [N m] or load angle [rad]), ``setpoint``, ``tau_m`` [N m],
-        ``tau_load`` [N m] and optionally ``tau_load_estimate`` [N m].
+        ``tau_load`` [N m] and optionally ``tau_load_estimate`` [N m]. A run that diverges
+        is drawn clipped to the others' range and labelled with its divergence time.
     path : str or Path
         Output PNG.
     """
@@ -26,24 +31,37 @@ def plot_runs(runs, path, title=None):
     fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
     ax_track, ax_u, ax_d = axes
     first = runs[0]
+    colors = plt.rcParams['axes.prop_cycle'].by_key()['color']
     ax_track.plot(first['t'], first['setpoint'], 'k--', lw=1.2, label='setpoint')
-    for run in runs:
-        ax_track.plot(run['t'], run['output'], lw=1.2, label=run['label'])
-        ax_u.plot(run['t'], run['tau_m'], lw=1.0, label=run['label'])
+    ax_d.plot(first['t'], first['tau_load'], 'k', lw=1.5, label='true τL')
+    good = {'track': [first['setpoint']], 'u': [], 'd': [first['tau_load']]}
+    for i, run in enumerate(runs):
+        color = colors[i % len(colors)]
+        t_div = divergence_time(run['t'], run['output'])
+        label = run['label'] + (f' (diverged at {t_div:.2f} s)' if t_div is not None else '')
+        ax_track.plot(run['t'], run['output'], lw=1.2, color=color, label=label)
+        ax_u.plot(run['t'], run['tau_m'], lw=1.0, color=color, label=label)
+        estimate = run.get('tau_load_estimate')
+        has_estimate = estimate is not None and np.any(np.isfinite(estimate))
+        if has_estimate:
+            ax_d.plot(run['t'], estimate, lw=1.0, ls='--', color=color,
+                      label=f"{run['label']} estimate")
+        if t_div is None:
+            good['track'].append(run['output'])
+            good['u'].append(run['tau_m'])
+            if has_estimate:
+                good['d'].append(estimate)
     ax_track.set_ylabel('spring torque [N m]' if mode == 'force' else 'load angle [rad]')
     ax_track.set_title(title or ('Interaction torque k(θM/N − θL)' if mode == 'force'
                                  else 'Load angle θL'))
     ax_u.set_ylabel('motor torque τM [N m]')
     ax_u.set_title('Control signal')
-    _robust_limits(ax_u, [run['tau_m'] for run in runs])
-    ax_d.plot(first['t'], first['tau_load'], 'k', lw=1.5, label='true τL')
-    for run in runs:
-        estimate = run.get('tau_load_estimate')
-        if estimate is not None and np.any(np.isfinite(estimate)):
-            ax_d.plot(run['t'], estimate, lw=1.0, ls='--', label=f"{run['label']} estimate")
     ax_d.set_ylabel('load torque [N m]')
     ax_d.set_xlabel('time [s]')
     ax_d.set_title('External load disturbance and its estimate (I_L·f̂2)')
+    _limits(ax_track, good['track'], robust=False)
+    _limits(ax_u, good['u'] or [first['tau_m']], robust=True)
+    _limits(ax_d, good['d'], robust=False)
     for ax in axes:
         ax.grid(True, alpha=0.3)
         ax.legend(loc='best', fontsize=8)
@@ -52,17 +70,17 @@ def plot_runs(runs, path, title=None):
     plt.close(fig)
 
 
-def _robust_limits(ax, series):
-    """Clip the y range to the 0.5-99.5 % band when a short spike would flatten the rest."""
+def _limits(ax, series, robust):
+    """Y range from ``series``; with ``robust``, clip short spikes to the 0.5-99.5 % band."""
     values = np.concatenate([np.asarray(s)[np.isfinite(s)] for s in series])
     if values.size == 0:
         return
-    lo, hi = np.percentile(values, [0.5, 99.5])
-    full_lo, full_hi = values.min(), values.max()
-    if hi > lo and (full_hi - full_lo) > 5 * (hi - lo):
-        margin = 0.2 * (hi - lo)
-        ax.set_ylim(lo - margin, hi + margin)
-        ax.text(0.99, 0.02, f'spikes clipped: range [{full_lo:.3g}, {full_hi:.3g}] N m',
-                transform=ax.transAxes, ha='right', va='bottom', fontsize=7)
-    elif not math.isfinite(full_hi - full_lo):
-        return
+    lo, hi = values.min(), values.max()
+    if robust:
+        p_lo, p_hi = np.percentile(values, [0.5, 99.5])
+        if p_hi > p_lo and (hi - lo) > 5 * (p_hi - p_lo):
+            ax.text(0.99, 0.02, f'spikes clipped: range [{lo:.3g}, {hi:.3g}] N m',
+                    transform=ax.transAxes, ha='right', va='bottom', fontsize=7)
+            lo, hi = p_lo, p_hi
+    margin = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1.0) * 0.1
+    ax.set_ylim(lo - margin, hi + margin)
