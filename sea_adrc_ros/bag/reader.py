@@ -178,7 +178,7 @@ class BagReader:
             reader = make_reader(stream)
             for _schema, channel, msg in reader.iter_messages(
                     topics=None if wanted is None else sorted(wanted),
-                    start_time=start_ns, end_time=end_ns, log_time_order=log_time_order):
+                    starting_at=start_ns, ending_before=end_ns, log_time_order=log_time_order):
                 if keep(channel, msg):
                     yield make(channel, msg)
 

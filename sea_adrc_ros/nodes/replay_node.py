@@ -29,6 +29,7 @@ CDR bytes (``Publisher.publish(bytes)`` -> ``publish_raw``), with the QoS record
 bag's ``offered_qos_profiles`` (rosbag2's rule: the common profile if all publishers agreed,
 else reliable/volatile; keep-last ``qos_depth``).
 """
+import itertools
 import time
 
 import rclpy
@@ -51,7 +52,9 @@ __all__ = ['CLOCK_QOS', 'ReplayNode', 'main', 'make_replay']
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                        reliability=ReliabilityPolicy.BEST_EFFORT)
 DEFAULT_QOS_DEPTH = 100  # [messages] keep-last depth of the replay publishers
-_SPIN_MARGIN_NS = 1_000_000  # [ns] stop spinning this long before a deadline, then busy-wait
+_MIN_MARGIN_NS = 500_000     # [ns] busy-wait at least this long before a deadline
+_MAX_MARGIN_NS = 5_000_000   # [ns] ... and at most this long (adaptive in between)
+_LEAD_IN_NS = 20_000_000     # [ns] between play() start and the first message
 
 
 class ReplayNode(Node):
@@ -112,15 +115,16 @@ class ReplayNode(Node):
         if self.publish_clock:
             names = [t for t in names if t != '/clock']
         self.origin_ns = self.reader.start_ns + round(offset * 1e9)
-        self._publishers = {}  # recorded topic -> publisher
+        self._replay_pubs = {}  # recorded topic -> publisher
         for topic in names:
             info = self.reader.topics[topic]
             qos = profile_to_rclpy(adapt_offer_to_recorded(info.offered_qos_profiles, depth))
-            self._publishers[topic] = self.create_publisher(
+            self._replay_pubs[topic] = self.create_publisher(
                 message_class(info.msg_type), remaps.get(topic, topic), qos)
         self._clock_pub = self.create_publisher(Clock, '/clock', CLOCK_QOS) \
             if self.publish_clock else None
         self._stop = False
+        self._margin_ns = 2 * _MIN_MARGIN_NS
         self._counts = {t: 0 for t in names}
         self._clock_count = 0
         self._loops = 0
@@ -132,7 +136,7 @@ class ReplayNode(Node):
     @property
     def topic_names(self):
         """Recorded topic -> published (remapped) topic name."""
-        return {t: p.topic_name for t, p in self._publishers.items()}
+        return {t: p.topic_name for t, p in self._replay_pubs.items()}
 
     def stop(self):
         """Ask :meth:`play` to return after the current message."""
@@ -143,7 +147,7 @@ class ReplayNode(Node):
         timeout = self._wait_subs if timeout_sec is None else timeout_sec
         deadline = time.monotonic() + timeout
         while True:
-            if all(p.get_subscription_count() > 0 for p in self._publishers.values()):
+            if all(p.get_subscription_count() > 0 for p in self._replay_pubs.values()):
                 return True
             if time.monotonic() >= deadline or self._stop:
                 return False
@@ -156,16 +160,37 @@ class ReplayNode(Node):
         return not self._stop and self.context.ok()
 
     def _wait_until(self, due_ns, executor):
+        """Block until steady time ``due_ns`` [ns]: spin/sleep, then busy-wait the margin.
+
+        The margin adapts to how late spin/sleep wake up here (a loaded machine wakes a
+        sleeping thread milliseconds late): it follows 1.5x the worst recent overshoot,
+        decaying by 2 % a wait, within [0.5, 5] ms.
+        """
         while self._running():
-            remaining = due_ns - time.monotonic_ns()
+            now = time.monotonic_ns()
+            remaining = due_ns - now
             if remaining <= 0:
                 return
-            if remaining > 2 * _SPIN_MARGIN_NS:
-                timeout = (remaining - _SPIN_MARGIN_NS) / 1e9
-                if executor is not None:
-                    executor.spin_once(timeout_sec=timeout)
-                else:
-                    time.sleep(timeout)
+            if remaining <= self._margin_ns:
+                continue  # busy-wait the last part
+            target = remaining - self._margin_ns
+            if executor is not None:
+                executor.spin_once(timeout_sec=target / 1e9)
+            else:
+                time.sleep(target / 1e9)
+            overshoot = time.monotonic_ns() - now - target
+            margin = max(0.98 * self._margin_ns, 1.5 * overshoot)
+            self._margin_ns = int(min(max(margin, _MIN_MARGIN_NS), _MAX_MARGIN_NS))
+
+    @staticmethod
+    def _settle(executor, budget_s=0.05):
+        """Run the executor's already-pending work (graph, discovery) before timing starts."""
+        deadline = time.monotonic() + budget_s
+        while time.monotonic() < deadline:
+            before = time.monotonic()
+            executor.spin_once(timeout_sec=0.0)
+            if time.monotonic() - before < 1e-4:
+                break
 
     def play(self, executor=None, loops=None):
         """Play the bag (blocking).
@@ -185,18 +210,25 @@ class ReplayNode(Node):
         if self._wait_subs > 0:
             self.wait_for_subscribers(executor)
         passes = loops if loops is not None else (None if self.loop else 1)
-        schedule = ReplaySchedule(self.origin_ns, self.rate)
-        schedule.start(time.monotonic_ns())
-        topics = list(self._publishers)
+        topics = list(self._replay_pubs)
         if self._clock_pub is not None and not topics:
             topics = None
+        if executor is not None:
+            self._settle(executor)
+        schedule = ReplaySchedule(self.origin_ns, self.rate)
+        started = False
         while self._running() and (passes is None or self._loops < passes):
             last_log = None
             last_clock = None
-            for msg in self.reader.messages(topics=topics, start_ns=self.origin_ns):
+            messages = self.reader.messages(topics=topics, start_ns=self.origin_ns)
+            first = next(messages, None)  # read the first chunk before the clock starts
+            if not started:  # a short lead-in absorbs the first publications' set-up cost
+                schedule.start(time.monotonic_ns() + _LEAD_IN_NS)
+                started = True
+            for msg in itertools.chain([] if first is None else [first], messages):
                 if not self._running():
                     break
-                pub = self._publishers.get(msg.topic)
+                pub = self._replay_pubs.get(msg.topic)
                 if pub is None and self._clock_pub is None:
                     continue
                 due = schedule.due_ns(msg.log_time)

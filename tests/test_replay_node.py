@@ -1,0 +1,180 @@
+"""Replay node over real DDS: timing, rate, selection, remapping, offset, loop, /clock, CLI."""
+import os
+import statistics
+import struct
+import subprocess
+import sys
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+from _bag_helpers import spin_until
+from sea_adrc_ros.bag.writer import BagWriter
+from sea_adrc_ros.nodes.replay_node import make_replay
+
+INF = {'sec': 9223372036, 'nsec': 854775807}
+LATCHED = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
+           'durability': 'transient_local', 'deadline': INF, 'lifespan': INF,
+           'liveliness': 'automatic', 'liveliness_lease_duration': INF,
+           'avoid_ros_namespace_conventions': False}
+BEST_EFFORT = dict(LATCHED, reliability='best_effort', durability='volatile')
+T0 = 1_700_000_000_000_000_000  # [ns] log time of the first message
+DT_A = 10_000_000               # [ns] /a period
+N_A = 40
+
+
+def float64_cdr(value):
+    return b'\x00\x01\x00\x00' + struct.pack('<d', value)
+
+
+@pytest.fixture
+def bag(tmp_path):
+    """/a: 40 messages every 10 ms (value = index); /b: every 20 ms, 3 ms after /a."""
+    path = str(tmp_path / 'replay.mcap')
+    with BagWriter(path) as writer:
+        a = writer.add_topic('/a', 'std_msgs/msg/Float64', [LATCHED])
+        b = writer.add_topic('/b', 'std_msgs/msg/Float64', [BEST_EFFORT])
+        for i in range(N_A):
+            writer.write(a, float64_cdr(i), T0 + i * DT_A)
+            if i % 2 == 0:
+                writer.write(b, float64_cdr(-i), T0 + i * DT_A + 3_000_000)
+    return path
+
+
+class Listener:
+    """Subscriber node recording (value, DDS reception time [ns]) per topic."""
+
+    def __init__(self, context, topics):
+        self.node = rclpy.create_node('listener', context=context)
+        self.got = {t: [] for t in topics}
+        for topic in topics:
+            if topic == '/clock':
+                self.node.create_subscription(
+                    Clock, topic, lambda m, i, t=topic: self.got[t].append(
+                        (m.clock.sec * 1_000_000_000 + m.clock.nanosec,
+                         i['received_timestamp'])),
+                    QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
+            else:  # reliable where the bag's publisher was (it then is on replay too)
+                reliability = ReliabilityPolicy.BEST_EFFORT if topic == '/b' else \
+                    ReliabilityPolicy.RELIABLE
+                self.node.create_subscription(
+                    Float64, topic, lambda m, i, t=topic: self.got[t].append(
+                        (m.data, i['received_timestamp'])),
+                    QoSProfile(depth=1000, reliability=reliability))
+
+
+@pytest.fixture
+def executor(ros_context):
+    ex = SingleThreadedExecutor(context=ros_context)
+    yield ex
+    for node in list(ex.get_nodes()):
+        ex.remove_node(node)
+        node.destroy_node()
+    ex.shutdown()
+
+
+def play(context, executor, listen, bag, **kwargs):
+    listener = Listener(context, listen)
+    replay = make_replay(context, bag, wait_for_subscribers=5.0, **kwargs)
+    executor.add_node(listener.node)
+    executor.add_node(replay)
+    stats = replay.play(executor)
+    expected = stats['published'] + stats['clock']
+    spin_until(executor, lambda: sum(len(v) for v in listener.got.values()) >= expected, 2.0)
+    return replay, listener, stats
+
+
+@pytest.mark.parametrize('rate', [1.0, 2.0])
+def test_replay_timing_rate_and_qos(ros_context, executor, bag, rate):
+    replay, listener, stats = play(ros_context, executor, ['/a', '/b'], bag, rate=rate)
+    assert stats['published'] == N_A + N_A // 2 and stats['loops'] == 1
+    a = listener.got['/a']
+    assert [v for v, _ in a] == [float(i) for i in range(N_A)]
+    assert [v for v, _ in listener.got['/b']] == [float(-i) for i in range(0, N_A, 2)]
+    # Reception time against log time must be a line of slope 1/rate: drift, a wrong rate or
+    # relative sleeps bend or tilt it. This VM can stall any process for ~20-60 ms now and
+    # then (a bare Python loop sees it too), so the fit is robust (Theil-Sen, median
+    # residual) and tolerates such outliers, not a trend.
+    logs = [i * DT_A / 1e6 for i in range(len(a))]       # [ms]
+    recv = [(t - a[0][1]) / 1e6 for _, t in a]           # [ms]
+    slope = statistics.median((recv[j] - recv[i]) / (logs[j] - logs[i])
+                              for i in range(len(a)) for j in range(i + 1, len(a)))
+    assert slope == pytest.approx(1.0 / rate, rel=0.01), (stats, recv)
+    residuals = [r - slope * x for r, x in zip(recv, logs)]
+    centre = statistics.median(residuals)
+    assert statistics.median(abs(r - centre) for r in residuals) < 0.5, (stats, residuals)
+    intervals = [(t1 - t0) / 1e6 for (_, t0), (_, t1) in zip(a, a[1:])]  # [ms]
+    assert statistics.median(intervals) == pytest.approx(DT_A / 1e6 / rate, abs=0.3), intervals
+    # /b keeps its 3 ms offset after /a (interleaving follows the log times)
+    b_offsets = [(tb - ta) / 1e6 for (_, ta), (_, tb) in zip(a[::2], listener.got['/b'])]
+    assert statistics.median(b_offsets) == pytest.approx(3.0 / rate, abs=1.0), b_offsets
+    # replay offers the recorded QoS
+    info = replay.get_publishers_info_by_topic('/a')[0].qos_profile
+    assert info.reliability == ReliabilityPolicy.RELIABLE
+    assert info.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    info_b = replay.get_publishers_info_by_topic('/b')[0].qos_profile
+    assert info_b.reliability == ReliabilityPolicy.BEST_EFFORT
+
+
+def test_selection_remap_and_start_offset(ros_context, executor, bag):
+    replay, listener, stats = play(
+        ros_context, executor, ['/a', '/b', '/replayed/a'], bag, topics=['/a'],
+        remap=['/a:=/replayed/a'], start_offset=0.1)
+    assert replay.topic_names == {'/a': '/replayed/a'}
+    assert listener.got['/a'] == [] and listener.got['/b'] == []
+    # 0.1 s offset skips the first 10 messages of /a
+    assert [v for v, _ in listener.got['/replayed/a']] == [float(i) for i in range(10, N_A)]
+    assert stats['topics'] == {'/a': N_A - 10}
+
+
+def test_loop_and_clock(ros_context, executor, bag):
+    listener = Listener(ros_context, ['/a', '/clock'])
+    replay = make_replay(ros_context, bag, rate=4.0, topics=['/a'], loop=True,
+                         publish_clock=True, wait_for_subscribers=5.0)
+    executor.add_node(listener.node)
+    executor.add_node(replay)
+    stats = replay.play(executor, loops=2)
+    assert stats['loops'] == 2 and stats['published'] == 2 * N_A
+    spin_until(executor, lambda: len(listener.got['/a']) >= 2 * N_A
+               and len(listener.got['/clock']) >= 2 * N_A, 2.0)
+    values = [v for v, _ in listener.got['/a']]
+    assert values == [float(i) for i in range(N_A)] * 2
+    clock = [c for c, _ in listener.got['/clock']]
+    assert clock == [T0 + i * DT_A for i in range(N_A)] * 2  # the bag's log times
+    # the second pass starts when the first ends: no overlap, no pause (rosbag2's loop)
+    a = listener.got['/a']
+    gap_ms = (a[N_A][1] - a[N_A - 1][1]) / 1e6
+    assert 0.0 <= gap_ms < 30.0
+
+
+def test_bad_arguments(ros_context, bag):
+    with pytest.raises(ValueError):
+        make_replay(ros_context, bag, topics=['/nope'])
+    with pytest.raises(ValueError):
+        make_replay(ros_context, bag, rate=0.0)
+    with pytest.raises(ValueError):
+        make_replay(ros_context, bag, remap=['/a'])
+
+
+def test_sea_replay_cli(ros_context, ros_env, executor, bag):
+    listener = Listener(ros_context, ['/a', '/b'])
+    executor.add_node(listener.node)
+    cli = os.path.join(os.path.dirname(sys.executable), 'sea_replay')
+    proc = subprocess.Popen([cli, bag, '--rate', '4', '--topics', '/a',
+                             '--wait-for-subscribers', '10'], env=ros_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        spin_until(executor, lambda: proc.poll() is not None, 20.0)
+        spin_until(executor, lambda: len(listener.got['/a']) >= N_A, 2.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        out = proc.communicate()[0]
+    assert proc.returncode == 0, out
+    # reliable across processes: every message arrives, in order; /b was not selected
+    assert [v for v, _ in listener.got['/a']] == [float(i) for i in range(N_A)], out
+    assert listener.got['/b'] == []
