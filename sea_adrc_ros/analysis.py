@@ -1,0 +1,228 @@
+"""Turn a recorded bag into per-step arrays, and re-run controllers over it offline.
+
+A bag written by the recorder holds the package's topics as CDR. :func:`load_recorded_run`
+deserializes them (``rclpy.serialization``; no node, no executor) and aligns everything on the
+measurement stamps: the plant stamps both angles of sample k with ``t_k``, the controller
+stamps the command answering it with the same ``t_k``. A bag of a hardware run, without the
+simulator's ``plant/true_state``, still gives measurements, commands and estimates.
+
+:func:`reevaluate` runs any controller variant open loop over the recorded measurements:
+its observers are fed the recorded (applied) torque, so their estimates are those the new
+tuning would have produced on that data; its own commands are returned for comparison.
+"""
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+from typing import Dict, Optional
+
+import numpy as np
+
+from sea_adrc_ros.bag.reader import BagReader
+from sea_adrc_ros.core.controllers import ControllerConfig, SeaController, VARIANTS
+from sea_adrc_ros.core.metrics import compute_metrics, step_time
+from sea_adrc_ros.core.params import SeaParameters
+
+__all__ = ['RecordedRun', 'load_recorded_run', 'reevaluate', 'run_metrics', 'guess_mode']
+
+TOPICS = {
+    'motor': 'motor/joint_state', 'load': 'load/joint_state', 'command': 'motor/torque_command',
+    'setpoint': 'setpoint', 'estimates': 'controller/estimates', 'truth': 'plant/true_state',
+    'diagnostics': '/diagnostics',
+}
+
+
+@dataclass
+class RecordedRun:
+    """A recorded run on the measurement time base.
+
+    ``columns`` has ``t`` [s] (from the sample stamps), ``theta_m_meas``/``theta_l_meas``
+    [rad], ``tau_m`` [N m] (command answering the sample, NaN if none), ``setpoint`` (the one
+    the controller used, else the last one received), and from ``plant/true_state`` when
+    recorded: ``theta_m``, ``theta_l``, ``tau_spring``, ``tau_load``, ``f1_true``,
+    ``f2_true``. ``estimates`` is ``(steps, n)`` in ``estimate_names`` order: the
+    controller's estimates followed by what the node appends (``setpoint``, ``tau_m``, ...).
+    """
+
+    path: str
+    columns: Dict[str, np.ndarray]
+    estimate_names: tuple = ()
+    estimates: Optional[np.ndarray] = None
+    mode: Optional[str] = None
+    controller: Optional[str] = None
+    has_truth: bool = False
+    extras: dict = field(default_factory=dict)
+
+    @property
+    def steps(self):
+        return len(self.columns['t'])
+
+    def output(self, params: SeaParameters = None):
+        """The controlled quantity: spring torque [N m] (force) or load angle [rad].
+
+        True values when the simulator's truth was recorded, else from the measurements.
+        """
+        c = self.columns
+        if self.mode == 'position':
+            return c['theta_l'] if self.has_truth else c['theta_l_meas']
+        if self.has_truth:
+            return c['tau_spring']
+        p = params or SeaParameters()
+        return p.k * (c['theta_m_meas'] / p.N - c['theta_l_meas'])
+
+    def estimate(self, name):
+        """One estimate's series (NaN where not recorded)."""
+        if name not in self.estimate_names:
+            return np.full(self.steps, np.nan)
+        return self.estimates[:, self.estimate_names.index(name)]
+
+
+def _deserializer(type_name):
+    from rclpy.serialization import deserialize_message
+
+    from sea_adrc_ros.nodes.recorder_node import message_class
+    cls = message_class(type_name)
+    return lambda data: deserialize_message(data, cls)
+
+
+def _stamp_ns(msg):
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def guess_mode(path, estimate_names=(), diagnostics_mode=None):
+    """Force or position: the controller's diagnostics, else the path, else the estimates."""
+    if diagnostics_mode in VARIANTS:
+        return diagnostics_mode
+    text = str(path).lower()
+    for mode in ('position', 'force'):
+        if mode in text:
+            return mode
+    if "theta_l'" in estimate_names or "f2'" in estimate_names:
+        return 'position'
+    return 'force'
+
+
+def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
+    """Read a bag into a :class:`RecordedRun` (see the module docstring).
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.mcap`` file or bag folder.
+    motor_joint, load_joint : str, optional
+        Joint names to pick from the state messages (default: the first joint of each).
+    """
+    reader = BagReader(path)
+    decode = {topic: _deserializer(info.msg_type) for topic, info in reader.topics.items()}
+    motor, load, command, estimates, truth = {}, {}, {}, {}, {}
+    setpoints = []                       # (log_time_ns, value)
+    estimate_names = ()
+    diagnostics = {}
+
+    def pick(msg, joint):
+        names = list(msg.name)
+        i = names.index(joint) if joint in names else 0
+        return float(msg.position[i]) if len(msg.position) > i else math.nan
+
+    for m in reader.messages(topics=set(TOPICS.values()) & set(reader.topics)):
+        msg = decode[m.topic](m.data)
+        if m.topic == TOPICS['motor']:
+            motor[_stamp_ns(msg)] = pick(msg, motor_joint)
+        elif m.topic == TOPICS['load']:
+            load[_stamp_ns(msg)] = pick(msg, load_joint)
+        elif m.topic == TOPICS['command']:
+            if len(msg.effort):
+                command[_stamp_ns(msg)] = float(msg.effort[0])
+        elif m.topic == TOPICS['setpoint']:
+            setpoints.append((m.log_time, float(msg.data)))
+        elif m.topic == TOPICS['estimates']:
+            estimate_names = tuple(msg.name)
+            estimates[_stamp_ns(msg)] = np.array(msg.position, dtype=float)
+        elif m.topic == TOPICS['truth']:
+            truth[_stamp_ns(msg)] = dict(zip(msg.name, msg.position))
+        elif m.topic == TOPICS['diagnostics']:
+            for status in msg.status:
+                for kv in status.values:
+                    if kv.key in ('mode', 'controller'):
+                        diagnostics[kv.key] = kv.value
+    stamps = np.array(sorted(set(motor) & set(load)), dtype=np.int64)
+    if stamps.size == 0:
+        raise ValueError(f'{path}: no motor/load measurement pairs with matching stamps')
+    t = (stamps - stamps[0]) / 1e9 + stamps[0] / 1e9
+    columns = {
+        't': t,
+        'theta_m_meas': np.array([motor[s] for s in stamps]),
+        'theta_l_meas': np.array([load[s] for s in stamps]),
+        'tau_m': np.array([command.get(int(s), math.nan) for s in stamps]),
+    }
+    est = None
+    if estimates:
+        width = len(estimate_names)
+        est = np.array([estimates.get(int(s), np.full(width, np.nan)) for s in stamps])
+    if est is not None and 'setpoint' in estimate_names:
+        columns['setpoint'] = est[:, estimate_names.index('setpoint')]
+    elif setpoints:
+        log_times = np.array([lt for lt, _ in setpoints])
+        values = np.array([v for _, v in setpoints])
+        idx = np.searchsorted(log_times, stamps, side='right') - 1
+        columns['setpoint'] = np.where(idx >= 0, values[np.clip(idx, 0, None)], math.nan)
+    else:
+        columns['setpoint'] = np.full(stamps.size, math.nan)
+    has_truth = bool(truth)
+    if has_truth:
+        for key, column in (('theta_m', 'theta_m'), ('theta_l', 'theta_l'),
+                            ('tau_spring', 'tau_spring'), ('tau_load', 'tau_load'),
+                            ('f1', 'f1_true'), ('f2', 'f2_true'), ('omega_m', 'omega_m'),
+                            ('omega_l', 'omega_l')):
+            columns[column] = np.array([truth.get(int(s), {}).get(key, math.nan)
+                                        for s in stamps])
+    mode = guess_mode(path, estimate_names, diagnostics.get('mode'))
+    controller = diagnostics.get('controller') or Path(str(path)).stem
+    return RecordedRun(str(path), columns, tuple(estimate_names), est, mode, controller,
+                       has_truth,
+                       {'topics': {k: v.count for k, v in reader.topics.items()}})
+
+
+def run_metrics(run: RecordedRun, params=None, window_end=None) -> dict:
+    """Closed-loop metrics of a recorded run (as the offline runner computes them)."""
+    c = run.columns
+    valid = np.isfinite(c['tau_m'])
+    return compute_metrics(c['t'][valid], run.output(params)[valid], c['setpoint'][valid],
+                           c['tau_m'][valid], window_end=window_end,
+                           disturbance_time=window_end)
+
+
+def reevaluate(run: RecordedRun, config: ControllerConfig) -> dict:
+    """Run ``config``'s controller open loop over ``run``'s measurements.
+
+    The observers see the recorded torque (what the plant received); steps without a
+    recorded command are skipped. The rate is taken from the recording's sample period.
+
+    Returns
+    -------
+    dict
+        ``t``, ``tau_recorded``, ``tau_new`` [N m], ``estimate_names`` and ``estimates``
+        ``(steps, n)`` of the new controller, and ``config`` (the one actually used).
+    """
+    c = run.columns
+    dt = float(np.median(np.diff(c['t']))) if run.steps > 1 else config.dt
+    config = config.replace(rate=round(1.0 / dt, 9))
+    controller = SeaController(config)
+    tau_new = np.full(run.steps, math.nan)
+    est = np.full((run.steps, len(controller.estimate_names)), math.nan)
+    setpoint = np.nan_to_num(c['setpoint'], nan=0.0)
+    for k in range(run.steps):
+        applied = c['tau_m'][k]
+        y = (c['theta_m_meas'][k], c['theta_l_meas'][k])
+        if not (math.isfinite(applied) and math.isfinite(y[0]) and math.isfinite(y[1])):
+            continue
+        tau_new[k] = controller.step(y, setpoint[k], applied=applied)
+        est[k] = controller.estimates()
+    return {'t': c['t'], 'tau_recorded': c['tau_m'], 'tau_new': tau_new,
+            'estimate_names': controller.estimate_names, 'estimates': est, 'config': config}
+
+
+def setpoint_step_time(run: RecordedRun):
+    """Time [s] of the largest setpoint jump in the run (None if constant)."""
+    c = run.columns
+    ok = np.isfinite(c['setpoint'])
+    return step_time(c['setpoint'][ok], c['t'][ok])

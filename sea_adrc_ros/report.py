@@ -1,0 +1,146 @@
+"""``sea_report BAG... --out DIR``: paper-style figures and a metrics table from bags.
+
+Bags are grouped by scenario: the folder a bag file sits in (``.../force_nominal/ladrc.mcap``;
+a rosbag2 bag folder counts as the file, its parent is the group). Each group gets one PNG
+with every controller on shared axes (tracking, control signal, load disturbance against its
+estimate), and ``report.md`` / ``metrics.json`` hold the metrics of every bag.
+"""
+import argparse
+import json
+import math
+import os
+from pathlib import Path
+import sys
+
+import numpy as np
+
+from sea_adrc_ros.analysis import load_recorded_run, run_metrics, setpoint_step_time
+from sea_adrc_ros.plotting import plot_runs
+from sea_adrc_ros.sim import METRIC_COLUMNS
+
+__all__ = ['make_report', 'main']
+
+
+def _group_and_label(path: Path):
+    path = Path(path)
+    if path.is_dir():                                  # rosbag2 bag folder
+        return path.parent.name or 'bags', path.name
+    if (path.parent / 'metadata.yaml').exists():      # file inside a bag folder
+        return path.parent.parent.name or 'bags', path.parent.name
+    return path.parent.name or 'bags', path.stem
+
+
+def _disturbance_time(run, t_step):
+    """First jump of the true load torque after the setpoint step, if recorded."""
+    tau = run.columns.get('tau_load')
+    if tau is None or t_step is None:
+        return None
+    jumps = np.flatnonzero(np.abs(np.diff(np.nan_to_num(tau))) > 1e-6 * (1 + np.nanmax(
+        np.abs(tau))) * 1e3)
+    times = run.columns['t'][jumps + 1]
+    later = times[times > t_step]
+    return float(later[0]) if later.size else None
+
+
+def _clean(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def make_report(bags, out_dir, mode=None, progress=print):
+    """Write figures, ``report.md`` and ``metrics.json`` for ``bags`` into ``out_dir``.
+
+    Returns
+    -------
+    dict
+        ``{group: {label: metrics}}`` as written to ``metrics.json``.
+    """
+    out_dir = Path(out_dir)
+    (out_dir / 'figures').mkdir(parents=True, exist_ok=True)
+    groups = {}
+    for bag in bags:
+        group, label = _group_and_label(bag)
+        run = load_recorded_run(bag)
+        if mode:
+            run.mode = mode
+        groups.setdefault(group, []).append((label, run))
+    results = {}
+    lines = ['# SEA ADRC report', '',
+             'Metrics of the controlled quantity (spring torque [N m] in force mode, load angle '
+             '[rad] in position mode) against the setpoint; effort and dτ are motor torque '
+             '[N m]. Overshoot and settling (2 % band) follow the largest setpoint step and end '
+             'at the next load step; "dist peak" is the largest error after that load step.', '']
+    for group, runs in groups.items():
+        records, rows = [], []
+        for label, run in runs:
+            c = run.columns
+            t_step = setpoint_step_time(run)
+            metrics = run_metrics(run, window_end=_disturbance_time(run, t_step))
+            metrics['steps'] = run.steps
+            metrics['commands_missing'] = int(np.sum(~np.isfinite(c['tau_m'])))
+            rows.append((label, metrics))
+            records.append({
+                'label': label, 'mode': run.mode, 't': c['t'], 'output': run.output(),
+                'setpoint': c['setpoint'], 'tau_m': c['tau_m'],
+                'tau_load': c.get('tau_load', np.full(run.steps, np.nan)),
+                'tau_load_estimate': _load_torque_estimate(run),
+            })
+        figure = out_dir / 'figures' / f'{group}.png'
+        plot_runs(records, figure, title=f'{group} (ROS run, recorded)')
+        results[group] = {label: {k: _clean(v) for k, v in m.items()} for label, m in rows}
+        lines += [f'## {group}', '', f'![{group}](figures/{figure.name})', '',
+                  '| controller | ' + ' | '.join(lbl for _, lbl in METRIC_COLUMNS) + ' |',
+                  '|---|' + '---|' * len(METRIC_COLUMNS)]
+        for label, metrics in rows:
+            cells = []
+            for key, _ in METRIC_COLUMNS:
+                value = metrics.get(key)
+                if isinstance(value, bool):
+                    cells.append('yes' if value else 'no')
+                elif value is None or (isinstance(value, float) and not math.isfinite(value)):
+                    cells.append('–')
+                else:
+                    cells.append(f'{value:.4g}')
+            lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
+        lines.append('')
+        if progress:
+            progress(f'report: {group}: {len(runs)} bag(s) -> {figure}')
+    (out_dir / 'report.md').write_text('\n'.join(lines) + '\n')
+    (out_dir / 'metrics.json').write_text(json.dumps(results, indent=2, sort_keys=True) + '\n')
+    return results
+
+
+def _load_torque_estimate(run):
+    """The controller's load-torque estimate [N m]: its ``tau_load_hat`` if it published one
+    (``I_L f2_hat`` with its own model), else ``I_L f2_hat`` with Table 1's ``I_L``."""
+    if 'tau_load_hat' in run.estimate_names:
+        return run.estimate('tau_load_hat')
+    from sea_adrc_ros.core.params import SeaParameters
+    return SeaParameters().I_L * run.estimate('f2')
+
+
+def main(argv=None):
+    """Console entry point of ``sea_report``."""
+    parser = argparse.ArgumentParser(prog='sea_report', description=__doc__.split('\n')[0])
+    parser.add_argument('bags', nargs='+', help='MCAP files or bag folders')
+    parser.add_argument('--out', required=True, help='output folder')
+    parser.add_argument('--mode', choices=('force', 'position'), default=None,
+                        help='override the mode read from the bag (diagnostics or path)')
+    args = parser.parse_args(argv)
+    missing = [b for b in args.bags if not os.path.exists(b)]
+    if missing:
+        print(f'sea_report: error: no such bag: {missing[0]}', file=sys.stderr)
+        return 2
+    try:
+        make_report([Path(b) for b in args.bags], args.out, mode=args.mode,
+                    progress=lambda line: print(line, file=sys.stderr))
+    except ValueError as error:
+        print(f'sea_report: error: {error}', file=sys.stderr)
+        return 2
+    print(Path(args.out).resolve() / 'report.md')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
