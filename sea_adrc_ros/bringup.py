@@ -48,10 +48,11 @@ def _spec(value) -> str:
     return '' if value is None else json.dumps(value)
 
 
-def plant_parameters(scenario, duration=None) -> List[Parameter]:
+def plant_parameters(scenario, duration=None, publish_truth=True) -> List[Parameter]:
     """The plant node's parameters for ``scenario`` (lockstep, started by :func:`compose`)."""
     p = scenario.plant
     return [Parameter('timing', value='lockstep'),
+            Parameter('publish_truth', value=bool(publish_truth)),
             Parameter('rate', value=float(scenario.rate)),
             Parameter('duration', value=float(duration or scenario.duration)),
             Parameter('load_torque', value=_spec(scenario.load_torque)),
@@ -215,10 +216,11 @@ def compose(scenario, variant: str, context, *, duration: Optional[float] = None
     from sea_adrc_ros.nodes.setpoint_node import SetpointNode
 
     ex = make_executor(context, executor)
-    plant = PlantNode(context=context,
-                      parameter_overrides=plant_parameters(scenario, duration))
+    analysis = log or record is not None
+    plant = PlantNode(context=context, parameter_overrides=plant_parameters(
+        scenario, duration, publish_truth=analysis))
     controller = ControllerNode(context=context, parameter_overrides=controller_parameters(
-        scenario, variant, sim_time=sim_time, publish_estimates=log or record is not None))
+        scenario, variant, sim_time=sim_time, publish_estimates=analysis))
     setpoint = SetpointNode(context=context, parameter_overrides=setpoint_parameters(scenario))
     logger = RunLogger(context=context) if log else None
     recorder = None

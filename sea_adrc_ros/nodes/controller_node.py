@@ -83,6 +83,7 @@ class ControllerNode(Node):
                                                              'stale', 'fault')}
 
         self._pub_cmd = self.create_publisher(JointState, 'motor/torque_command', COMMAND_QOS)
+        self._cmd_msg = torque_command(0, self.motor_joint, 0.0)
         self._pub_fwd = (self.create_publisher(Float64MultiArray, 'forward_command',
                                                COMMAND_QOS)
                          if gp('forward_command').value else None)
@@ -300,7 +301,11 @@ class ControllerNode(Node):
                 stamp_ns, names=ctrl.estimate_names + EXTRA_ESTIMATES, data=est))
 
     def _publish_command(self, stamp_ns: int, tau: float):
-        self._pub_cmd.publish(torque_command(stamp_ns, self.motor_joint, tau))
+        # one message reused (rosidl message construction costs more than publishing)
+        msg = self._cmd_msg
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        msg.effort = [tau]
+        self._pub_cmd.publish(msg)
         if self._pub_fwd is not None:
             self._pub_fwd.publish(forward_command([tau], self.motor_joint))
 

@@ -83,6 +83,9 @@ class PlantNode(Node):
                            if self.timing == 'lockstep' and gp('publish_clock').value else None)
         self.create_subscription(JointState, 'motor/torque_command', self._on_command,
                                  COMMAND_QOS)
+        self._msg_motor = joint_state(0, self.motor_joint, 0.0, 0.0)
+        self._msg_load = joint_state(0, self.load_joint, 0.0, 0.0)
+        self._clock_msg = Clock()
 
         # state of the loop
         self.k = 0                    # index of the sample published last
@@ -183,13 +186,24 @@ class PlantNode(Node):
         stamp_ns, theta_m, theta_l, truth = self._sample
         x = self.plant.x
         if self._pub_clock is not None:
-            self._pub_clock.publish(Clock(clock=ns_to_stamp(stamp_ns)))
-        self._pub_motor.publish(joint_state(stamp_ns, self.motor_joint, theta_m, x[2]))
-        self._pub_load.publish(joint_state(stamp_ns, self.load_joint, theta_l, x[3]))
+            self._clock_msg.clock = ns_to_stamp(stamp_ns)
+            self._pub_clock.publish(self._clock_msg)
+        self._publish_joints(stamp_ns, theta_m, theta_l, x)
         self._last_publish = time.monotonic()
         if truth is not None:
             values = [truth[n] for n in TRUTH_NAMES[:-1]] + [self.tau]
             self._pub_truth.publish(named_values(stamp_ns, names=TRUTH_NAMES, data=values))
+
+    def _publish_joints(self, stamp_ns, theta_m, theta_l, x):
+        # messages are reused: building rosidl messages costs more than publishing them
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        for pub, msg, theta, omega in ((self._pub_motor, self._msg_motor, theta_m, x[2]),
+                                       (self._pub_load, self._msg_load, theta_l, x[3])):
+            msg.header.stamp.sec = sec
+            msg.header.stamp.nanosec = nanosec
+            msg.position = [theta]
+            msg.velocity = [float(omega)]
+            pub.publish(msg)
 
     def _on_command(self, msg: JointState):
         try:
@@ -256,9 +270,7 @@ class PlantNode(Node):
         self.started = True
         stamp_ns = self.get_clock().now().nanoseconds
         theta_m, theta_l = self.plant.measure()
-        x = self.plant.x
-        self._pub_motor.publish(joint_state(stamp_ns, self.motor_joint, theta_m, x[2]))
-        self._pub_load.publish(joint_state(stamp_ns, self.load_joint, theta_l, x[3]))
+        self._publish_joints(stamp_ns, theta_m, theta_l, self.plant.x)
         if self.publish_truth:
             truth = self.plant.truth()
             values = [truth[n] for n in TRUTH_NAMES[:-1]] + [self.tau]
