@@ -43,6 +43,7 @@ COMPRESSIONS = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                 'none': CompressionType.NONE}
 DEFAULT_CHUNK_SIZE = 1024 * 1024  # [bytes] uncompressed chunk size (rosbag2 default: 768 KiB)
 _RECORD_OVERHEAD = 31  # [bytes] opcode, length and fixed fields of a Message record
+_NO_TIME = 2 ** 64     # start time before the first message
 
 
 def resolve_output(path):
@@ -173,12 +174,13 @@ class BagWriter:
         self._writer = Writer(self._sink, chunk_size=self.chunk_size,
                               compression=COMPRESSIONS[compression])
         self._writer.start(profile='ros2', library='sea_adrc_ros ' + __version__)
+        self._add_message = self._writer.add_message
         self._schemas = {}   # type name -> schema id
         self._topics = []    # channel id - 1 -> topic dict
         self._by_name = {}   # topic name -> channel id
         self._counts = []    # channel id - 1 -> message count
-        self._start_ns = None
-        self._end_ns = None
+        self._start_ns = _NO_TIME   # first log time [ns]
+        self._end_ns = -1           # last log time [ns]
         self._pending_bytes = 0       # bytes added since the last finished chunk (estimate)
         self._pending_since = None    # monotonic time [s] of the first unflushed message
         self.closed = False
@@ -269,18 +271,18 @@ class BagWriter:
         sequence : int
             Publisher sequence number (stored modulo 2**32).
         """
-        self._writer.add_message(channel_id, log_time, data,
-                                 log_time if publish_time is None else publish_time,
-                                 sequence & 0xFFFFFFFF)
+        self._add_message(channel_id, log_time, data,
+                          log_time if publish_time is None else publish_time,
+                          sequence & 0xFFFFFFFF)
         self._counts[channel_id - 1] += 1
-        if self._start_ns is None or log_time < self._start_ns:
+        if log_time < self._start_ns:
             self._start_ns = log_time
-        if self._end_ns is None or log_time > self._end_ns:
+        if log_time > self._end_ns:
             self._end_ns = log_time
         self._pending_bytes += len(data) + _RECORD_OVERHEAD
         if self._pending_since is None:
             self._pending_since = time.monotonic()
-        if self._pending_bytes > self.chunk_size:  # mcap finished a chunk by itself
+        elif self._pending_bytes > self.chunk_size:  # mcap finished a chunk by itself
             self._pending_bytes = 0
             self._pending_since = None
 
@@ -309,8 +311,10 @@ class BagWriter:
     # -- metadata / close --------------------------------------------------------------------
     def metadata(self):
         """Current rosbag2 metadata (dict, v9)."""
+        empty = self._end_ns < 0
         return bag_metadata(os.path.basename(self.path), self._topics, self._counts,
-                            self._start_ns or 0, self._end_ns or 0, self.compression)
+                            0 if empty else self._start_ns, 0 if empty else self._end_ns,
+                            self.compression)
 
     def _write_metadata_record(self):
         self._writer.add_metadata('rosbag2', {
