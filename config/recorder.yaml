@@ -17,6 +17,7 @@
     compression: zstd      # zstd | lz4 | none (chunk compression)
     chunk_size: 1048576    # [bytes] uncompressed chunk size
     qos_depth: 1000        # [messages] keep-last depth of each recorder subscription
+    drain_period: 0.005    # [s] take-and-write period (steady clock)
     discovery_period: 0.1  # [s] graph poll for topics that appear later (steady clock)
     flush_period: 1.0      # [s] finish a chunk at least this often (bounds SIGKILL loss)
-    max_batch: 20000       # [messages] taken per callback before yielding the executor
+    max_batch: 100000      # [messages] taken per drain before yielding the executor

@@ -8,11 +8,12 @@ Python API (for the bringup, tests and tools)
 
     recorder = make_recorder(context, 'run.mcap', topics=None, namespace=None,
                              use_sim_time=True, compression='zstd')   # -> RecorderNode
-    executor.add_node(recorder)          # the same SingleThreadedExecutor as the other nodes
+    executor.add_node(recorder)          # the executor of the other nodes (SingleThreaded or
+                                         # rclpy.experimental.EventsExecutor)
     recorder.wait_until_subscribed(executor, timeout_sec=2.0)   # optional, before stepping
-    ...                                  # spin: the recorder's callbacks run in the executor
+    ...                                  # spin: the recorder's timers run in the executor
     recorder.close()                     # drain, finish the file (also done by destroy_node)
-    recorder.stats()                     # {'messages': n, 'topics': {...}, 'lost': 0, ...}
+    recorder.stats()                     # {'messages': n, 'topics': {...}, 'sequence_gaps': 0}
 
 ``RecorderNode(context=..., parameter_overrides=[Parameter('output', value='run.mcap'), ...])``
 is the same thing with plain rclpy arguments. Parameters (all read-only after start):
@@ -20,7 +21,8 @@ is the same thing with plain rclpy arguments. Parameters (all read-only after st
 ``topics`` (string[], default :data:`DEFAULT_TOPICS`; ``['all']`` = every non-hidden topic),
 ``output`` (``*.mcap`` file or a bag folder; '' = ``sea_<date>.mcap``), ``compression``
 (``zstd``|``lz4``|``none``), ``chunk_size`` [bytes], ``qos_depth`` [messages],
-``discovery_period`` [s], ``flush_period`` [s], ``max_batch`` [messages].
+``drain_period`` [s], ``discovery_period`` [s], ``flush_period`` [s], ``max_batch``
+[messages].
 
 How it records
 --------------
@@ -31,9 +33,14 @@ How it records
   publish many steps between two executor turns of the recorder).
 - A topic that has no publisher yet is subscribed when one appears (graph poll every
   ``discovery_period`` on the steady clock, and at construction).
-- Each callback drains *all* recorder subscriptions (``take_message`` until empty) and writes
-  the batch in DDS reception order, so the executor pays one callback per burst, not one per
-  message.
+- The subscriptions belong to a helper node (``<name>_rx``) that is *not* added to the
+  executor: a steady timer of the recorder (``drain_period``, 5 ms) takes everything waiting
+  (``take_message`` with its ``MessageInfo``) and writes the batch in DDS reception order. The
+  executor pays one timer callback per period instead of one callback per message (rclpy costs
+  ~140 us per callback here), and it works the same under ``SingleThreadedExecutor`` and
+  rclpy 7.1.6's ``EventsExecutor`` (which fails with ``SystemError`` on any subscription
+  callback that asks for ``MessageInfo``). Reception order and times come from the DDS
+  reception timestamps, so the polling adds no timing error.
 - ``log_time`` is the reception time on the node's clock: with ``use_sim_time`` it is the last
   ``/clock`` value received before the message (the recorder keeps a raw ``/clock``
   subscription of its own for this); otherwise the DDS reception timestamp (system time).
@@ -48,7 +55,6 @@ import sys
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -72,7 +78,8 @@ DEFAULT_QOS_DEPTH = 1000
 # best-effort /clock publisher, so it follows the publishers like every recorded topic.
 DEFAULT_DISCOVERY_PERIOD = 0.1  # [s] graph poll for late topics (steady clock)
 DEFAULT_FLUSH_PERIOD = 1.0      # [s] max age of an unfinished chunk (bounds SIGKILL loss)
-DEFAULT_MAX_BATCH = 20000       # [messages] taken per callback before yielding the executor
+DEFAULT_DRAIN_PERIOD = 0.005    # [s] take-and-write period (steady clock); 5 at 1 kHz queued
+DEFAULT_MAX_BATCH = 100000      # [messages] taken per drain before yielding the executor
 
 
 def message_class(type_name):
@@ -145,13 +152,16 @@ class RecorderNode(Node):
         self.declare_parameter('qos_depth', DEFAULT_QOS_DEPTH, ParameterDescriptor(
             description='keep-last depth of each recorder subscription [messages]',
             integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)], **ro))
+        self.declare_parameter('drain_period', DEFAULT_DRAIN_PERIOD, ParameterDescriptor(
+            description='period of taking and writing the received messages [s] (steady)',
+            **ro))
         self.declare_parameter('discovery_period', DEFAULT_DISCOVERY_PERIOD, ParameterDescriptor(
             description='graph poll period for topics appearing later [s] (steady clock)', **ro))
         self.declare_parameter('flush_period', DEFAULT_FLUSH_PERIOD, ParameterDescriptor(
             description='finish an open chunk older than this [s] (bounds loss on SIGKILL)',
             **ro))
         self.declare_parameter('max_batch', DEFAULT_MAX_BATCH, ParameterDescriptor(
-            description='max messages taken per callback [messages]',
+            description='max messages taken per drain [messages]',
             integer_range=[IntegerRange(from_value=1, to_value=10 ** 7, step=1)], **ro))
 
         topics = list(self.get_parameter('topics').value or [])
@@ -163,8 +173,9 @@ class RecorderNode(Node):
         self._max_batch = int(self.get_parameter('max_batch').value)
         self._flush_period = float(self.get_parameter('flush_period').value)
         discovery = float(self.get_parameter('discovery_period').value)
-        if discovery <= 0 or self._flush_period <= 0:
-            raise ValueError('discovery_period and flush_period must be > 0 s')
+        drain = float(self.get_parameter('drain_period').value)
+        if discovery <= 0 or self._flush_period <= 0 or drain <= 0:
+            raise ValueError('drain_period, discovery_period and flush_period must be > 0 s')
         self._record_all = topics == ['all']
         self._wanted = [] if self._record_all else \
             list(dict.fromkeys(self.resolve_topic_name(t) for t in topics))
@@ -176,10 +187,15 @@ class RecorderNode(Node):
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
         self._sim_ns = None  # last /clock value seen in reception order [ns]
         self._entries = {}   # topic -> _Recorded
-        self._lost = 0
         self._warned = set()
+        self._unmatched = {}  # topic -> consecutive polls with unmatched publishers
         self._closed = False
+        # Holder of the raw subscriptions; never added to an executor (see module docstring).
+        self._rx = Node(node_name + '_rx', context=self.context,
+                        namespace=self.get_namespace(), use_global_arguments=False,
+                        start_parameter_services=False, enable_rosout=False)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._drain_timer = self.create_timer(drain, self.drain, clock=steady)
         self._discovery_timer = self.create_timer(discovery, self.refresh, clock=steady)
         self._flush_timer = self.create_timer(min(self._flush_period, 0.5), self._on_flush,
                                               clock=steady)
@@ -202,6 +218,7 @@ class RecorderNode(Node):
         added = 0
         for topic in candidates:
             if topic in self._entries:
+                self._check_matched(self._entries[topic])
                 continue
             infos = self.get_publishers_info_by_topic(topic)
             if not infos:
@@ -235,21 +252,8 @@ class RecorderNode(Node):
         entry = _Recorded(topic, msg_type, channel, topic == CLOCK_TOPIC and self._sim_time,
                           len(infos))
         qos = profile_to_rclpy(adapt_request_to_offers(offers, self._depth))
-        events = SubscriptionEventCallbacks(
-            message_lost=lambda status, e=entry: self._on_lost(e, status),
-            incompatible_qos=lambda status, t=topic: self._warn_once(
-                ('qos', t), f'{t}: a publisher has an incompatible QoS; its messages are '
-                            f'not recorded (policy {status.last_policy_kind})'),
-            use_default_callbacks=False)
-
-        def callback(data, info, e=entry):
-            self._on_message(e, data, info)
-
-        try:
-            entry.sub = self.create_subscription(cls, topic, callback, qos, raw=True,
-                                                 event_callbacks=events)
-        except UnsupportedEventTypeError:
-            entry.sub = self.create_subscription(cls, topic, callback, qos, raw=True)
+        # never called: the helper node is not spun; drain() takes the messages
+        entry.sub = self._rx.create_subscription(cls, topic, lambda msg: None, qos, raw=True)
         self._entries[topic] = entry
         self.get_logger().debug(f'subscribed {topic} [{msg_type}] {qos}')
         return True
@@ -294,27 +298,20 @@ class RecorderNode(Node):
             else:
                 time.sleep(0.01)
 
-    # -- recording ---------------------------------------------------------------------------
-    def _on_message(self, entry, data, info):
-        if self._closed:
-            return
-        batch = [(info.get('received_timestamp') or 0, 0, entry, data, info)]
-        n = 1
-        for other in self._entries.values():
-            sub = other.sub
-            handle, cls = sub.handle, sub.msg_type
-            with handle:
-                while n < self._max_batch:
-                    taken = handle.take_message(cls, True)
-                    if taken is None:
-                        break
-                    batch.append((taken[1].get('received_timestamp') or 0, n, other,
-                                  taken[0], taken[1]))
-                    n += 1
-        if n > 1:
-            batch.sort(key=lambda item: (item[0], item[1]))
-        self._write_batch(batch)
+    def _check_matched(self, entry):
+        """Warn once if a publisher stays unmatched (incompatible QoS) for 3 polls."""
+        graph = len(self.get_publishers_info_by_topic(entry.topic))
+        entry.publishers = graph
+        if entry.sub.get_publisher_count() < graph:
+            self._unmatched[entry.topic] = self._unmatched.get(entry.topic, 0) + 1
+            if self._unmatched[entry.topic] == 3:
+                self._warn_once(('qos', entry.topic),
+                                f'{entry.topic}: {graph - entry.sub.get_publisher_count()} '
+                                'publisher(s) not matched (incompatible QoS?): not recorded')
+        else:
+            self._unmatched.pop(entry.topic, None)
 
+    # -- recording ---------------------------------------------------------------------------
     def _write_batch(self, batch):
         writer = self._writer
         for received, _, entry, data, info in batch:
@@ -336,27 +333,27 @@ class RecorderNode(Node):
                 entry.count += 1
 
     def drain(self):
-        """Take and write everything waiting in the subscriptions; return how many."""
+        """Take everything waiting in the subscriptions and write it; return how many.
+
+        At most ``max_batch`` messages per call (the rest stays queued for the next call).
+        """
         if self._closed:
             return 0
         batch = []
-        for other in self._entries.values():
-            handle, cls = other.sub.handle, other.sub.msg_type
+        budget = self._max_batch
+        for entry in self._entries.values():
+            handle, cls = entry.sub.handle, entry.sub.msg_type
             with handle:
-                while True:
+                while len(batch) < budget:
                     taken = handle.take_message(cls, True)
                     if taken is None:
                         break
-                    batch.append((taken[1].get('received_timestamp') or 0, len(batch), other,
+                    batch.append((taken[1].get('received_timestamp') or 0, len(batch), entry,
                                   taken[0], taken[1]))
-        batch.sort(key=lambda item: (item[0], item[1]))
-        self._write_batch(batch)
+        if batch:
+            batch.sort(key=lambda item: (item[0], item[1]))
+            self._write_batch(batch)
         return len(batch)
-
-    def _on_lost(self, entry, status):
-        self._lost += status.total_count_change
-        self.get_logger().error(f'{entry.topic}: {status.total_count_change} messages lost '
-                                f'in DDS (total {status.total_count})')
 
     def _on_flush(self):
         if not self._closed:
@@ -369,12 +366,15 @@ class RecorderNode(Node):
 
     # -- results / shutdown ------------------------------------------------------------------
     def stats(self):
-        """Counters: messages written, per-topic counts, DDS-reported losses, sequence gaps."""
+        """Counters: messages written, per-topic counts, publication sequence-number gaps.
+
+        ``sequence_gaps`` counts messages missing between consecutive publication sequence
+        numbers on topics with a single publisher (a full queue or a best-effort loss).
+        """
         return {
             'output': self.output,
             'messages': self._writer.message_count,
             'topics': {e.topic: e.count for e in self._entries.values() if e.channel},
-            'lost': self._lost,
             'sequence_gaps': sum(e.gaps for e in self._entries.values()),
         }
 
@@ -395,8 +395,9 @@ class RecorderNode(Node):
             print(f'[recorder] {text}', file=sys.stderr)
 
     def destroy_node(self):
-        """Close the bag, then destroy the node."""
+        """Close the bag, then destroy the helper node and this node."""
         self.close()
+        self._rx.destroy_node()
         return super().destroy_node()
 
 
