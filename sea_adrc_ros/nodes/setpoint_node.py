@@ -1,4 +1,4 @@
-"""Setpoint source: publishes a time profile (constant, step, sine, piecewise, sums) on ``setpoint``.
+"""Setpoint source: a time profile (constant, step, sine, piecewise, sums) on ``setpoint``.
 
 Time is the node clock: with ``use_sim_time`` it is the simulation time from ``/clock``
 (profile times are absolute sim times); on the system clock profile time 0 is the node start.
