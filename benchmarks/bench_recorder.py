@@ -28,6 +28,8 @@ import time
 TOPICS = ['motor/joint_state', 'load/joint_state', 'setpoint', 'motor/torque_command',
           'controller/estimates', 'plant/true_state']
 DOMAIN = int(os.environ.get('SEA_BENCH_DOMAIN', '201'))
+# Private namespace: other ROS processes on the same domain cannot leak into the counts.
+NAMESPACE = f'/sea_bench_{os.getpid()}'
 
 
 def joint_state_bytes():
@@ -94,11 +96,11 @@ def bench_recorder(data, n_steps, tmp):
     from sea_adrc_ros.nodes.recorder_node import make_recorder
     ctx = Context()
     rclpy.init(context=ctx, domain_id=DOMAIN)
-    node = rclpy.create_node('bench_pub', context=ctx)
+    node = rclpy.create_node('bench_pub', context=ctx, namespace=NAMESPACE)
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
     pubs = [node.create_publisher(JointState, t, qos) for t in TOPICS]
     path = os.path.join(tmp, f'rec_{time.monotonic_ns()}.mcap')
-    rec = make_recorder(ctx, path, topics=TOPICS, qos_depth=5000)
+    rec = make_recorder(ctx, path, topics=TOPICS, namespace=NAMESPACE, qos_depth=5000)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     ex.add_node(rec)
@@ -129,14 +131,14 @@ def bench_recorder(data, n_steps, tmp):
 
 
 # -- loss run: publisher process ---------------------------------------------------------------
-def run_publisher(seconds, rate_hz):
+def run_publisher(seconds, rate_hz, namespace):
     """Publish the 6 topics at ``rate_hz`` on absolute steady deadlines; print the count."""
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
     rclpy.init()
-    node = rclpy.create_node('bench_plant')
+    node = rclpy.create_node('bench_plant', namespace=namespace)
     sensor = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
     reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
     pubs = []
@@ -182,12 +184,14 @@ def loss_run(seconds, rate_hz, tmp):
     path = os.path.join(tmp, 'loss.mcap')
     recorder = subprocess.Popen(
         [os.path.join(os.path.dirname(sys.executable), 'recorder_node'), '--ros-args',
+         '-r', f'__ns:={NAMESPACE}',
          '-p', f'output:={path}', '-p', 'topics:=[' + ','.join(TOPICS) + ']'],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         publisher = subprocess.run(
             [sys.executable, __file__, '--role', 'publisher', '--seconds', str(seconds),
-             '--rate', str(rate_hz)], env=env, text=True, timeout=seconds + 120,
+             '--rate', str(rate_hz), '--namespace', NAMESPACE], env=env, text=True,
+            timeout=seconds + 120,
             stdout=None)
         time.sleep(0.5)  # last messages in flight
         recorder.send_signal(signal.SIGINT)
@@ -200,7 +204,7 @@ def loss_run(seconds, rate_hz, tmp):
     from sea_adrc_ros.bag.reader import BagReader
     reader = BagReader(path)
     n = int(seconds * rate_hz)
-    counts = {t.lstrip('/'): info.count for t, info in reader.topics.items()}
+    counts = {t[len(NAMESPACE) + 1:]: info.count for t, info in reader.topics.items()}
     lost = {t: n - counts.get(t, 0) for t in TOPICS}
     size = os.path.getsize(path)
     return lost, counts, size, reader.complete
@@ -216,17 +220,20 @@ def main(argv=None):
                         help='messages per writer throughput run')
     parser.add_argument('--role', choices=['main', 'publisher'], default='main',
                         help=argparse.SUPPRESS)
+    parser.add_argument('--namespace', default=NAMESPACE, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.role == 'publisher':
-        return run_publisher(args.seconds, args.rate)
+        return run_publisher(args.seconds, args.rate, args.namespace)
 
     tmp = tempfile.mkdtemp(prefix='sea_bench_')
     data = joint_state_bytes()
     print(f'JointState CDR: {len(data)} bytes (raw subscription)')
-    base = statistics.median(bench_bare_mcap(data, args.messages) for _ in range(args.repeats))
+    bases, bws = [], []
+    for _ in range(args.repeats):  # interleaved, so machine load drifts hit both alike
+        bases.append(bench_bare_mcap(data, args.messages))
+        bws.append(bench_bag_writer(data, args.messages, tmp))
+    base, bw = statistics.median(bases), statistics.median(bws)
     print(f'bare mcap writer (zstd):          {base:10.0f} msg/s   (baseline, 1.00)')
-    bw = statistics.median(bench_bag_writer(data, args.messages, tmp)
-                           for _ in range(args.repeats))
     print(f'BagWriter (zstd):                 {bw:10.0f} msg/s   ({bw / base:.2f} x baseline)')
     runs = [bench_recorder(data, 10_000, tmp) for _ in range(args.repeats)]
     rec = statistics.median(r[0] for r in runs)
