@@ -53,12 +53,12 @@ import importlib
 import signal
 import sys
 
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 
 from sea_adrc_ros.bag.qos_yaml import adapt_request_to_offers, profile_from_rclpy, \
     profile_to_rclpy
@@ -70,12 +70,9 @@ __all__ = ['DEFAULT_TOPICS', 'RecorderNode', 'install_sigterm_handler', 'main', 
 DEFAULT_TOPICS = ['motor/joint_state', 'load/joint_state', 'setpoint', 'motor/torque_command',
                   'controller/estimates', 'plant/true_state', '/clock', '/diagnostics']
 CLOCK_TOPIC = '/clock'
-CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
 # Keep-last depth of every recorder subscription: a lockstep sim may publish hundreds of steps
 # between two turns of the recorder in a busy executor; 1000 keeps a burst of 1 s at 1 kHz.
 DEFAULT_QOS_DEPTH = 1000
-# The recorder's own /clock subscription (sim-time log_time): reliable would not match a
-# best-effort /clock publisher, so it follows the publishers like every recorded topic.
 DEFAULT_DISCOVERY_PERIOD = 0.1  # [s] graph poll for late topics (steady clock)
 DEFAULT_FLUSH_PERIOD = 1.0      # [s] max age of an unfinished chunk (bounds SIGKILL loss)
 DEFAULT_DRAIN_PERIOD = 0.005    # [s] take-and-write period (steady clock); 5 at 1 kHz queued

@@ -32,12 +32,12 @@ else reliable/volatile; keep-last ``qos_depth``).
 import itertools
 import time
 
+from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rcl_interfaces.msg import ParameterDescriptor
 from rosgraph_msgs.msg import Clock
 
 from sea_adrc_ros.bag.qos_yaml import adapt_offer_to_recorded, profile_to_rclpy
