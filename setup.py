@@ -36,6 +36,8 @@ setup(
             'sea_replay = sea_adrc_ros.bag.replay_cli:main',
             'sea_bag = sea_adrc_ros.bag.cli:main',
             'sea_report = sea_adrc_ros.report:main',
+            'sea_reeval = sea_adrc_ros.reeval:main',
+            'sea_demo = sea_adrc_ros.demo:main',
         ],
     },
 )

@@ -113,6 +113,13 @@ def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
     """
     reader = BagReader(path)
     decode = {topic: _deserializer(info.msg_type) for topic, info in reader.topics.items()}
+    # recorded names are absolute ('/motor/joint_state', or under a namespace)
+    role = {}
+    for topic in reader.topics:
+        for key, name in TOPICS.items():
+            bare = name.lstrip('/')
+            if topic.lstrip('/') == bare or topic.endswith('/' + bare):
+                role[topic] = key
     motor, load, command, estimates, truth = {}, {}, {}, {}, {}
     setpoints = []                       # (log_time_ns, value)
     estimate_names = ()
@@ -123,23 +130,24 @@ def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
         i = names.index(joint) if joint in names else 0
         return float(msg.position[i]) if len(msg.position) > i else math.nan
 
-    for m in reader.messages(topics=set(TOPICS.values()) & set(reader.topics)):
+    for m in reader.messages(topics=set(role)):
         msg = decode[m.topic](m.data)
-        if m.topic == TOPICS['motor']:
+        kind = role[m.topic]
+        if kind == 'motor':
             motor[_stamp_ns(msg)] = pick(msg, motor_joint)
-        elif m.topic == TOPICS['load']:
+        elif kind == 'load':
             load[_stamp_ns(msg)] = pick(msg, load_joint)
-        elif m.topic == TOPICS['command']:
+        elif kind == 'command':
             if len(msg.effort):
                 command[_stamp_ns(msg)] = float(msg.effort[0])
-        elif m.topic == TOPICS['setpoint']:
+        elif kind == 'setpoint':
             setpoints.append((m.log_time, float(msg.data)))
-        elif m.topic == TOPICS['estimates']:
+        elif kind == 'estimates':
             estimate_names = tuple(msg.name)
             estimates[_stamp_ns(msg)] = np.array(msg.position, dtype=float)
-        elif m.topic == TOPICS['truth']:
+        elif kind == 'truth':
             truth[_stamp_ns(msg)] = dict(zip(msg.name, msg.position))
-        elif m.topic == TOPICS['diagnostics']:
+        elif kind == 'diagnostics':
             for status in msg.status:
                 for kv in status.values:
                     if kv.key in ('mode', 'controller'):
@@ -147,7 +155,7 @@ def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
     stamps = np.array(sorted(set(motor) & set(load)), dtype=np.int64)
     if stamps.size == 0:
         raise ValueError(f'{path}: no motor/load measurement pairs with matching stamps')
-    t = (stamps - stamps[0]) / 1e9 + stamps[0] / 1e9
+    t = stamps / 1e9
     columns = {
         't': t,
         'theta_m_meas': np.array([motor[s] for s in stamps]),

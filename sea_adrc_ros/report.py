@@ -31,13 +31,19 @@ def _group_and_label(path: Path):
 
 
 def _disturbance_time(run, t_step):
-    """First jump of the true load torque after the setpoint step, if recorded."""
+    """First step of the true load torque after the setpoint step, if recorded.
+
+    A step is a sample-to-sample change 50x larger than the median change (so a sine is not
+    mistaken for one).
+    """
     tau = run.columns.get('tau_load')
     if tau is None or t_step is None:
         return None
-    jumps = np.flatnonzero(np.abs(np.diff(np.nan_to_num(tau))) > 1e-6 * (1 + np.nanmax(
-        np.abs(tau))) * 1e3)
-    times = run.columns['t'][jumps + 1]
+    change = np.abs(np.diff(np.nan_to_num(tau)))
+    if change.size == 0:
+        return None
+    threshold = max(50.0 * float(np.median(change)), 1e-9)
+    times = run.columns['t'][np.flatnonzero(change > threshold) + 1]
     later = times[times > t_step]
     return float(later[0]) if later.size else None
 
