@@ -274,3 +274,18 @@ def test_open_loop_reevaluation_feeds_the_observer_the_recorded_torque():
     assert not np.allclose(other.state, normal.state)
     with pytest.raises(ValueError, match='applied torque must be finite'):
         other.step((0.0, 0.0), 0.0, applied=math.nan)
+
+
+def test_transfer_between_model_eso_and_split_eso_keeps_the_observer():
+    """Both estimate the same quantities: a runtime switch between them is (nearly) bumpless."""
+    config = ControllerConfig.default('force', variant='model_eso')
+    old = make_controller(config)
+    for k in range(2000):
+        old.step((0.02 * math.sin(0.003 * k), 0.001 * math.sin(0.003 * k)), 0.5)
+    new = make_controller(config.replace(variant='split_eso'))
+    new.transfer_state_from(old)
+    fresh = make_controller(config.replace(variant='split_eso'))
+    y = (0.02 * math.sin(6.0), 0.001 * math.sin(6.0))
+    u_old, u_new, u_fresh = old.step(y, 0.5), new.step(y, 0.5), fresh.step(y, 0.5)
+    assert abs(u_new - u_old) < 0.02 * abs(u_old)
+    assert abs(u_fresh - u_old) > 10 * abs(u_new - u_old)

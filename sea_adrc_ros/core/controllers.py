@@ -398,9 +398,13 @@ class SeaController:
             c_z = c_z + d.k_r * np.concatenate([np.zeros(n_s), C_r[0]])
             c_g = c_g + d.k_r * float(D_r[0, 0]) * Q_g
         self.estimate_names = est_names
-        self.state_names = tuple(n for b in blocks for n in
-                                 (f'{b.name}.{s}' for s in b.state_names)) \
+        # Observer states are named by the physical quantity they predict (x[k|k-1] in both
+        # ESO forms), so a swap between variants that share quantities keeps them (model_eso
+        # <-> split_eso, ESO form changes, gpio <-> gpio_steady).
+        self.state_names = tuple(s for b in blocks for s in b.state_names) \
             + tuple(f'reference.{s}' for s in d.reference_state_names)
+        if len(set(self.state_names)) != len(self.state_names):
+            raise DesignError(f'duplicate state names in {self.state_names}')
         self._n_z, self._n_e = n_z, n_e
         self._u_row = np.concatenate([c_z, c_g])                       # u = c . [z, g]
         self._W = np.vstack([np.hstack([E_z, E_g, np.zeros((n_e, 1))]),  # xhat
@@ -488,6 +492,13 @@ class SeaController:
     def estimates(self) -> np.ndarray:
         """The estimates used at the last step, in the order of ``estimate_names``."""
         return self._out[:self._n_e].copy()
+
+    def load_torque_estimate(self) -> float:
+        """The estimated external load torque ``I_L f2_hat`` [N m] of the last step (with the
+        controller's own ``I_L``), or NaN for a variant that does not estimate f2."""
+        if 'f2' not in self.estimate_names:
+            return math.nan
+        return self.config.model.I_L * float(self._out[self.estimate_names.index('f2')])
 
     @property
     def state(self) -> np.ndarray:

@@ -38,7 +38,7 @@ CONFIG_PARAMETERS = {
     'torque_rate_limit': 'torque_rate_limit', 'eso_form': 'eso_form',
 }
 #: Values appended to ``controller/estimates`` after the controller's own estimates.
-EXTRA_ESTIMATES = ('setpoint', 'tau_m', 'tau_unsaturated')
+EXTRA_ESTIMATES = ('setpoint', 'tau_m', 'tau_unsaturated', 'tau_load_hat')
 
 
 class ControllerNode(Node):
@@ -296,7 +296,8 @@ class ControllerNode(Node):
             self.saturated_steps += 1
         self._publish_command(stamp_ns, tau)
         if self._pub_est is not None:
-            est = list(ctrl.estimates()) + [self._setpoint, tau, ctrl.unsaturated_torque]
+            est = list(ctrl.estimates()) + [self._setpoint, tau, ctrl.unsaturated_torque,
+                                            ctrl.load_torque_estimate()]
             self._pub_est.publish(named_values(
                 stamp_ns, names=ctrl.estimate_names + EXTRA_ESTIMATES, data=est))
 
