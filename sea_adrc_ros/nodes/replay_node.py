@@ -172,7 +172,11 @@ class ReplayNode(Node):
             if remaining <= 0:
                 return
             if remaining <= self._margin_ns:
-                continue  # busy-wait the last part
+                # busy-wait the last part, still serving nodes in the same executor (a
+                # controller fed by this replay would otherwise drop messages from its queue)
+                if executor is not None:
+                    executor.spin_once(timeout_sec=0.0)
+                continue
             target = remaining - self._margin_ns
             if executor is not None:
                 executor.spin_once(timeout_sec=target / 1e9)
@@ -247,6 +251,10 @@ class ReplayNode(Node):
                 if pub is not None:
                     pub.publish(msg.data)
                     self._counts[msg.topic] += 1
+                if executor is not None and late > 0:
+                    # behind schedule (a stall): let same-executor consumers take what was
+                    # just sent before the catch-up burst overflows their keep-last queues
+                    self._settle(executor, budget_s=0.005)
                 last_log = msg.log_time
             self._loops += 1
             if last_log is None:
