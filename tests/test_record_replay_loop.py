@@ -128,3 +128,45 @@ def test_replaying_the_bag_into_a_fresh_controller_reproduces_the_recorded_comma
     finally:
         executor.shutdown()
         rclpy.try_shutdown(context=context)
+
+
+def _run_cli(args, env):
+    import subprocess
+    import sys
+    from pathlib import Path
+    exe = Path(sys.executable).with_name(args[0])
+    return subprocess.run([str(exe)] + args[1:], capture_output=True, text=True, timeout=300,
+                          env=env)
+
+
+def test_report_and_reeval_command_lines(recorded, tmp_path, ros_env):
+    _, bags, _ = recorded
+    done = _run_cli(['sea_report', *map(str, bags.values()), '--out', str(tmp_path / 'r')],
+                    ros_env)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().endswith('report.md')
+    assert (tmp_path / 'r' / 'figures' / 'force_short.png').exists()
+    done = _run_cli(['sea_reeval', str(bags['model_eso']), '--controller', 'split_eso',
+                     '--observer-bandwidth', '60', '--csv', str(tmp_path / 'e.csv'),
+                     '--plot', str(tmp_path / 'e.png')], ros_env)
+    assert done.returncode == 0, done.stderr
+    assert 'command_rms_difference' in done.stdout
+    header = (tmp_path / 'e.csv').read_text().splitlines()[0]
+    assert header.startswith('t,tau_recorded,tau_new,theta_m_new')
+    assert (tmp_path / 'e.png').stat().st_size > 10000
+    bad = _run_cli(['sea_reeval', str(bags['model_eso']), '--controller', 'gpio'], ros_env)
+    assert bad.returncode == 2 and 'not a force controller' in bad.stderr
+
+
+def test_demo_runs_scenarios_through_ros_and_prints_the_report_path(tmp_path, ros_env):
+    import subprocess
+    import sys
+    done = subprocess.run([sys.executable, '-m', 'sea_adrc_ros.demo', '--out', str(tmp_path),
+                           '--scenario', 'position_noise', '--duration', '0.3'],
+                          capture_output=True, text=True, timeout=300, env=ros_env)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.strip().splitlines()
+    assert any(line.startswith('[1/1] position_noise (position): eladrc rms') for line in lines)
+    assert lines[-1].endswith(str(tmp_path / 'report' / 'report.md'))
+    assert (tmp_path / 'bags' / 'position_noise' / 'model_eso.mcap').exists()
+    assert (tmp_path / 'report' / 'figures' / 'position_noise.png').exists()

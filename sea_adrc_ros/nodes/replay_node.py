@@ -55,6 +55,7 @@ DEFAULT_QOS_DEPTH = 100  # [messages] keep-last depth of the replay publishers
 _MIN_MARGIN_NS = 500_000     # [ns] busy-wait at least this long before a deadline
 _MAX_MARGIN_NS = 5_000_000   # [ns] ... and at most this long (adaptive in between)
 _LEAD_IN_NS = 20_000_000     # [ns] between play() start and the first message
+_CATCH_UP_SPINS = 4  # callbacks served after each late publication
 
 
 class ReplayNode(Node):
@@ -253,8 +254,10 @@ class ReplayNode(Node):
                     self._counts[msg.topic] += 1
                 if executor is not None and late > 0:
                     # behind schedule (a stall): let same-executor consumers take what was
-                    # just sent before the catch-up burst overflows their keep-last queues
-                    self._settle(executor, budget_s=0.005)
+                    # just sent (and answer it) before the catch-up burst overflows their
+                    # keep-last queues; spin_once(0) returns at once when nothing is pending
+                    for _ in range(_CATCH_UP_SPINS):
+                        executor.spin_once(timeout_sec=0.0)
                 last_log = msg.log_time
             self._loops += 1
             if last_log is None:
