@@ -1,5 +1,7 @@
-"""Benchmark: microseconds per controller step for every variant, against a bare numpy
-matrix-vector product of the same size, and the offline runner's real-time factor.
+"""
+Benchmark: microseconds per controller step and the offline runner's real-time factor.
+
+Every variant's step is measured against a bare numpy matrix-vector product of the same size.
 
 Run: ``.venv/bin/python benchmarks/bench_core.py [--repeats 7] [--steps 20000]``.
 Prints medians of repeats; the baseline is measured in the same run.
@@ -31,7 +33,7 @@ def time_per_call(function, steps, repeats):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     parser.add_argument('--repeats', type=int, default=7)
     parser.add_argument('--steps', type=int, default=20000)
     args = parser.parse_args()

@@ -1,4 +1,5 @@
-"""Measurement -> command latency of the controller node, next to a bare rclpy echo node.
+"""
+Measurement -> command latency of the controller node, next to a bare rclpy echo node.
 
 A source publishes a motor/load JointState pair at 500 Hz and times the command answering
 each pair (matched by stamp): round trip source -> node -> source, in one process (one events
@@ -16,11 +17,10 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
-
 from sea_adrc_ros.msgs import joint_state, stamp_to_ns, torque_command
 from sea_adrc_ros.nodes.common import make_executor, spin_until
 from sea_adrc_ros.qos import COMMAND_QOS, SENSOR_QOS
+from sensor_msgs.msg import JointState
 
 REPEATS = int(os.environ.get('BENCH_REPEATS', 3))
 SAMPLES = int(os.environ.get('BENCH_SAMPLES', 1000))

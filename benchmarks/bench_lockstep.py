@@ -1,4 +1,5 @@
-"""Lockstep real-time factor of the full ROS loop (plant + controller + setpoint, one executor).
+"""
+Lockstep real-time factor of the full ROS loop (plant + controller + setpoint, one executor).
 
 Prints the median of repeats of simulated time / wall time at 1 kHz for each executor, with
 and without the CSV logger, next to the offline runner (no ROS) in the same run.
@@ -9,7 +10,6 @@ import os
 import statistics
 import sys
 
-from sea_adrc_ros.bringup import run_ros_scenario
 from sea_adrc_ros.core.runner import run_scenario
 from sea_adrc_ros.core.scenario import load_scenario
 

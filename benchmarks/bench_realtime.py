@@ -1,4 +1,5 @@
-"""Realtime mode: achieved rate and jitter of the controller's timer, next to a bare timer.
+"""
+Realtime mode: achieved rate and jitter of the controller's timer, next to a bare timer.
 
 Runs, in one events executor, (a) a bare rclpy steady-clock timer (baseline) and (b) the
 realtime loop: plant node (timing=realtime) + controller node (trigger=timer), both at the
@@ -16,10 +17,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
-
 from sea_adrc_ros.nodes.common import make_executor, spin_until
 from sea_adrc_ros.qos import COMMAND_QOS
+from sensor_msgs.msg import JointState
 
 REPEATS = int(os.environ.get('BENCH_REPEATS', 3))
 SECONDS = float(os.environ.get('BENCH_SECONDS', 3.0))

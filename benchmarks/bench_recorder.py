@@ -1,4 +1,5 @@
-"""Recorder benchmarks: throughput vs the bare mcap writer, loss at 6 x 1 kHz, file size.
+"""
+Recorder benchmarks: throughput vs the bare mcap writer, loss at 6 x 1 kHz, file size.
 
 Run::
 
@@ -211,7 +212,7 @@ def loss_run(seconds, rate_hz, tmp):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     parser.add_argument('--seconds', type=float, default=60.0,
                         help='duration of the 6 x 1 kHz loss run [s] (default 60)')
     parser.add_argument('--rate', type=float, default=1000.0, help='publish rate [Hz]')

@@ -1,4 +1,5 @@
-"""sea_adrc_ros: series elastic actuator control with active disturbance rejection (ROS 2 Jazzy).
+"""
+sea_adrc_ros: series elastic actuator control with active disturbance rejection (ROS 2 Jazzy).
 
 Layers (data flow one way, measurements in, torque out):
 

@@ -1,4 +1,5 @@
-"""Turn a recorded bag into per-step arrays, and re-run controllers over it offline.
+"""
+Turn a recorded bag into per-step arrays, and re-run controllers over it offline.
 
 A bag written by the recorder holds the package's topics as CDR. :func:`load_recorded_run`
 deserializes them (``rclpy.serialization``; no node, no executor) and aligns everything on the
@@ -33,7 +34,8 @@ TOPICS = {
 
 @dataclass
 class RecordedRun:
-    """A recorded run on the measurement time base.
+    """
+    A recorded run on the measurement time base.
 
     ``columns`` has ``t`` [s] (from the sample stamps), ``theta_m_meas``/``theta_l_meas``
     [rad], ``tau_m`` [N m] (command answering the sample, NaN if none), ``setpoint`` (the one
@@ -57,7 +59,8 @@ class RecordedRun:
         return len(self.columns['t'])
 
     def output(self, params: SeaParameters = None):
-        """The controlled quantity: spring torque [N m] (force) or load angle [rad].
+        """
+        Return the controlled quantity: spring torque [N m] (force) or load angle [rad].
 
         True values when the simulator's truth was recorded, else from the measurements.
         """
@@ -102,7 +105,8 @@ def guess_mode(path, estimate_names=(), diagnostics_mode=None):
 
 
 def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
-    """Read a bag into a :class:`RecordedRun` (see the module docstring).
+    """
+    Read a bag into a :class:`RecordedRun` (see the module docstring).
 
     Parameters
     ----------
@@ -110,6 +114,7 @@ def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
         ``.mcap`` file or bag folder.
     motor_joint, load_joint : str, optional
         Joint names to pick from the state messages (default: the first joint of each).
+
     """
     reader = BagReader(path)
     decode = {topic: _deserializer(info.msg_type) for topic, info in reader.topics.items()}
@@ -200,7 +205,8 @@ def run_metrics(run: RecordedRun, params=None, window_end=None) -> dict:
 
 
 def reevaluate(run: RecordedRun, config: ControllerConfig) -> dict:
-    """Run ``config``'s controller open loop over ``run``'s measurements.
+    """
+    Run ``config``'s controller open loop over ``run``'s measurements.
 
     The observers see the recorded torque (what the plant received); steps without a
     recorded command are skipped. The rate is taken from the recording's sample period.
@@ -210,6 +216,7 @@ def reevaluate(run: RecordedRun, config: ControllerConfig) -> dict:
     dict
         ``t``, ``tau_recorded``, ``tau_new`` [N m], ``estimate_names`` and ``estimates``
         ``(steps, n)`` of the new controller, and ``config`` (the one actually used).
+
     """
     c = run.columns
     dt = float(np.median(np.diff(c['t']))) if run.steps > 1 else config.dt

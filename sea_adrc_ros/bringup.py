@@ -1,4 +1,5 @@
-"""Compose the plant, controller and setpoint nodes (and optionally a recorder) in ONE executor.
+"""
+Compose the plant, controller and setpoint nodes (and optionally a recorder) in ONE executor.
 
 ``sea_bringup SCENARIO.yaml [--controller NAME]... [--csv OUT.csv] [--record PATH.mcap]``
 runs a scenario (``sea_adrc_ros.core.scenario``) through the ROS nodes in lockstep and writes
@@ -14,7 +15,6 @@ step, plant step -- so noise-free runs agree with ``run_scenario`` to rounding.
 import argparse
 import csv
 import json
-import math
 import sys
 import time
 from typing import Dict, List, Optional, Sequence
@@ -24,11 +24,10 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
-
 from sea_adrc_ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns
 from sea_adrc_ros.nodes.common import make_executor, spin_until
 from sea_adrc_ros.qos import ANALYSIS_QOS, COMMAND_QOS, SENSOR_QOS
+from sensor_msgs.msg import JointState
 
 __all__ = ['Composition', 'compose', 'run_ros_scenario', 'CSV_COLUMNS', 'main']
 
@@ -44,12 +43,12 @@ _SEA_FIELDS = ('I_M', 'I_L', 'C_M', 'C_L', 'K_L', 'k', 'N')
 
 
 def _spec(value) -> str:
-    """A profile spec as the JSON string parameter the nodes take ('' for none)."""
+    """Encode a profile spec as the JSON string parameter the nodes take ('' for none)."""
     return '' if value is None else json.dumps(value)
 
 
 def plant_parameters(scenario, duration=None, publish_truth=True) -> List[Parameter]:
-    """The plant node's parameters for ``scenario`` (lockstep, started by :func:`compose`)."""
+    """Return plant node parameters for ``scenario`` (lockstep, started by :func:`compose`)."""
     p = scenario.plant
     return [Parameter('timing', value='lockstep'),
             Parameter('publish_truth', value=bool(publish_truth)),
@@ -66,8 +65,11 @@ def plant_parameters(scenario, duration=None, publish_truth=True) -> List[Parame
 
 def controller_parameters(scenario, variant: str, sim_time=True,
                           publish_estimates=True) -> List[Parameter]:
-    """The controller node's parameters for ``variant`` of ``scenario`` (same config as the
-    offline runner: ``scenario.controller_config(variant)``)."""
+    """
+    Return the controller node's parameters for ``variant`` of ``scenario``.
+
+    Same config as the offline runner: ``scenario.controller_config(variant)``.
+    """
     cfg = scenario.controller_config(variant)
     params = [Parameter('mode', value=cfg.mode), Parameter('rate', value=float(cfg.rate)),
               Parameter('use_sim_time', value=bool(sim_time)),
@@ -83,7 +85,7 @@ def controller_parameters(scenario, variant: str, sim_time=True,
 
 
 def setpoint_parameters(scenario) -> List[Parameter]:
-    """The setpoint node's parameters: the scenario profile, synchronised to /clock."""
+    """Return the setpoint node's parameters: the scenario profile, synchronised to /clock."""
     return [Parameter('profile', value=_spec(scenario.setpoint) or '0.0'),
             Parameter('rate', value=float(scenario.rate)),
             Parameter('sync_to_clock', value=True), Parameter('lookahead_steps', value=1)]
@@ -151,7 +153,8 @@ class Composition:
                             self.recorder) if n is not None]
 
     def run(self, timeout: float = 600.0) -> float:
-        """Start the plant once the controller has its setpoint; spin until the plant is done.
+        """
+        Start the plant once the controller has its setpoint; spin until the plant is done.
 
         Returns the wall time of the loop [s]. Raises the plant's
         :class:`~sea_adrc_ros.nodes.plant_node.LockstepTimeout` if the loop stalls.
@@ -191,11 +194,13 @@ class Composition:
 def compose(scenario, variant: str, context, *, duration: Optional[float] = None,
             log: bool = True, record: Optional[str] = None, executor: str = 'events',
             sim_time: bool = True) -> Composition:
-    """Create the nodes of ``scenario`` with controller ``variant`` in one executor.
+    """
+    Create the nodes of ``scenario`` with controller ``variant`` in one executor.
 
     Parameters
     ----------
     scenario : sea_adrc_ros.core.scenario.Scenario
+        The scenario to run.
     variant : str
         Controller name (``VARIANTS[scenario.mode]``).
     context : rclpy.context.Context
@@ -208,8 +213,10 @@ def compose(scenario, variant: str, context, *, duration: Optional[float] = None
         Also record every topic to this MCAP file, with
         ``sea_adrc_ros.nodes.recorder_node.make_recorder``.
     executor : {'events', 'single_threaded'}
+        Executor kind (:func:`sea_adrc_ros.nodes.common.make_executor`).
     sim_time : bool
         ``use_sim_time`` on the controller (its clock follows ``/clock``).
+
     """
     from sea_adrc_ros.nodes.controller_node import ControllerNode
     from sea_adrc_ros.nodes.plant_node import PlantNode
@@ -240,7 +247,8 @@ def run_ros_scenario(scenario, variant: str, *, duration: Optional[float] = None
                      record: Optional[str] = None, executor: str = 'events',
                      sim_time: bool = True, domain_id: Optional[int] = None,
                      context=None) -> dict:
-    """Run one controller of ``scenario`` through the ROS nodes (lockstep, one executor).
+    """
+    Run one controller of ``scenario`` through the ROS nodes (lockstep, one executor).
 
     Returns ``{'columns': {...CSV_COLUMNS arrays}, 'wall_time': s, 'steps': n,
     'plant': counters}``. A private context is created (and shut down) unless one is given.
@@ -280,7 +288,8 @@ def write_csv(path, runs: Sequence[tuple]):
 
 def main(argv=None) -> int:
     """``sea_bringup SCENARIO.yaml [--controller NAME]... [--csv OUT] [--record BAG.mcap]``."""
-    parser = argparse.ArgumentParser(prog='sea_bringup', description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(prog='sea_bringup',
+                                     description=__doc__.strip().split('\n')[0])
     parser.add_argument('scenario', help='scenario YAML (config/scenarios/*.yaml)')
     parser.add_argument('--controller', action='append', default=None,
                         help="controller variant (repeatable; default: the scenario's list)")

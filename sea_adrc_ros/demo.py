@@ -1,4 +1,5 @@
-"""The closed-loop demo (``make demo``): every paper scenario through the ROS nodes, recorded.
+"""
+The closed-loop demo (``make demo``): every paper scenario through the ROS nodes, recorded.
 
 For each scenario in ``config/scenarios/`` and each controller it lists, the plant, controller,
 setpoint and recorder nodes run in one executor in lockstep (``sea_adrc_ros.bringup``) and the
@@ -28,12 +29,12 @@ def scenario_dir() -> Path:
 
 def main(argv=None):
     """Run the demo; returns the process exit code."""
-    parser = argparse.ArgumentParser(prog='sea_demo', description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(prog='sea_demo', description=__doc__.strip().split('\n')[0])
     parser.add_argument('--out', default='out/demo', help='output folder (bags/, report/)')
     parser.add_argument('--scenario', action='append', default=None,
                         help='only these scenarios (repeatable; default: all)')
     parser.add_argument('--duration', type=float, default=None,
-                        help='simulated time per run [s] (default: the scenario\'s)')
+                        help="simulated time per run [s] (default: the scenario's)")
     args = parser.parse_args(argv)
 
     from sea_adrc_ros.bringup import run_ros_scenario

@@ -1,4 +1,5 @@
-"""Pure conversions between ROS messages and plain numbers, with input validation.
+"""
+Pure conversions between ROS messages and plain numbers, with input validation.
 
 No node, no clock, no publisher here: every function takes a message or numbers and returns
 numbers or a message, so the nodes stay thin and this layer is tested without DDS.
@@ -25,12 +26,14 @@ _NS = 1_000_000_000
 
 
 class MessageRejected(ValueError):
-    """An input message that must not reach the controller.
+    """
+    An input message that must not reach the controller.
 
     Attributes
     ----------
     category : str
         One of :data:`REJECT_REASONS` (a short key for counting).
+
     """
 
     def __init__(self, category: str, reason: str):
@@ -68,7 +71,8 @@ def sec_to_ns(t: float) -> int:
 
 # -- joint states --------------------------------------------------------------------------
 def pick_joint(msg: JointState, joint: str) -> Tuple[float, Optional[float]]:
-    """Position and velocity of one joint of a ``JointState``, picked by name.
+    """
+    Position and velocity of one joint of a ``JointState``, picked by name.
 
     Parameters
     ----------
@@ -89,6 +93,7 @@ def pick_joint(msg: JointState, joint: str) -> Tuple[float, Optional[float]]:
     MessageRejected
         Empty names or positions, arrays whose lengths differ from ``name``, a joint name
         missing or given twice, or a non-finite position; ``category`` says which.
+
     """
     names = list(msg.name)
     n_pos = len(msg.position)
@@ -120,7 +125,7 @@ def pick_joint(msg: JointState, joint: str) -> Tuple[float, Optional[float]]:
 
 def joint_state(stamp_ns: int, name: str, position: float,
                 velocity: Optional[float] = None) -> JointState:
-    """A one-joint ``JointState`` (position [rad], optional velocity [rad/s])."""
+    """Build a one-joint ``JointState`` (position [rad], optional velocity [rad/s])."""
     msg = JointState()
     msg.header.stamp = ns_to_stamp(stamp_ns)
     msg.name = [name]
@@ -133,7 +138,8 @@ def joint_state(stamp_ns: int, name: str, position: float,
 def named_values(stamp_ns: int, values: Mapping[str, float] = None, *,
                  names: Sequence[str] = None, data: Iterable[float] = None,
                  frame_id: str = '') -> JointState:
-    """A self-describing vector as a ``JointState``: ``name[i]`` labels ``position[i]``.
+    """
+    Build a self-describing vector as a ``JointState``: ``name[i]`` labels ``position[i]``.
 
     Used for ``controller/estimates`` and ``plant/true_state`` (units per name, see
     docs/ros.md). Give either a mapping, or ``names`` and ``data`` of equal length.
@@ -162,7 +168,8 @@ def named_values_to_dict(msg: JointState) -> Dict[str, float]:
 
 # -- commands ------------------------------------------------------------------------------
 def torque_command(stamp_ns: int, joint: str, torque: float) -> JointState:
-    """Motor torque command: ``name=[joint]``, ``effort=[torque]`` [N m].
+    """
+    Motor torque command: ``name=[joint]``, ``effort=[torque]`` [N m].
 
     ``stamp_ns`` is the stamp of the measurement this command answers, so the latency and the
     answered sample are known from a bag and a lockstep plant can match it exactly.
@@ -175,12 +182,14 @@ def torque_command(stamp_ns: int, joint: str, torque: float) -> JointState:
 
 
 def torque_from_command(msg: JointState, joint: str) -> Tuple[int, float]:
-    """Stamp [ns] and effort [N m] of ``joint`` in a torque command; validated.
+    """
+    Stamp [ns] and effort [N m] of ``joint`` in a torque command; validated.
 
     Raises
     ------
     MessageRejected
         If the joint is absent, the arrays are inconsistent, or the effort is not finite.
+
     """
     names = list(msg.name)
     if not names or len(msg.effort) == 0:
@@ -197,7 +206,8 @@ def torque_from_command(msg: JointState, joint: str) -> Tuple[int, float]:
 
 
 def forward_command(torques: Sequence[float], label: str = 'joints') -> Float64MultiArray:
-    """A ros2_control forward-command-controller command (``std_msgs/Float64MultiArray``).
+    """
+    Build a ros2_control forward-command-controller command (``std_msgs/Float64MultiArray``).
 
     ``data`` holds one effort [N m] per joint of the forward controller, in its joint order.
     """

@@ -11,7 +11,8 @@ def divergence_time(t, output, limit=1e3):
 
 
 def plot_runs(runs, path, title=None):
-    """Draw several runs of one scenario on shared axes and save a PNG.
+    """
+    Draw several runs of one scenario on shared axes and save a PNG.
 
     Parameters
     ----------
@@ -22,6 +23,9 @@ def plot_runs(runs, path, title=None):
         is drawn clipped to the others' range and labelled with its divergence time.
     path : str or Path
         Output PNG.
+    title : str, optional
+        Title of the top axes (default: by ``mode``).
+
     """
     import matplotlib
     matplotlib.use('Agg')

@@ -1,4 +1,5 @@
-"""``sea_reeval BAG --controller NAME``: run another controller over a recorded run, offline.
+"""
+``sea_reeval BAG --controller NAME``: run another controller over a recorded run, offline.
 
 No ROS executor: the bag's measurements (and the torque the plant really received) drive
 the chosen controller open loop; its commands and estimates are compared with the recorded
@@ -42,7 +43,7 @@ def compare(run, result):
 
 def main(argv=None):
     """Console entry point of ``sea_reeval``."""
-    parser = argparse.ArgumentParser(prog='sea_reeval', description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(prog='sea_reeval', description=__doc__.strip().split('\n')[0])
     parser.add_argument('bag', help='MCAP file or bag folder')
     parser.add_argument('--controller', required=True, help='variant to run')
     parser.add_argument('--mode', choices=('force', 'position'), default=None,
@@ -83,7 +84,8 @@ def main(argv=None):
             writer = csv.writer(stream)
             writer.writerow(['t', 'tau_recorded', 'tau_new'] + [f'{n}_new' for n in names])
             for k in range(len(result['t'])):
-                writer.writerow([repr(float(result['t'][k])), repr(float(result['tau_recorded'][k])),
+                writer.writerow([repr(float(result['t'][k])),
+                                 repr(float(result['tau_recorded'][k])),
                                  repr(float(result['tau_new'][k]))]
                                 + [repr(float(v)) for v in result['estimates'][k]])
     if args.plot:

@@ -1,4 +1,5 @@
-"""``sea_report BAG... --out DIR``: paper-style figures and a metrics table from bags.
+"""
+``sea_report BAG... --out DIR``: paper-style figures and a metrics table from bags.
 
 Bags are grouped by scenario: the folder a bag file sits in (``.../force_nominal/ladrc.mcap``;
 a rosbag2 bag folder counts as the file, its parent is the group). Each group gets one PNG
@@ -31,7 +32,8 @@ def _group_and_label(path: Path):
 
 
 def _disturbance_time(run, t_step):
-    """First step of the true load torque after the setpoint step, if recorded.
+    """
+    First step of the true load torque after the setpoint step, if recorded.
 
     A step is a sample-to-sample change 50x larger than the median change (so a sine is not
     mistaken for one).
@@ -55,12 +57,14 @@ def _clean(value):
 
 
 def make_report(bags, out_dir, mode=None, progress=print):
-    """Write figures, ``report.md`` and ``metrics.json`` for ``bags`` into ``out_dir``.
+    """
+    Write figures, ``report.md`` and ``metrics.json`` for ``bags`` into ``out_dir``.
 
     Returns
     -------
     dict
         ``{group: {label: metrics}}`` as written to ``metrics.json``.
+
     """
     out_dir = Path(out_dir)
     (out_dir / 'figures').mkdir(parents=True, exist_ok=True)
@@ -118,8 +122,12 @@ def make_report(bags, out_dir, mode=None, progress=print):
 
 
 def _load_torque_estimate(run):
-    """The controller's load-torque estimate [N m]: its ``tau_load_hat`` if it published one
-    (``I_L f2_hat`` with its own model), else ``I_L f2_hat`` with Table 1's ``I_L``."""
+    """
+    Return the controller's load-torque estimate [N m].
+
+    Its ``tau_load_hat`` if it published one (``I_L f2_hat`` with its own model), else
+    ``I_L f2_hat`` with Table 1's ``I_L``.
+    """
     if 'tau_load_hat' in run.estimate_names:
         return run.estimate('tau_load_hat')
     from sea_adrc_ros.core.params import SeaParameters
@@ -128,7 +136,7 @@ def _load_torque_estimate(run):
 
 def main(argv=None):
     """Console entry point of ``sea_report``."""
-    parser = argparse.ArgumentParser(prog='sea_report', description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(prog='sea_report', description=__doc__.strip().split('\n')[0])
     parser.add_argument('bags', nargs='+', help='MCAP files or bag folders')
     parser.add_argument('--out', required=True, help='output folder')
     parser.add_argument('--mode', choices=('force', 'position'), default=None,

@@ -1,4 +1,5 @@
-"""``sea_sim``: run a scenario's controllers offline (no ROS), print metrics, write CSV/PNG.
+"""
+``sea_sim``: run a scenario's controllers offline (no ROS), print metrics, write CSV/PNG.
 
 Usage::
 
@@ -27,14 +28,14 @@ METRIC_COLUMNS = (
 
 
 def load_torque_estimate(result, model):
-    """The controller's estimate of the external load torque, ``I_L f2_hat`` [N m], or NaN."""
+    """Return the controller's external load torque estimate ``I_L f2_hat`` [N m], or NaN."""
     if 'f2' in result.estimate_names:
         return model.I_L * result.estimate('f2')
     return np.full(len(result.columns['t']), np.nan)
 
 
 def run_records(scenario, result):
-    """A run as the plotting dict (see :func:`sea_adrc_ros.plotting.plot_runs`)."""
+    """Convert a run to the plotting dict (see :func:`sea_adrc_ros.plotting.plot_runs`)."""
     c = result.columns
     return {'label': result.controller, 'mode': result.mode, 't': c['t'],
             'output': result.output, 'setpoint': c['setpoint'], 'tau_m': c['tau_m'],
@@ -43,7 +44,7 @@ def run_records(scenario, result):
 
 
 def format_metrics_table(name, rows):
-    """A fixed-width table: ``rows`` is a list of ``(controller, metrics)``."""
+    """Format a fixed-width table: ``rows`` is a list of ``(controller, metrics)``."""
     header = f"{'controller':<12}" + ''.join(f'{label:>12}' for _, label in METRIC_COLUMNS)
     lines = [f'scenario {name}', header, '-' * len(header)]
     for controller, metrics in rows:
@@ -76,7 +77,7 @@ def write_csv(path, scenario, results):
 
 def main(argv=None):
     """Console entry point of ``sea_sim``."""
-    parser = argparse.ArgumentParser(prog='sea_sim', description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(prog='sea_sim', description=__doc__.strip().split('\n')[0])
     parser.add_argument('scenario', help='scenario YAML (see config/scenarios/)')
     parser.add_argument('--controller', action='append', default=None,
                         help="controller variant (repeatable; default: the scenario's list)")

@@ -29,7 +29,7 @@ PACKAGE_TOPICS = {
 
 
 def make_message(topic, k):
-    """A message for ``topic`` whose content encodes the step ``k`` (all fields used)."""
+    """Build a message for ``topic`` whose content encodes the step ``k`` (all fields used)."""
     cls = PACKAGE_TOPICS[topic][0]
     if cls is Float64:
         return Float64(data=0.5 * k)

@@ -1,4 +1,5 @@
-"""Shared pytest fixtures.
+"""
+Shared pytest fixtures.
 
 ROS isolation: every test that touches DDS gets its own rclpy ``Context`` *and* its own
 ``ROS_DOMAIN_ID``, so tests (and two test runs on one machine) cannot hear each other.
@@ -22,13 +23,13 @@ def next_domain_id():
 
 @pytest.fixture
 def domain_id():
-    """A fresh ROS_DOMAIN_ID for this test (also for subprocesses it starts)."""
+    """Provide a fresh ROS_DOMAIN_ID for this test (also for subprocesses it starts)."""
     return next_domain_id()
 
 
 @pytest.fixture
 def ros_context(domain_id):
-    """An initialised private rclpy Context on this test's own domain; shut down afterwards."""
+    """Yield an initialised private rclpy Context on this test's domain; shut down afterwards."""
     import rclpy
     from rclpy.context import Context
 

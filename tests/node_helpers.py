@@ -24,7 +24,7 @@ class Probe(Node):
         return self.create_subscription(msg_type, topic, on_msg, qos)
 
     def publisher(self, topic, msg_type, qos):
-        """A publisher on ``topic`` (created once)."""
+        """Return a publisher on ``topic`` (created once)."""
         if topic not in self._pubs:
             self._pubs[topic] = self.create_publisher(msg_type, topic, qos)
         return self._pubs[topic]

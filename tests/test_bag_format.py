@@ -10,12 +10,11 @@ from mcap.reader import make_reader
 import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
-import yaml
-
 from sea_adrc_ros.bag import msgdefs, qos_yaml
 from sea_adrc_ros.bag.reader import BagReader, recover
 from sea_adrc_ros.bag.schedule import parse_remaps, ReplaySchedule
 from sea_adrc_ros.bag.writer import BagWriter
+import yaml
 
 VENV_BIN = os.path.dirname(sys.executable)
 INF = {'sec': 9223372036, 'nsec': 854775807}
@@ -182,7 +181,7 @@ def test_rejects_bad_arguments(tmp_path):
 
 
 def truncated_copy(tmp_path, cut):
-    """A bag whose writer never closed (like SIGKILL), cut ``cut`` bytes after a flush."""
+    """Write a bag whose writer never closed (like SIGKILL), cut ``cut`` bytes after a flush."""
     path = str(tmp_path / 'killed.mcap')
     bag = BagWriter(path, chunk_size=1024)
     a = bag.add_topic('/a', 'std_msgs/msg/Float64', [BEST_EFFORT])

@@ -6,9 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.signal import lsim
-
-from sea_adrc_ros.core.controllers import (ControllerConfig, DesignError, SeaController,
-                                           VARIANTS, make_controller)
+from sea_adrc_ros.core.controllers import ControllerConfig, DesignError, make_controller, VARIANTS
 from sea_adrc_ros.core.laws import (chain_gains, discretize_filter, disturbance_compensation,
                                     feedforward_filter, reference_scaling, state_feedback)
 from sea_adrc_ros.core.model import state_space
@@ -242,8 +240,11 @@ def test_claim_steady_compensation_uses_least_energy(paper_runs):
 
 
 def test_claim_gpio_diverges_with_doubled_load_inertia_and_steady_does_not(paper_runs):
-    """§5.2, Figs 14-16: gpio does not converge; gpio_steady oscillates less than ELADRC
-    and uses much less energy."""
+    """
+    §5.2, Figs 14-16: gpio does not converge.
+
+    gpio_steady oscillates less than ELADRC and uses much less energy.
+    """
     runs = paper_runs['position_inertia_mismatch']
     assert runs['gpio'].metrics['diverged']
     steady, eladrc = runs['gpio_steady'].metrics, runs['eladrc'].metrics

@@ -5,12 +5,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.signal import ss2tf
-
 from sea_adrc_ros.core.design import zoh, zoh_delta
 from sea_adrc_ros.core.model import canonical_form, state_space
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
-from sea_adrc_ros.core.profiles import Piecewise, Sine, Step, profile_from_spec
+from sea_adrc_ros.core.profiles import Piecewise, profile_from_spec, Sine, Step
 
 
 def test_table_1_and_the_ratios_the_paper_states():
@@ -66,7 +65,8 @@ def _reference_trajectory(p, torques, dt, load):
     for k, u in enumerate(torques):
         def rhs(t, x, u=u):
             return m.A @ x + m.B_u[:, 0] * u + np.array([0, 0, 0, load(t) / p.I_L])
-        edges = sorted({k * dt, (k + 1) * dt} | {b for b in (0.0105,) if k * dt < b < (k + 1) * dt})
+        edges = sorted({k * dt, (k + 1) * dt}
+                       | {b for b in (0.0105,) if k * dt < b < (k + 1) * dt})
         for lo, hi in zip(edges, edges[1:]):
             x = solve_ivp(rhs, (lo, hi), x, method='DOP853', rtol=1e-12, atol=1e-14).y[:, -1]
     return x

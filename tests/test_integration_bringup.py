@@ -1,4 +1,5 @@
-"""All nodes in one executor (the bringup), every paper scenario, against the offline runner.
+"""
+All nodes in one executor (the bringup), every paper scenario, against the offline runner.
 
 Lockstep is deterministic: the ROS path must reproduce ``core.runner.run_scenario`` to 1e-9
 in every column (noise cases included: same seed, same draws per sample). Durations are

@@ -1,4 +1,5 @@
-"""Only the controller node, driven by a hardware-driver stand-in written here.
+"""
+Only the controller node, driven by a hardware-driver stand-in written here.
 
 The driver is a plain rclpy node around ``core.plant.SeaPlant`` (not the package's plant node),
 publishing what a real driver would: ONE ``/joint_states`` with both joints; the controller's
@@ -7,17 +8,16 @@ two state topics are remapped onto it. The loop must equal the offline runner ex
 from dataclasses import replace
 import os
 
+from node_helpers import make_executor, spin_until
 import numpy as np
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
-
-from node_helpers import make_executor, spin_until
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.runner import run_scenario
 from sea_adrc_ros.core.scenario import load_scenario
 from sea_adrc_ros.nodes.controller_node import ControllerNode
 from sea_adrc_ros.qos import COMMAND_QOS, SENSOR_QOS, SETPOINT_QOS
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 

@@ -2,10 +2,9 @@
 import math
 
 import pytest
+from sea_adrc_ros import msgs
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
-
-from sea_adrc_ros import msgs
 
 
 def _js(names, positions, velocities=()):

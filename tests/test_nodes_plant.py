@@ -1,22 +1,21 @@
 """Plant node alone, driven by a test-side responder: lockstep protocol, realtime, parameters."""
+from node_helpers import make_executor, Probe, spin_for, spin_until
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.qos import ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-
-from node_helpers import make_executor, Probe, spin_for, spin_until
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns, torque_command
 from sea_adrc_ros.nodes.plant_node import LockstepTimeout, PlantNode, TRUTH_NAMES
 from sea_adrc_ros.qos import ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
+from sensor_msgs.msg import JointState
 
 LOAD = '[{type: sine, amplitude: 0.5, frequency: 3.0}, {type: step, time: 0.01, final: 0.1}]'
 
 
 def torque_law(k):
-    """The responder's torque for sample k [N m] (arbitrary, deterministic)."""
+    """Return the responder's torque for sample k [N m] (arbitrary, deterministic)."""
     return 1e-3 * ((k % 7) - 3)
 
 
@@ -53,7 +52,7 @@ def _plant(ctx, **params):
 def test_lockstep_steps_exactly_like_the_core_plant(ros_context):
     plant = _plant(ros_context)
     probe = Probe(ros_context)
-    responder = Responder(probe)
+    responder = Responder(probe)  # noqa: F841 (answers the plant through the probe's subscription)
     ex = make_executor(ros_context)
     ex.add_node(plant)
     ex.add_node(probe)

@@ -1,15 +1,14 @@
 """The bad-input catalogue: nothing malformed reaches the observer or crashes the node."""
 import math
 
+from node_helpers import make_executor, Probe, spin_for, spin_until
 import pytest
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
-
-from node_helpers import make_executor, Probe, spin_for, spin_until
 from sea_adrc_ros.msgs import joint_state, stamp_to_ns
 from sea_adrc_ros.nodes.controller_node import ControllerNode
 from sea_adrc_ros.qos import COMMAND_QOS, SENSOR_QOS, SETPOINT_QOS
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 
 MS = 1_000_000
 

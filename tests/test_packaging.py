@@ -1,4 +1,5 @@
-"""The native ROS path: ``colcon build``, the ament index, and the installed executables.
+"""
+The native ROS path: ``colcon build``, the ament index, and the installed executables.
 
 Builds the package with the venv's colcon into a temporary install space (module fixture),
 then does what ``source install/setup.bash; ros2 run sea_adrc_ros <exe>`` does: find the
@@ -10,13 +11,12 @@ import subprocess
 import sys
 import time
 
-import pytest
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
-
 from node_helpers import make_executor, Probe, spin_until
+import pytest
 from sea_adrc_ros.msgs import stamp_to_ns
 from sea_adrc_ros.qos import COMMAND_QOS, SENSOR_QOS, SETPOINT_QOS
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PKG = 'sea_adrc_ros'
@@ -35,7 +35,7 @@ def _entry_points():
 
 @pytest.fixture(scope='module')
 def install(tmp_path_factory):
-    """colcon build into a temp dir; returns the package's install prefix."""
+    """Run ``colcon build`` into a temp dir; return the package's install prefix."""
     base = tmp_path_factory.mktemp('colcon')
     colcon = os.path.join(os.path.dirname(sys.executable), 'colcon')
     cmd = [colcon, '--log-base', str(base / 'log'), 'build', '--base-paths', ROOT,
@@ -46,7 +46,7 @@ def install(tmp_path_factory):
 
 
 def _installed_env(install, env):
-    """What ``source install/setup.sh`` sets for this package (colcon isolated layout)."""
+    """Return what ``source install/setup.sh`` sets for this package (colcon isolated layout)."""
     env = dict(env)
     site = install / 'lib' / f'python{sys.version_info.major}.{sys.version_info.minor}' \
         / 'site-packages'

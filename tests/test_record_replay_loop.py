@@ -1,17 +1,17 @@
-"""Integration: a lockstep run recorded through the bringup, then used three ways --
-the report, open-loop re-evaluation, and replay over DDS into a fresh controller node."""
+"""
+Integration: a lockstep run recorded through the bringup, then used three ways.
+
+The report, open-loop re-evaluation, and replay over DDS into a fresh controller node.
+"""
 import json
 import math
 
+from conftest import next_domain_id
+from node_helpers import make_executor, Probe, spin_until
 import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
-from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
-
-from conftest import next_domain_id
-from node_helpers import Probe, make_executor, spin_until
 from sea_adrc_ros.analysis import load_recorded_run, reevaluate
 from sea_adrc_ros.bag.reader import BagReader
 from sea_adrc_ros.bringup import controller_parameters, run_ros_scenario
@@ -21,6 +21,7 @@ from sea_adrc_ros.nodes.controller_node import ControllerNode
 from sea_adrc_ros.nodes.replay_node import make_replay
 from sea_adrc_ros.qos import COMMAND_QOS
 from sea_adrc_ros.report import make_report
+from sensor_msgs.msg import JointState
 
 SCENARIO = {
     'name': 'force_short', 'mode': 'force', 'duration': 0.6, 'rate': 1000.0,
@@ -101,7 +102,7 @@ def test_replaying_the_bag_into_a_fresh_controller_reproduces_the_recorded_comma
     rclpy.init(context=context, domain_id=next_domain_id())
     executor = make_executor(context, 'events')
     try:
-        params = [p for p in controller_parameters(scenario, 'model_eso', sim_time=False)]
+        params = list(controller_parameters(scenario, 'model_eso', sim_time=False))
         controller = ControllerNode(context=context, parameter_overrides=params)
         probe = Probe(context)
         answers = {}

@@ -1,6 +1,7 @@
 """Recorder node over real DDS: round trip of every package type, QoS matching, bursts."""
 from pathlib import Path
 
+from _bag_helpers import make_message, PACKAGE_TOPICS, spin_until, step_of
 from mcap.reader import make_reader
 import pytest
 import rclpy
@@ -9,13 +10,11 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_types_from_msg
-from std_msgs.msg import Float64
-
-from _bag_helpers import make_message, PACKAGE_TOPICS, spin_until, step_of
 from sea_adrc_ros.bag.msgdefs import full_message_definition
 from sea_adrc_ros.bag.qos_yaml import load_profiles
 from sea_adrc_ros.bag.reader import BagReader
 from sea_adrc_ros.nodes.recorder_node import DEFAULT_TOPICS, make_recorder, RecorderNode
+from std_msgs.msg import Float64
 
 
 @pytest.fixture(params=['single_threaded', 'events'])
@@ -38,7 +37,7 @@ def test_default_topics_match_config_yaml():
     with open(Path(__file__).parent.parent / 'config' / 'recorder.yaml') as stream:
         params = yaml.safe_load(stream)['/**']['ros__parameters']
     assert params['topics'] == DEFAULT_TOPICS
-    assert set('/' + t.lstrip('/') for t in DEFAULT_TOPICS) == set(PACKAGE_TOPICS)
+    assert {'/' + t.lstrip('/') for t in DEFAULT_TOPICS} == set(PACKAGE_TOPICS)
 
 
 def test_round_trip_every_package_type(ros_context, executor, tmp_path):

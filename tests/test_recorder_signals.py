@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 
+from _bag_helpers import make_message, spin_until, step_of
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 import pytest
@@ -14,11 +15,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
+from sea_adrc_ros.bag.reader import BagReader, recover
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
-
-from _bag_helpers import make_message, spin_until, step_of
-from sea_adrc_ros.bag.reader import BagReader, recover
 
 RECORDER = os.path.join(os.path.dirname(sys.executable), 'recorder_node')
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)

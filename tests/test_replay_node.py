@@ -5,16 +5,15 @@ import struct
 import subprocess
 import sys
 
+from _bag_helpers import spin_until
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64
-
-from _bag_helpers import spin_until
 from sea_adrc_ros.bag.writer import BagWriter
 from sea_adrc_ros.nodes.replay_node import make_replay
+from std_msgs.msg import Float64
 
 INF = {'sec': 9223372036, 'nsec': 854775807}
 LATCHED = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
@@ -33,7 +32,7 @@ def float64_cdr(value):
 
 @pytest.fixture
 def bag(tmp_path):
-    """/a: 40 messages every 10 ms (value = index); /b: every 20 ms, 3 ms after /a."""
+    """Write /a: 40 messages every 10 ms (value = index); /b: every 20 ms, 3 ms after /a."""
     path = str(tmp_path / 'replay.mcap')
     with BagWriter(path) as writer:
         a = writer.add_topic('/a', 'std_msgs/msg/Float64', [LATCHED])

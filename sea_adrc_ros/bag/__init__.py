@@ -1,4 +1,5 @@
-"""rosbag2-compatible (ROS 2 Jazzy, MCAP storage) recording, reading and replay.
+"""
+rosbag2-compatible (ROS 2 Jazzy, MCAP storage) recording, reading and replay.
 
 - :mod:`~sea_adrc_ros.bag.writer` -- :class:`BagWriter`, serialized CDR in, ``.mcap`` out.
 - :mod:`~sea_adrc_ros.bag.reader` -- :class:`BagReader` (also truncated files), :func:`recover`.

@@ -1,4 +1,5 @@
-"""``sea_bag``: inspect and repair MCAP bags (no ROS graph needed).
+"""
+``sea_bag``: inspect and repair MCAP bags (no ROS graph needed).
 
 ::
 
@@ -69,7 +70,7 @@ def format_info(info):
 
 def main(argv=None):
     """Entry point of ``sea_bag``."""
-    parser = argparse.ArgumentParser(prog='sea_bag', description=__doc__.split('\n')[0],
+    parser = argparse.ArgumentParser(prog='sea_bag', description=__doc__.strip().split('\n')[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest='command', required=True)
     p_info = sub.add_parser('info', help='print topics, counts, duration and QoS')

@@ -1,13 +1,14 @@
-"""Full ROS 2 message definition text (``ros2msg``) as rosbag2's MCAP storage writes it.
+r"""
+Full ROS 2 message definition text (``ros2msg``) as rosbag2's MCAP storage writes it.
 
 The text is read from the installed ``.msg`` files (``<prefix>/share/<pkg>/msg/<Type>.msg``),
 never typed by hand. Layout (rosbag2_storage_mcap ``MessageDefinitionCache::get_full_text``):
 the top-level ``.msg`` text, then for every dependency not yet written, depth first, in sorted
 order of the names as they appear in the parent ``.msg``::
 
-    \\n
-    ================================================================================\\n
-    MSG: std_msgs/Header\\n
+    \n
+    ================================================================================\n
+    MSG: std_msgs/Header\n
     <text of std_msgs/msg/Header.msg>
 
 Dependency names keep the spelling of the ``.msg`` field type (``std_msgs/Header``; a bare
@@ -38,12 +39,14 @@ class DefinitionNotFoundError(LookupError):
 
 
 def split_type_name(type_name):
-    """Split ``pkg/msg/Type`` or ``pkg/Type`` into ``(pkg, 'msg', Type)``.
+    """
+    Split ``pkg/msg/Type`` or ``pkg/Type`` into ``(pkg, 'msg', Type)``.
 
     Raises
     ------
     ValueError
         If the name is not a ROS 2 message type name.
+
     """
     match = _TYPE_NAME.match(type_name)
     if match is None:
@@ -62,7 +65,8 @@ def _prefixes():
 
 @functools.lru_cache(maxsize=None)
 def package_share_dirs(package):
-    """Return the candidate ``share/<package>`` directories, most specific first.
+    """
+    Return the candidate ``share/<package>`` directories, most specific first.
 
     Looks in every prefix of ``AMENT_PREFIX_PATH`` and of this interpreter (a pip/venv install
     of the ROS wheels puts them under ``<venv>/share``), then next to the package's Python
@@ -88,12 +92,14 @@ def package_share_dirs(package):
 
 
 def find_msg_file(type_name):
-    """Return the path of the installed ``.msg`` file of ``type_name``.
+    """
+    Return the path of the installed ``.msg`` file of ``type_name``.
 
     Raises
     ------
     DefinitionNotFoundError
         If no share directory holds it.
+
     """
     package, namespace, name = split_type_name(type_name)
     for share in package_share_dirs(package):
@@ -121,7 +127,8 @@ def _load(type_name):
 
 @functools.lru_cache(maxsize=None)
 def full_message_definition(type_name):
-    """Return the rosbag2 ``ros2msg`` schema text of ``type_name`` (e.g. ``std_msgs/msg/Float64``).
+    """
+    Return the rosbag2 ``ros2msg`` schema text of ``type_name`` (e.g. ``std_msgs/msg/Float64``).
 
     Parameters
     ----------
@@ -138,6 +145,7 @@ def full_message_definition(type_name):
     ------
     DefinitionNotFoundError
         If a ``.msg`` file is missing.
+
     """
     seen = set()
 

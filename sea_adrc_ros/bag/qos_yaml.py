@@ -1,4 +1,5 @@
-"""QoS profiles in rosbag2's YAML form (metadata version 9, ROS 2 Jazzy) and rosbag2's adaptation.
+"""
+QoS profiles in rosbag2's YAML form (metadata version 9, ROS 2 Jazzy) and rosbag2's adaptation.
 
 A profile is a plain dict with exactly rosbag2's keys::
 
@@ -70,12 +71,14 @@ def _normalise(profile):
 
 
 def dump_profiles(profiles):
-    """Return the YAML string rosbag2 puts in an MCAP channel's ``offered_qos_profiles``.
+    """
+    Return the YAML string rosbag2 puts in an MCAP channel's ``offered_qos_profiles``.
 
     Parameters
     ----------
     profiles : list of dict
         Profiles with the keys listed in the module docstring.
+
     """
     if not profiles:
         return ''
@@ -84,12 +87,14 @@ def dump_profiles(profiles):
 
 
 def load_profiles(serialized):
-    """Parse ``offered_qos_profiles`` (YAML string or already-parsed list) into profile dicts.
+    """
+    Parse ``offered_qos_profiles`` (YAML string or already-parsed list) into profile dicts.
 
     Raises
     ------
     ValueError
         If the text is not a list of complete profiles.
+
     """
     if serialized in ('', None):
         return []
@@ -103,7 +108,8 @@ def load_profiles(serialized):
 
 
 def adapt_request_to_offers(offers, depth):
-    """Subscription profile that connects to every offering publisher (rosbag2's rule).
+    """
+    Subscription profile that connects to every offering publisher (rosbag2's rule).
 
     Reliable only if all publishers are reliable, transient-local only if all are; deadline,
     lifespan and liveliness left at their defaults (they never block a match).
@@ -114,6 +120,7 @@ def adapt_request_to_offers(offers, depth):
         The publishers' offered profiles (from the graph).
     depth : int > 0
         Keep-last queue depth [messages] of the recorder's subscription.
+
     """
     if depth < 1:
         raise ValueError(f'depth must be >= 1, got {depth}')
@@ -129,7 +136,8 @@ def adapt_request_to_offers(offers, depth):
 
 
 def adapt_offer_to_recorded(recorded, depth):
-    """Publisher profile for replay from the recorded offers (rosbag2 player's rule).
+    """
+    Choose the publisher profile for replay from the recorded offers (rosbag2 player's rule).
 
     If all recorded offers agree on the policies that affect matching (reliability,
     durability, deadline, liveliness and its lease), that profile is offered with keep-last
@@ -141,6 +149,7 @@ def adapt_offer_to_recorded(recorded, depth):
         Offered profiles stored in the bag for the topic.
     depth : int > 0
         Keep-last depth [messages] of the replay publisher.
+
     """
     if depth < 1:
         raise ValueError(f'depth must be >= 1, got {depth}')
@@ -177,7 +186,8 @@ def profile_from_rclpy(qos):
 
 
 def profile_to_rclpy(profile):
-    """Convert a profile dict to an ``rclpy.qos.QoSProfile`` usable for a publisher/subscription.
+    """
+    Convert a profile dict to an ``rclpy.qos.QoSProfile`` usable for a publisher/subscription.
 
     ``unknown`` history becomes keep-last (an endpoint query reports ``unknown``/0 for remote
     publishers); a depth of 0 becomes 1.

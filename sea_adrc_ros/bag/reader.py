@@ -1,4 +1,5 @@
-"""Read rosbag2 MCAP bags (complete or truncated) and recover truncated ones. No rclpy.
+"""
+Read rosbag2 MCAP bags (complete or truncated) and recover truncated ones. No rclpy.
 
 ``mcap`` 1.6.0's ``make_reader(...).iter_messages()`` needs the footer: on a file cut short by
 a SIGKILL (no summary, no footer, maybe half a chunk at the end) its seeking reader raises
@@ -15,10 +16,9 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
-import yaml
-
 from sea_adrc_ros.bag.qos_yaml import load_profiles
 from sea_adrc_ros.bag.writer import BagWriter
+import yaml
 
 __all__ = ['BagMessage', 'BagReader', 'TopicInfo', 'recover']
 
@@ -46,7 +46,8 @@ def _find_mcap(path):
 
 
 class BagReader:
-    """Topics, statistics and messages of one MCAP bag.
+    """
+    Topics, statistics and messages of one MCAP bag.
 
     Parameters
     ----------
@@ -64,6 +65,7 @@ class BagReader:
         First and last log time [ns] (0 when empty).
     metadata : dict or None
         The last ``rosbag2`` metadata record's parsed ``serialized_metadata``.
+
     """
 
     def __init__(self, path):
@@ -140,7 +142,8 @@ class BagReader:
         return self.end_ns - self.start_ns if self.message_count else 0
 
     def messages(self, topics=None, start_ns=None, end_ns=None, log_time_order=True):
-        """Iterate over :class:`BagMessage` tuples.
+        """
+        Iterate over :class:`BagMessage` tuples.
 
         Parameters
         ----------
@@ -150,6 +153,7 @@ class BagReader:
             Half-open log-time window ``[start_ns, end_ns)`` [ns].
         log_time_order : bool
             Sort by log time (ties keep file order); else file order.
+
         """
         wanted = None if topics is None else set(topics)
 
@@ -184,7 +188,8 @@ class BagReader:
 
 
 def recover(src, dst, compression='zstd', overwrite=False):
-    """Rewrite a (possibly truncated) bag as a complete one.
+    """
+    Rewrite a (possibly truncated) bag as a complete one.
 
     Parameters
     ----------
@@ -202,6 +207,7 @@ def recover(src, dst, compression='zstd', overwrite=False):
     tuple
         ``(reader, writer)``: the input's :class:`BagReader` (``reader.complete`` tells if it
         was truncated) and the closed :class:`~sea_adrc_ros.bag.writer.BagWriter`.
+
     """
     reader = BagReader(src)
     with BagWriter(dst, compression=compression, overwrite=overwrite) as writer:

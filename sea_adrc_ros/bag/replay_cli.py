@@ -1,4 +1,5 @@
-"""``sea_replay``: play an MCAP bag onto its topics with the recorded timing.
+"""
+``sea_replay``: play an MCAP bag onto its topics with the recorded timing.
 
 ::
 
@@ -15,7 +16,7 @@ __all__ = ['build_parser', 'main']
 
 def build_parser():
     """Argument parser of ``sea_replay``."""
-    parser = argparse.ArgumentParser(prog='sea_replay', description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(prog='sea_replay', description=__doc__.strip().split('\n')[0])
     parser.add_argument('bag', help='.mcap file or bag folder')
     parser.add_argument('--rate', type=float, default=1.0, help='speed factor (default 1)')
     parser.add_argument('--topics', nargs='+', default=[], help='recorded topics to play')

@@ -1,4 +1,5 @@
-"""Replay timing: bag log times -> steady-clock deadlines (pure, no ROS, no clock reads).
+"""
+Replay timing: bag log times -> steady-clock deadlines (pure, no ROS, no clock reads).
 
 A message logged at ``log_ns`` is due at::
 
@@ -12,7 +13,8 @@ __all__ = ['ReplaySchedule', 'parse_remaps']
 
 
 class ReplaySchedule:
-    """Absolute deadlines for replaying log times at a rate factor.
+    """
+    Absolute deadlines for replaying log times at a rate factor.
 
     Parameters
     ----------
@@ -20,6 +22,7 @@ class ReplaySchedule:
         Log time [ns] that maps to the anchor (first played message).
     rate : float > 0
         Playback speed factor (2.0 plays twice as fast: half the duration).
+
     """
 
     def __init__(self, origin_ns, rate=1.0):
@@ -35,30 +38,35 @@ class ReplaySchedule:
         self.anchor_ns = int(now_ns)
 
     def due_ns(self, log_ns):
-        """Steady time [ns] at which the message logged at ``log_ns`` is due.
+        """
+        Steady time [ns] at which the message logged at ``log_ns`` is due.
 
         Raises
         ------
         RuntimeError
             If :meth:`start` was not called.
+
         """
         if self.anchor_ns is None:
             raise RuntimeError('ReplaySchedule.start() was not called')
         return self.anchor_ns + round((log_ns - self.origin_ns) / self.rate)
 
     def restart(self, end_log_ns):
-        """Re-anchor for the next loop: it starts where the bag's last message was due.
+        """
+        Re-anchor for the next loop: it starts where the bag's last message was due.
 
         Parameters
         ----------
         end_log_ns : int
             Log time [ns] of the last message of the finished pass.
+
         """
         self.anchor_ns = self.due_ns(end_log_ns)
 
 
 def parse_remaps(items):
-    """Parse ``old:=new`` strings into a dict of fully qualified topic names.
+    """
+    Parse ``old:=new`` strings into a dict of fully qualified topic names.
 
     Parameters
     ----------
@@ -69,6 +77,7 @@ def parse_remaps(items):
     ------
     ValueError
         For an item without ``:=`` or with an empty side.
+
     """
     def fq(name):
         name = name.strip()

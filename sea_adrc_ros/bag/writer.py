@@ -1,4 +1,5 @@
-"""rosbag2-compatible MCAP writer (ROS 2 Jazzy, ``mcap`` storage plugin layout). No rclpy.
+"""
+rosbag2-compatible MCAP writer (ROS 2 Jazzy, ``mcap`` storage plugin layout). No rclpy.
 
 What the file holds, as ``ros2 bag record -s mcap`` writes it:
 
@@ -28,11 +29,10 @@ import os
 import time
 
 from mcap.writer import CompressionType, Writer
-import yaml
-
 from sea_adrc_ros import __version__
 from sea_adrc_ros.bag.msgdefs import full_message_definition
 from sea_adrc_ros.bag.qos_yaml import dump_profiles, load_profiles
+import yaml
 
 __all__ = ['BagWriter', 'COMPRESSIONS', 'METADATA_VERSION', 'ROS_DISTRO', 'bag_metadata',
            'resolve_output']
@@ -47,7 +47,8 @@ _NO_TIME = 2 ** 64     # start time before the first message
 
 
 def resolve_output(path):
-    """Split an output path into ``(mcap_file, bag_dir_or_None)``.
+    """
+    Split an output path into ``(mcap_file, bag_dir_or_None)``.
 
     ``*.mcap`` is a single file; any other path is a rosbag2 bag folder
     ``<dir>/<basename>_0.mcap`` with ``metadata.yaml`` beside it.
@@ -61,7 +62,8 @@ def resolve_output(path):
 
 def bag_metadata(relative_path, topics, counts, start_ns, end_ns, compression,
                  ros_distro=ROS_DISTRO):
-    """Return rosbag2 ``BagMetadata`` (v9) as a dict (the ``rosbag2_bagfile_information`` body).
+    """
+    Return rosbag2 ``BagMetadata`` (v9) as a dict (the ``rosbag2_bagfile_information`` body).
 
     Parameters
     ----------
@@ -76,6 +78,9 @@ def bag_metadata(relative_path, topics, counts, start_ns, end_ns, compression,
     compression : str
         ``zstd``, ``lz4`` or ``none`` (chunk compression inside the MCAP: rosbag2's
         ``compression_format``/``compression_mode`` stay empty for it).
+    ros_distro : str
+        Value of the metadata's ``ros_distro`` field (default: ``ROS_DISTRO``).
+
     """
     total = int(sum(counts))
     start = int(start_ns) if total else 0
@@ -135,7 +140,8 @@ class _UnbufferedSink:
 
 
 class BagWriter:
-    """Write a rosbag2 (Jazzy) compatible MCAP file from serialized CDR messages.
+    """
+    Write a rosbag2 (Jazzy) compatible MCAP file from serialized CDR messages.
 
     Parameters
     ----------
@@ -150,6 +156,7 @@ class BagWriter:
         Write ``metadata.yaml`` next to the file on close; default: only for a bag folder.
     overwrite : bool
         Replace an existing file instead of raising ``FileExistsError``.
+
     """
 
     def __init__(self, path, compression='zstd', chunk_size=DEFAULT_CHUNK_SIZE,
@@ -197,7 +204,8 @@ class BagWriter:
     # -- topics ------------------------------------------------------------------------------
     def add_topic(self, name, msg_type, offered_qos_profiles=(), type_hash='',
                   definition=None):
-        """Register a topic (schema + channel) and return its channel id.
+        """
+        Register a topic (schema + channel) and return its channel id.
 
         Parameters
         ----------
@@ -216,6 +224,7 @@ class BagWriter:
         ------
         ValueError
             If the topic is already registered with another type.
+
         """
         if name in self._by_name:
             cid = self._by_name[name]
@@ -246,7 +255,7 @@ class BagWriter:
 
     @property
     def topics(self):
-        """Registered topics with their message counts (list of dict)."""
+        """Return the registered topics with their message counts (list of dict)."""
         return [dict(t, message_count=n) for t, n in zip(self._topics, self._counts)]
 
     @property
@@ -256,7 +265,8 @@ class BagWriter:
 
     # -- messages ----------------------------------------------------------------------------
     def write(self, channel_id, data, log_time, publish_time=None, sequence=0):
-        """Append one serialized message.
+        """
+        Append one serialized message.
 
         Parameters
         ----------
@@ -270,6 +280,7 @@ class BagWriter:
             Source (publication) time [ns]; default ``log_time``.
         sequence : int
             Publisher sequence number (stored modulo 2**32).
+
         """
         self._add_message(channel_id, log_time, data,
                           log_time if publish_time is None else publish_time,
@@ -295,12 +306,14 @@ class BagWriter:
         self._pending_since = None
 
     def flush_if_older(self, max_age):
-        """Call :meth:`flush` if the oldest unflushed message is older than ``max_age`` [s].
+        """
+        Call :meth:`flush` if the oldest unflushed message is older than ``max_age`` [s].
 
         Returns
         -------
         bool
             True if a chunk was finished.
+
         """
         if self._pending_since is not None and time.monotonic() - self._pending_since >= \
                 max_age:
@@ -310,7 +323,7 @@ class BagWriter:
 
     # -- metadata / close --------------------------------------------------------------------
     def metadata(self):
-        """Current rosbag2 metadata (dict, v9)."""
+        """Return the current rosbag2 metadata as a dict (v9)."""
         empty = self._end_ns < 0
         return bag_metadata(os.path.basename(self.path), self._topics, self._counts,
                             0 if empty else self._start_ns, 0 if empty else self._end_ns,

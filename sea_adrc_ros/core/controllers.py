@@ -1,4 +1,5 @@
-"""The paper's controllers as one runtime object: observer + reference filter + law.
+"""
+The paper's controllers as one runtime object: observer + reference filter + law.
 
 Every variant is a *design* (``_design_<mode>_<variant>``) that returns linear pieces:
 
@@ -22,8 +23,8 @@ import numpy as np
 from .design import DesignError, zoh
 from .laws import (chain_gains, design_dob, discretize_filter, disturbance_compensation,
                    feedforward_filter, reference_scaling, state_feedback)
-from .model import STATE_NAMES, canonical_form, state_space
-from .observers import FORMS, design_eso, extend, split_channel
+from .model import canonical_form, STATE_NAMES, state_space
+from .observers import design_eso, extend, FORMS, split_channel
 from .params import SeaParameters
 
 __all__ = ['ControllerConfig', 'SeaController', 'make_controller', 'VARIANTS', 'DesignError',
@@ -47,7 +48,8 @@ G_INDEX = {'theta_m': 0, 'theta_l': 1, 'setpoint': 2}
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Everything a controller is designed from. All bandwidths in rad/s.
+    """
+    Everything a controller is designed from. All bandwidths in rad/s.
 
     Parameters
     ----------
@@ -73,6 +75,7 @@ class ControllerConfig:
     model : SeaParameters
         The controller's model of the plant (separate from the plant: mismatch is a change
         here).
+
     """
 
     mode: str = 'force'
@@ -89,7 +92,7 @@ class ControllerConfig:
 
     @classmethod
     def default(cls, mode='force', **changes):
-        """The paper's defaults for ``mode`` (bandwidths of §5), with ``changes`` applied."""
+        """Return the paper's defaults for ``mode`` (§5 bandwidths), with ``changes`` applied."""
         if mode not in VARIANTS:
             raise DesignError(f'mode must be one of {sorted(VARIANTS)}, got {mode!r}')
         base = dict(mode=mode, variant=VARIANTS[mode][0], **PAPER_BANDWIDTHS[mode])
@@ -97,7 +100,7 @@ class ControllerConfig:
         return cls(**base)
 
     def replace(self, **changes):
-        """A copy with ``changes`` (field names) applied; not validated until designed."""
+        """Return a copy with ``changes`` (field names) applied; not validated until designed."""
         unknown = set(changes) - {f.name for f in fields(self)}
         if unknown:
             raise DesignError(f'unknown controller setting(s) {sorted(unknown)}')
@@ -164,13 +167,13 @@ class ObserverBlock:
 
 
 def eso_block(eso, name) -> ObserverBlock:
-    """Wrap a :class:`~sea_adrc_ros.core.observers.DiscreteESO` as an observer on ``g, u``.
+    """
+    Wrap a :class:`~sea_adrc_ros.core.observers.DiscreteESO` as an observer on ``g, u``.
 
     Outputs and non-torque inputs are looked up in ``g`` by name; the input ``tau_m`` is the
     applied torque.
     """
     model = eso.model
-    n = model.n
     Y = np.zeros((len(model.output_names), 3))
     for i, out in enumerate(model.output_names):
         Y[i, G_INDEX[out]] = 1.0
@@ -341,7 +344,8 @@ DESIGNS: Dict[Tuple[str, str], Callable] = {
 
 
 class SeaController:
-    """One controller of the paper, stepped once per control period.
+    """
+    One controller of the paper, stepped once per control period.
 
     Parameters
     ----------
@@ -353,6 +357,7 @@ class SeaController:
     -----
     The step is ``u = c . [z, g]``, saturate/rate-limit, then ``[xhat; z+] = W [z, g, u]``:
     two matrix products whatever the variant (``z`` stacks observer and filter states).
+
     """
 
     def __init__(self, config: ControllerConfig):
@@ -440,7 +445,8 @@ class SeaController:
         self.steps = 0
 
     def step(self, measurement, setpoint, applied=None) -> float:
-        """One control period: the torque to apply now [N m].
+        """
+        One control period: the torque to apply now [N m].
 
         Parameters
         ----------
@@ -457,6 +463,7 @@ class SeaController:
         ------
         ValueError
             If an input is not finite (nothing is updated then).
+
         """
         theta_m, theta_l = float(measurement[0]), float(measurement[1])
         setpoint = float(setpoint)
@@ -490,19 +497,22 @@ class SeaController:
         return limited
 
     def estimates(self) -> np.ndarray:
-        """The estimates used at the last step, in the order of ``estimate_names``."""
+        """Return the estimates used at the last step, in the order of ``estimate_names``."""
         return self._out[:self._n_e].copy()
 
     def load_torque_estimate(self) -> float:
-        """The estimated external load torque ``I_L f2_hat`` [N m] of the last step (with the
-        controller's own ``I_L``), or NaN for a variant that does not estimate f2."""
+        """
+        Return the estimated external load torque ``I_L f2_hat`` [N m] of the last step.
+
+        With the controller's own ``I_L``; NaN for a variant that does not estimate f2.
+        """
         if 'f2' not in self.estimate_names:
             return math.nan
         return self.config.model.I_L * float(self._out[self.estimate_names.index('f2')])
 
     @property
     def state(self) -> np.ndarray:
-        """Stored observer and filter states (order of ``state_names``)."""
+        """Return the stored observer and filter states (order of ``state_names``)."""
         return self._buf[:self._n_z].copy()
 
     def transfer_state_from(self, other: 'SeaController'):
@@ -516,7 +526,8 @@ class SeaController:
 
     # -- readable twin ------------------------------------------------------------------------
     def reference_step(self, states, measurement, setpoint):
-        """The same step computed piece by piece (for tests); no saturation.
+        """
+        Compute the same step piece by piece (for tests); no saturation.
 
         ``states`` is a list with one state vector per observer block plus the reference
         filter state (if any). Returns ``(u, estimates, new_states)``.

@@ -4,8 +4,8 @@ import math
 import numpy as np
 from scipy.linalg import expm, matrix_balance
 
-__all__ = ['DesignError', 'zoh', 'zoh_delta', 'acker', 'place_observer', 'place_observer_structured',
-           'check_poles', 'char_poly']
+__all__ = ['DesignError', 'zoh', 'zoh_delta', 'acker', 'place_observer',
+           'place_observer_structured', 'check_poles', 'char_poly']
 
 
 class DesignError(ValueError):
@@ -13,7 +13,8 @@ class DesignError(ValueError):
 
 
 def zoh(A, B, dt):
-    """Exact zero-order-hold discretization ``(Phi, Gamma)`` of ``x' = A x + B u``.
+    """
+    Exact zero-order-hold discretization ``(Phi, Gamma)`` of ``x' = A x + B u``.
 
     Computed with one matrix exponential of the block matrix ``[[A, B], [0, 0]] dt``
     (what ``scipy.signal.cont2discrete(..., method='zoh')`` does, without its C/D overhead).
@@ -29,7 +30,8 @@ def zoh(A, B, dt):
 
 
 def zoh_delta(A, B, dt):
-    """ZOH discretization in delta-operator form: ``(Delta, Gamma)`` with ``Phi = I + dt Delta``.
+    """
+    ZOH discretization in delta-operator form: ``(Delta, Gamma)`` with ``Phi = I + dt Delta``.
 
     ``Delta = A S / dt`` and ``Gamma = S B`` where ``S = int_0^dt exp(A t) dt`` comes from one
     Van Loan exponential, so ``Delta`` is accurate even where ``Phi - I`` would cancel digits.
@@ -39,6 +41,7 @@ def zoh_delta(A, B, dt):
     References
     ----------
     Middleton & Goodwin (1990), *Digital Control and Estimation: A Unified Approach*.
+
     """
     A = np.atleast_2d(np.asarray(A, dtype=float))
     B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
@@ -51,7 +54,8 @@ def zoh_delta(A, B, dt):
 
 
 def acker(A, B, poles):
-    """Single-input pole placement (Ackermann): ``K`` with ``eig(A - B K) = poles``.
+    """
+    Single-input pole placement (Ackermann): ``K`` with ``eig(A - B K) = poles``.
 
     Uses :func:`control.acker` (imported here, not at module import: ``import control``
     costs over a second). scipy's ``place_poles`` cannot place a pole of multiplicity
@@ -78,7 +82,8 @@ def char_poly(M):
 
 
 def _faddeev_leverrier(M):
-    """Characteristic polynomial coefficients of ``M`` by the Faddeev-LeVerrier recursion.
+    """
+    Characteristic polynomial coefficients of ``M`` by the Faddeev-LeVerrier recursion.
 
     Written here rather than ``numpy.poly`` on purpose: ``numpy.poly`` goes through the
     eigenvalues, which near a pole of multiplicity ``n`` carry noise of order
@@ -97,7 +102,8 @@ def _faddeev_leverrier(M):
 
 
 def place_observer_structured(Phi, C, poles, free, L0, max_iterations=50):
-    """Multi-output observer gain with a prescribed pattern, solved numerically.
+    """
+    Multi-output observer gain with a prescribed pattern, solved numerically.
 
     Finds ``L`` with ``L[~free] = L0[~free]`` and ``char_poly(Phi - L C) = prod(z - poles)``
     (the paper solved the same equations with Matlab's ``vpasolve``), starting from ``L0``.
@@ -113,16 +119,21 @@ def place_observer_structured(Phi, C, poles, free, L0, max_iterations=50):
     Phi : ndarray (n, n)
         State matrix of the (continuous or delta-operator) model.
     C : ndarray (p, n)
+        Output matrix.
     poles : array_like (n,)
+        Target poles of ``Phi - L C`` (same domain as ``Phi``).
     free : bool ndarray (n, p)
         Entries of ``L`` the solver may change.
     L0 : ndarray (n, p)
         Initial gain; also the value of the fixed entries.
+    max_iterations : int
+        Maximum number of Gauss-Newton steps.
 
     Raises
     ------
     DesignError
         If the solver does not reach the target polynomial.
+
     """
     poles = np.asarray(poles)
     radius = float(np.max(np.abs(poles)))
@@ -160,7 +171,8 @@ def place_observer_structured(Phi, C, poles, free, L0, max_iterations=50):
 
 
 def check_poles(M, poles, what, dt=None):
-    """Verify that ``eig(M)`` are the placed ``poles``; raise :class:`DesignError` otherwise.
+    """
+    Verify that ``eig(M)`` are the placed ``poles``; raise :class:`DesignError` otherwise.
 
     ``M`` is a continuous state matrix, or with ``dt`` a delta-operator matrix ``(Phi - I)/dt``
     whose poles ``(z - 1)/dt`` stand for ``z``; stability is then ``|1 + dt lambda| < 1``.
@@ -174,6 +186,7 @@ def check_poles(M, poles, what, dt=None):
     -------
     ndarray
         The computed eigenvalues.
+
     """
     M = np.asarray(M, dtype=float)
     poles = np.asarray(poles, dtype=complex)

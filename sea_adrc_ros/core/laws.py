@@ -1,5 +1,8 @@
-"""Design-time pieces of the control laws: state feedback, disturbance compensation u_d,
-reference scaling N_x/N_u, the force feedforward filter P_F and the DOB baseline.
+"""
+Design-time pieces of the control laws.
+
+State feedback, disturbance compensation u_d, reference scaling N_x/N_u, the force feedforward
+filter P_F and the DOB baseline.
 
 Every quantity is computed numerically from the controller's model, so it follows any
 parameter set (not only Table 1) and any mismatch between controller and plant.
@@ -9,14 +12,15 @@ import math
 import numpy as np
 from scipy.signal import cont2discrete
 
-from .design import DesignError, acker, zoh
+from .design import acker, DesignError, zoh
 
 __all__ = ['chain_gains', 'state_feedback', 'disturbance_compensation', 'reference_scaling',
            'butterworth2', 'feedforward_filter', 'discretize_filter', 'DobDesign', 'design_dob']
 
 
 def chain_gains(order, omega_c):
-    """Gains ``[k1, ..., k_order]`` placing a chain of ``order`` integrators at ``-omega_c``.
+    """
+    Gains ``[k1, ..., k_order]`` placing a chain of ``order`` integrators at ``-omega_c``.
 
     ``u0 = k1 (r - x1) - k2 x2 - ...`` gives ``(s + omega_c)^order`` (eqs 12, 29): for order
     2 ``[omega_c^2, 2 omega_c]``, for order 4 ``[omega_c^4, 4 omega_c^3, 6 omega_c^2, 4 omega_c]``.
@@ -34,7 +38,8 @@ def state_feedback(A, B_u, omega_c):
 
 
 def disturbance_compensation(A, B_u, B_f, C, K_x):
-    """Coefficients of ``u_d`` that remove the disturbances from the output (eqs 32-36).
+    """
+    Coefficients of ``u_d`` that remove the disturbances from the output (eqs 32-36).
 
     With ``A_bar = A + B_u K_x`` and ``n`` states, the ``n``-th derivative of ``y`` is
     (eq 33) ``C A_bar^n x + H_u [u_d ...] + H_f [f; f'; ...]``; eliminating ``x`` with the
@@ -47,6 +52,7 @@ def disturbance_compensation(A, B_u, B_f, C, K_x):
     -------
     ndarray, shape (n_f, n)
         ``D[j, i]`` multiplies ``f_j^(i)``: ``u_d = sum_ij D[j, i] f_j^(i)`` [N m per rad/s^(2+i)].
+
     """
     A = np.asarray(A, float)
     n = A.shape[0]
@@ -60,7 +66,7 @@ def disturbance_compensation(A, B_u, B_f, C, K_x):
     if any(abs(m) > 1e-12 * scale for m in markov_u[:n - 1]):
         raise DesignError(f'u_d of eq 36 needs the input relative degree to equal the order '
                           f'{n}; Markov parameters C A^i B_u = {markov_u}')
-    O = np.vstack([C @ powers[i] for i in range(n)])              # eq 34's observability
+    obs = np.vstack([C @ powers[i] for i in range(n)])            # eq 34's observability O
     n_f = B_f.shape[1]
     # T_f: row i (derivative i of y) holds C A^(i-1-l) B_f on the block of f^(l), l < i.
     T_f = np.zeros((n, n * n_f))
@@ -72,13 +78,14 @@ def disturbance_compensation(A, B_u, B_f, C, K_x):
                 T_f[i, lag * n_f:(lag + 1) * n_f] = block
             else:
                 H_f[0, lag * n_f:(lag + 1) * n_f] = block
-    G_f = H_f - C @ powers[n] @ np.linalg.solve(O, T_f)
+    G_f = H_f - C @ powers[n] @ np.linalg.solve(obs, T_f)
     coefficients = -G_f[0] / markov_u[n - 1]
     return coefficients.reshape(n, n_f).T
 
 
 def reference_scaling(A, B_u, C):
-    """``(N_x, N_u)`` of eqs 40-43: steady state ``x_ss = N_x r``, ``u_ss = N_u r + u_d``.
+    """
+    ``(N_x, N_u)`` of eqs 40-43: steady state ``x_ss = N_x r``, ``u_ss = N_u r + u_d``.
 
     Solves ``[[A, B_u], [C, 0]] [N_x; N_u] = [0; 1]`` (with ``B_u u_d + B_f f`` cancelled).
     """
@@ -98,7 +105,8 @@ def butterworth2(omega):
 
 
 def feedforward_filter(k1, k2, omega_f):
-    """``P_F(s)`` of eq 46: inverse nominal closed loop times a Butterworth (num, den).
+    """
+    ``P_F(s)`` of eq 46: inverse nominal closed loop times a Butterworth (num, den).
 
     The nominal closed loop from ``r`` to ``theta_M`` is ``k1/(s^2 + k2 s + k1)`` for every
     force variant (eqs 11-12; the DOB's PD is placed the same way).
@@ -109,7 +117,8 @@ def feedforward_filter(k1, k2, omega_f):
 
 
 def discretize_filter(num, den, dt, method='foh'):
-    """Discretize a SISO transfer function into state space ``(A, B, C, D)``.
+    """
+    Discretize a SISO transfer function into state space ``(A, B, C, D)``.
 
     ``foh`` (triangle hold) treats the sampled input as piecewise linear, so a smooth input
     is filtered without the half-sample lag that ZOH adds; P_F's high-frequency gain
@@ -122,7 +131,8 @@ def discretize_filter(num, den, dt, method='foh'):
 
 
 class DobDesign:
-    """A discrete disturbance observer (DOB) on the motor-side nominal model, with a PD.
+    """
+    A discrete disturbance observer (DOB) on the motor-side nominal model, with a PD.
 
     Reconstruction of the paper's ref 22 (DOB-based robust force control of an SEA; the
     paper's §5.1 sets its PD by pole placement at ``omega_c`` and its Q-filter at 40 rad/s).

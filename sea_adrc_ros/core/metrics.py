@@ -23,11 +23,13 @@ def step_time(setpoint_values, t):
 
 def compute_metrics(t, output, setpoint, torque, settle_band=0.02, tail=0.1, window_end=None,
                     disturbance_time=None):
-    """Metrics of one run.
+    """
+    Metrics of one run.
 
     Parameters
     ----------
     t : array [s]
+        Sample times.
     output : array
         The controlled quantity: spring torque [N m] (force mode) or load angle [rad].
     setpoint : array
@@ -49,6 +51,7 @@ def compute_metrics(t, output, setpoint, torque, settle_band=0.02, tail=0.1, win
         ``rms_error``, ``peak_error``, ``overshoot_pct`` (after the largest setpoint jump),
         ``settling_time`` (since that jump; ``nan`` if never settled), ``steady_state_error``
         (mean error over the tail), ``effort_rms``, ``peak_torque``, ``diverged``.
+
     """
     t = np.asarray(t, float)
     y = np.asarray(output, float)

@@ -13,7 +13,8 @@ STATE_NAMES = ('theta_m', 'theta_l', 'omega_m', 'omega_l')
 
 
 class StateSpace(NamedTuple):
-    """Continuous-time SEA model ``x' = A x + B_u u + B_f f``, ``y = C x`` (eq 15 / eq 30).
+    """
+    Continuous-time SEA model ``x' = A x + B_u u + B_f f``, ``y = C x`` (eq 15 / eq 30).
 
     ``x = [theta_M, theta_L, dtheta_M, dtheta_L]``, ``u = tau_M`` [N m] and the lumped
     disturbances ``f = [f1, f2]`` enter as accelerations [rad/s^2] of the motor and the load.
@@ -27,7 +28,8 @@ class StateSpace(NamedTuple):
 
 
 def state_space(p: SeaParameters) -> StateSpace:
-    """Return the SEA state-space model of eqs 13-15 (and 30).
+    """
+    Return the SEA state-space model of eqs 13-15 (and 30).
 
     The paper's printed ``B_u`` of eq 15 is garbled; the one here follows from eq 13:
     ``B_u = [0, 0, 1/I_M, 0]^T``, ``B_f = [[0, 0], [0, 0], [1, 0], [0, 1]]``, ``C = [I_2, 0]``.
@@ -41,6 +43,7 @@ def state_space(p: SeaParameters) -> StateSpace:
     -------
     StateSpace
         ``A`` (4x4), ``B_u`` (4x1), ``B_f`` (4x2), ``C`` (2x4).
+
     """
     A = np.array([
         [0.0, 0.0, 1.0, 0.0],
@@ -65,7 +68,8 @@ def motor_torque_input(p: SeaParameters) -> np.ndarray:
 
 
 def canonical_form(p: SeaParameters):
-    """Coefficients of the canonical 4th-order form of eq 25.
+    """
+    Coefficients of the canonical 4th-order form of eq 25.
 
     ``theta_L'''' + a3 theta_L''' + a2 theta_L'' + a1 theta_L' + a0 theta_L = b u``.
 
@@ -79,6 +83,7 @@ def canonical_form(p: SeaParameters):
         ``[a0, a1, a2, a3]`` [1/s^4, 1/s^3, 1/s^2, 1/s].
     b : float
         Input gain [rad/(N m s^4)].
+
     """
     IL, IM, CL, CM, KL, k, N = p.I_L, p.I_M, p.C_L, p.C_M, p.K_L, p.k, p.N
     den = IL * IM * N ** 2

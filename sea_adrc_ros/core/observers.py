@@ -1,4 +1,5 @@
-"""Extended state observers (ESOs): one construction for every variant of the paper.
+"""
+Extended state observers (ESOs): one construction for every variant of the paper.
 
 An ESO is built from a plant model ``x' = A x + B v + B_f f``, ``y = C x`` (``v`` the known
 inputs: the motor torque, and measured signals used as inputs) and a list of extension
@@ -29,13 +30,14 @@ References
 Chen, Hu & Gao (2021), eqs 6-8, 16-22, 26-27, 37-39, Remarks 1-2.
 Herbst (2013), "A simulative study on active disturbance rejection control (ADRC) as a
 control tool for practitioners", Electronics 2(3): the current-estimator discrete ESO.
+
 """
 from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
 
-from .design import (DesignError, check_poles, delta_pole, discrete_pole, place_observer,
+from .design import (check_poles, delta_pole, DesignError, place_observer,
                      place_observer_structured, zoh_delta)
 
 __all__ = ['ExtendedModel', 'extend', 'split_channel', 'DiscreteESO', 'design_continuous',
@@ -48,7 +50,8 @@ FORMS = ('current', 'predictor')
 
 @dataclass
 class ExtendedModel:
-    """Augmented (plant + disturbance chains) continuous model of an ESO.
+    """
+    Augmented (plant + disturbance chains) continuous model of an ESO.
 
     Attributes
     ----------
@@ -59,6 +62,7 @@ class ExtendedModel:
     input_names : tuple of m str
     output_names : tuple of p str
     channels : tuple of n int -- the output channel (row of ``C``) each state belongs to
+
     """
 
     A: np.ndarray
@@ -76,7 +80,8 @@ class ExtendedModel:
 
 def extend(A, B, B_f, C, orders: Sequence[int], state_names, input_names, output_names,
            disturbance_names, state_channels=None) -> ExtendedModel:
-    """Augment a plant model with a chain of ``orders[j]`` states per disturbance ``j``.
+    """
+    Augment a plant model with a chain of ``orders[j]`` states per disturbance ``j``.
 
     Chain ``j`` holds ``f_j, f_j', ..., f_j^(orders[j]-1)``; its last derivative is the
     unknown ``h`` driving the ESO (eqs 7, 16, 37). ``state_channels`` gives the output
@@ -125,7 +130,8 @@ def _measured_state(model, output):
 
 
 def split_channel(model: ExtendedModel, output: int) -> ExtendedModel:
-    """The single-output sub-model of one channel, other channels' measured states as inputs.
+    """
+    Build the single-output sub-model of one channel, other channels' measured states as inputs.
 
     This is Remark 2: the coupling through the other measured angle becomes a known input
     (column of ``B``), so each channel has its own observer.
@@ -169,7 +175,8 @@ def _remark1_gain(model, place_channel):
 
 
 def design_continuous(model: ExtendedModel, omega_o: float) -> np.ndarray:
-    """Continuous gain ``L`` with every pole of ``A - L C`` at ``-omega_o`` [rad/s].
+    """
+    Continuous gain ``L`` with every pole of ``A - L C`` at ``-omega_o`` [rad/s].
 
     One output: Ackermann. Several: per-channel Ackermann plus Remark 1's coupling
     constants, which make ``A - L C`` block diagonal.
@@ -184,7 +191,8 @@ def design_continuous(model: ExtendedModel, omega_o: float) -> np.ndarray:
 
 
 def printed_pattern_polynomial(model: ExtendedModel, L):
-    """Characteristic polynomial of ``A - L C`` with the coupling entries of ``L`` zeroed.
+    """
+    Characteristic polynomial of ``A - L C`` with the coupling entries of ``L`` zeroed.
 
     With eq 22's printed pattern this is ``p_M(s) p_L(s) - c s^m``; it never equals
     ``(s + omega_o)^n`` for real gains because of the ``c`` term.
@@ -199,7 +207,8 @@ def printed_pattern_polynomial(model: ExtendedModel, L):
 
 @dataclass
 class DiscreteESO:
-    """A discrete ESO ready to run, with its linear maps.
+    """
+    A discrete ESO ready to run, with its linear maps.
 
     Runtime convention (``s`` the stored observer state, ``y`` measured outputs, ``v`` known
     inputs including the applied motor torque)::
@@ -256,21 +265,25 @@ class DiscreteESO:
 
 
 def design_eso(model: ExtendedModel, omega_o: float, dt: float, form: str = 'current'):
-    """Discretize ``model`` by exact ZOH and place every observer pole at ``exp(-omega_o dt)``.
+    """
+    Discretize ``model`` by exact ZOH and place every observer pole at ``exp(-omega_o dt)``.
 
     Parameters
     ----------
     model : ExtendedModel
+        Continuous-time extended model to discretize.
     omega_o : float > 0
         Observer bandwidth [rad/s].
     dt : float > 0
         Sample period [s].
     form : {'current', 'predictor'}
+        Current-estimator or predictor ESO (one of ``FORMS``).
 
     Raises
     ------
     DesignError
         If the bandwidth, rate or form is invalid, or the placement fails its eigenvalue check.
+
     """
     if form not in FORMS:
         raise DesignError(f'ESO form must be one of {FORMS}, got {form!r}')

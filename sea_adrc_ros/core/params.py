@@ -8,7 +8,8 @@ __all__ = ['SeaParameters', 'TABLE_1']
 
 @dataclass(frozen=True)
 class SeaParameters:
-    """Physical parameters of a series elastic actuator, eqs 1-2 of Chen, Hu & Gao (2021).
+    """
+    Physical parameters of a series elastic actuator, eqs 1-2 of Chen, Hu & Gao (2021).
 
     Motor -> gearbox ``N`` -> torsion spring ``k`` -> load. Angles of the motor are on the
     motor side of the gearbox (``theta_M``), so the spring deflection is ``theta_M/N - theta_L``.
@@ -34,6 +35,7 @@ class SeaParameters:
     ------
     ValueError
         If a field is not a finite number, or is out of its range; the message names the field.
+
     """
 
     I_M: float = 5.25e-6
@@ -61,7 +63,8 @@ class SeaParameters:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, float] | None = None, base=None):
-        """Build from a mapping of field names, starting from ``base`` (default Table 1).
+        """
+        Build from a mapping of field names, starting from ``base`` (default Table 1).
 
         Unknown keys are rejected with a ``ValueError`` naming them.
         """

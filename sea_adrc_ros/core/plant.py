@@ -7,13 +7,14 @@ from scipy.linalg import expm
 
 from .model import load_torque_input, motor_torque_input, spring_torque, state_space
 from .params import SeaParameters
-from .profiles import Constant, Profile, profile_from_spec
+from .profiles import Profile, profile_from_spec
 
 __all__ = ['SeaPlant']
 
 
 class SeaPlant:
-    """The SEA of eqs 1-2 stepped exactly over each control period.
+    """
+    The SEA of eqs 1-2 stepped exactly over each control period.
 
     The motor torque is held constant over a step (zero-order hold). External torques are
     profiles of time: the piecewise-constant parts and every sine are integrated exactly,
@@ -41,6 +42,7 @@ class SeaPlant:
         Initial state ``[theta_M, theta_L, dtheta_M, dtheta_L]`` [rad, rad/s].
     t0 : float
         Initial time [s].
+
     """
 
     def __init__(self, params: SeaParameters, dt: float, load_torque=None, motor_torque=None,
@@ -77,7 +79,8 @@ class SeaPlant:
         F[:4, :4] = model.A
         b_load, b_motor = load_torque_input(params)[:, 0], motor_torque_input(params)[:, 0]
         for i, (sine, column) in enumerate(
-                [(s, b_load) for s in self._load_sines] + [(s, b_motor) for s in self._motor_sines]):
+                [(s, b_load) for s in self._load_sines]
+                + [(s, b_motor) for s in self._motor_sines]):
             j = 4 + 2 * i  # w = [sin(phi), cos(phi)], phi = omega (t - start) + phase
             F[:4, j] = column * sine.amplitude
             F[j, j + 1] = sine.frequency
@@ -137,15 +140,16 @@ class SeaPlant:
         return float(self.x[0] + noise[0]), float(self.x[1] + noise[1])
 
     def external_load_torque(self, t=None) -> float:
-        """True external load torque ``tau_L`` [N m] at ``t`` (default: now)."""
+        """Return the true external load torque ``tau_L`` [N m] at ``t`` (default: now)."""
         return float(self.load_torque.value(self.t if t is None else t))
 
     def external_motor_torque(self, t=None) -> float:
-        """True external motor-side disturbance torque [N m] at ``t`` (default: now)."""
+        """Return the true external motor-side disturbance torque [N m] at ``t`` (default: now)."""
         return float(self.motor_torque.value(self.t if t is None else t))
 
     def truth(self) -> dict:
-        """The true state and disturbances now, as named values (SI units).
+        """
+        Return the true state and disturbances now, as named values (SI units).
 
         ``f1`` and ``f2`` are the external disturbances as accelerations, ``tau_1/I_M`` and
         ``tau_L/I_L`` [rad/s^2]: what a model-based ESO with the exact model would estimate.

@@ -1,11 +1,12 @@
-"""Time profiles: constant, step, sine, piecewise-linear and sums of them.
+"""
+Time profiles: constant, step, sine, piecewise-linear and sums of them.
 
 Used for setpoints and for external torques on the simulated plant. A profile is a pure
 function of time ``t`` [s]; nothing here reads a clock.
 """
 from dataclasses import dataclass
 import math
-from typing import Iterable, Mapping, Sequence
+from typing import Mapping
 
 import numpy as np
 
@@ -26,15 +27,15 @@ class Profile:
         return np.array([self.value(float(t)) for t in np.asarray(times, dtype=float)])
 
     def breakpoints(self) -> list:
-        """Times [s] where the profile jumps (used for exact plant integration)."""
+        """Return the times [s] where the profile jumps (used for exact plant integration)."""
         return []
 
     def constant_part(self, t: float) -> float:
-        """The piecewise-constant part of the value at ``t`` (sines excluded)."""
+        """Return the piecewise-constant part of the value at ``t`` (sines excluded)."""
         return self.value(t)
 
     def sines(self) -> list:
-        """The :class:`Sine` components of this profile."""
+        """Return the :class:`Sine` components of this profile."""
         return []
 
 
@@ -79,7 +80,8 @@ class Step(Profile):
 
 @dataclass(frozen=True)
 class Sine(Profile):
-    """``offset + amplitude * sin(frequency * (t - start) + phase)`` for ``t >= start``.
+    """
+    ``offset + amplitude * sin(frequency * (t - start) + phase)`` for ``t >= start``.
 
     ``frequency`` is in rad/s. Before ``start`` the value is ``offset``.
     """
@@ -114,7 +116,8 @@ class Sine(Profile):
 
 @dataclass(frozen=True)
 class Piecewise(Profile):
-    """Piecewise profile through ``(time, value)`` points.
+    """
+    Piecewise profile through ``(time, value)`` points.
 
     ``interpolation='hold'`` holds each value until the next time (a staircase, the
     default); ``'linear'`` interpolates. Before the first time the first value holds.
@@ -187,7 +190,8 @@ _FIELDS = {
 
 
 def profile_from_spec(spec) -> Profile:
-    """Build a profile from a YAML-style spec.
+    """
+    Build a profile from a YAML-style spec.
 
     ``spec`` is ``None`` (zero), a number (constant), a mapping with ``type`` in
     ``constant | step | sine | piecewise`` and that type's fields, or a list of those (a sum).
@@ -196,6 +200,7 @@ def profile_from_spec(spec) -> Profile:
     --------
     >>> profile_from_spec([{'type': 'sine', 'amplitude': 4, 'frequency': 3},
     ...                    {'type': 'step', 'time': 5, 'final': 1}]).value(5.0)  # doctest: +SKIP
+
     """
     if spec is None:
         return Constant(0.0)

@@ -35,7 +35,7 @@ class RunResult:
 
     @property
     def output(self):
-        """The controlled quantity: spring torque (force) or load angle (position)."""
+        """Return the controlled quantity: spring torque (force) or load angle (position)."""
         return self.columns['tau_spring'] if self.mode == 'force' else self.columns['theta_l']
 
     def estimate(self, name):
@@ -45,7 +45,8 @@ class RunResult:
 
 def run_closed_loop(plant: SeaPlant, controller: SeaController, setpoint, steps,
                     progress=None):
-    """Run ``steps`` periods: measure, compute, record, then apply the torque for one period.
+    """
+    Run ``steps`` periods: measure, compute, record, then apply the torque for one period.
 
     The order per step ``k`` (time ``t_k = k dt``) is what the ROS lockstep does too:
     ``y_k = plant.measure()``, ``r_k = setpoint(t_k)``, ``u_k = controller.step(y_k, r_k)``,
@@ -54,6 +55,7 @@ def run_closed_loop(plant: SeaPlant, controller: SeaController, setpoint, steps,
     Returns
     -------
     (columns, estimates) : dict of arrays, ndarray (steps, n_estimates)
+
     """
     profile = profile_from_spec(setpoint)
     data = np.full((steps, len(CSV_COLUMNS)), np.nan)

@@ -54,18 +54,18 @@ class Scenario:
 
     @property
     def steps(self):
-        """Number of control steps."""
+        """Return the number of control steps."""
         return int(round(self.duration * self.rate))
 
     def controller_config(self, variant, rate=None) -> ControllerConfig:
-        """The :class:`ControllerConfig` of ``variant`` in this scenario."""
+        """Return the :class:`ControllerConfig` of ``variant`` in this scenario."""
         settings = dict(self.controller)
         settings.update(variant=variant, model=self.controller_model,
                         rate=float(rate or self.rate))
         return ControllerConfig.default(self.mode, **settings)
 
     def with_rate(self, rate):
-        """A copy at another control rate [Hz]."""
+        """Return a copy at another control rate [Hz]."""
         from dataclasses import replace
         return replace(self, rate=float(rate))
 
@@ -103,7 +103,8 @@ def scenario_from_dict(data: dict, source=None) -> Scenario:
     for key in ('setpoint', 'load_torque', 'motor_torque'):
         profile_from_spec(data.get(key))   # validate early
     scenario = Scenario(name=str(data['name']), mode=mode, duration=duration, rate=rate,
-                        seed=int(data.get('seed', 0)), description=str(data.get('description', '')),
+                        seed=int(data.get('seed', 0)),
+                        description=str(data.get('description', '')),
                         plant=plant, controller_model=model,
                         controller=dict(data.get('controller') or {}),
                         setpoint=data.get('setpoint'), load_torque=data.get('load_torque'),

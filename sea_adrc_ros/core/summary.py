@@ -34,6 +34,6 @@ def design_summary(controller: SeaController) -> str:
             lines.append(f'  {key} = {_fmt(info[key])}')
     if 'u_d' in info:
         lines.append('  u_d = ' + ' + '.join(f'({v:.6g}) {name}_hat'
-                                           for name, v in info['u_d'].items()))
+                                             for name, v in info['u_d'].items()))
     lines.append(f'  nominal closed-loop spectral radius {controller.nominal_spectral_radius:.6f}')
     return '\n'.join(lines)

@@ -18,7 +18,7 @@ EXECUTORS = ('events', 'single_threaded')
 
 def float_descriptor(description: str, lo: float = -INF, hi: float = INF,
                      read_only: bool = False) -> ParameterDescriptor:
-    """A DOUBLE parameter descriptor with a range ``[lo, hi]`` (inf allowed)."""
+    """Build a DOUBLE parameter descriptor with a range ``[lo, hi]`` (inf allowed)."""
     return ParameterDescriptor(
         type=ParameterType.PARAMETER_DOUBLE, description=description, read_only=read_only,
         floating_point_range=[FloatingPointRange(from_value=float(lo), to_value=float(hi),
@@ -27,7 +27,7 @@ def float_descriptor(description: str, lo: float = -INF, hi: float = INF,
 
 def int_descriptor(description: str, lo: int, hi: int,
                    read_only: bool = False) -> ParameterDescriptor:
-    """An INTEGER parameter descriptor with a range ``[lo, hi]``."""
+    """Build an INTEGER parameter descriptor with a range ``[lo, hi]``."""
     return ParameterDescriptor(
         type=ParameterType.PARAMETER_INTEGER, description=description, read_only=read_only,
         integer_range=[IntegerRange(from_value=int(lo), to_value=int(hi), step=1)])
@@ -35,14 +35,15 @@ def int_descriptor(description: str, lo: int, hi: int,
 
 def plain_descriptor(description: str, read_only: bool = False, dynamic_typing: bool = False,
                      additional_constraints: str = '') -> ParameterDescriptor:
-    """A descriptor without a numeric range (strings, booleans, arrays, typed by default)."""
+    """Build a descriptor without a numeric range (strings, booleans, arrays, typed by default)."""
     return ParameterDescriptor(description=description, read_only=read_only,
                                dynamic_typing=dynamic_typing,
                                additional_constraints=additional_constraints)
 
 
 def parse_spec(value):
-    """A profile or structured parameter value -> Python object.
+    """
+    Parse a profile or structured parameter value -> Python object.
 
     Numbers pass through; a string is parsed as YAML (JSON is YAML), so
     ``-p load_torque:="{type: step, time: 1.0, final: 0.1}"`` and a quoted string in a params
@@ -52,6 +53,7 @@ def parse_spec(value):
     ------
     ValueError
         If the string is not valid YAML.
+
     """
     if isinstance(value, bool):
         raise ValueError(f'a profile cannot be a boolean ({value!r})')
@@ -71,7 +73,8 @@ def parse_spec(value):
 
 
 def make_executor(context=None, kind: str = 'events'):
-    """An executor for our nodes.
+    """
+    Create an executor for our nodes.
 
     ``'events'`` is ``rclpy.experimental.EventsExecutor`` (about 4x faster per callback here);
     drive it with :func:`spin_until` (``spin_once``), never with its ``spin()``, which
@@ -87,7 +90,8 @@ def make_executor(context=None, kind: str = 'events'):
 
 def spin_until(executor, done: Callable[[], bool], timeout: Optional[float] = None,
                period: float = 0.05) -> bool:
-    """Spin ``executor`` until ``done()`` is true or ``timeout`` [s, wall] passes.
+    """
+    Spin ``executor`` until ``done()`` is true or ``timeout`` [s, wall] passes.
 
     Returns ``done()``. Exceptions raised in callbacks propagate.
     """
@@ -103,7 +107,8 @@ def spin_until(executor, done: Callable[[], bool], timeout: Optional[float] = No
 
 
 def run_main(make_node: Callable, args=None, executor_kind: str = 'events') -> int:
-    """The standard ``main()``: init, create, spin until shutdown or finished, clean up.
+    """
+    Run the standard ``main()``: init, create, spin until shutdown or finished, clean up.
 
     The node may have a ``finished`` attribute (True ends spinning with exit code 0) and a
     ``failure`` attribute (an error message: exit code 1).
@@ -137,7 +142,7 @@ class Throttle:
         self._last = -INF
 
     def ready(self) -> bool:
-        """True (and restart the period) if the last allowed action is ``period`` ago."""
+        """Return True (and restart the period) if the last allowed action is ``period`` ago."""
         now = time.monotonic()
         if now - self._last >= self.period:
             self._last = now

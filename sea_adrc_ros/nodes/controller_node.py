@@ -1,4 +1,5 @@
-"""SEA controller node: joint states and setpoint in, motor torque command out.
+"""
+SEA controller node: joint states and setpoint in, motor torque command out.
 
 Thin wrapper around :func:`sea_adrc_ros.core.controllers.make_controller`. Callbacks only
 validate and store; the triggered step (a measurement pair with matching stamps, or a timer
@@ -13,9 +14,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock as RclpyClock, ClockType
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray
-
 from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VARIANTS
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.msgs import (forward_command, MessageRejected, named_values, pick_joint,
@@ -24,6 +22,8 @@ from sea_adrc_ros.msgs import (forward_command, MessageRejected, named_values, p
 from sea_adrc_ros.nodes.common import float_descriptor, plain_descriptor, run_main, Throttle
 from sea_adrc_ros.qos import (ANALYSIS_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS,
                               SETPOINT_QOS)
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray
 
 __all__ = ['ControllerNode', 'CONFIG_PARAMETERS', 'MODEL_FIELDS', 'EXTRA_ESTIMATES', 'main']
 
@@ -324,7 +324,7 @@ class ControllerNode(Node):
 
     # -- diagnostics -----------------------------------------------------------------------
     def diagnostic_status(self) -> DiagnosticStatus:
-        """The current health report (also published on /diagnostics)."""
+        """Return the current health report (also published on /diagnostics)."""
         now = time.monotonic()
         w = self._window
         span = max(now - w['wall'], 1e-9)

@@ -1,4 +1,5 @@
-"""Simulated SEA: publishes the motor and load joint states, applies the torque command.
+"""
+Simulated SEA: publishes the motor and load joint states, applies the torque command.
 
 The physics is :class:`sea_adrc_ros.core.plant.SeaPlant` (exact ZOH stepping); this node only
 wires it to topics. It never imports python-control (start-up time).
@@ -16,14 +17,11 @@ Timing modes
     A steady-clock timer at ``rate``: each tick advances one step holding the latest command
     (zero-order hold), then publishes samples stamped with the node clock.
 """
-import math
 import time
 
 from rclpy.clock import Clock as RclpyClock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import profile_from_spec
@@ -32,6 +30,7 @@ from sea_adrc_ros.msgs import (joint_state, MessageRejected, named_values, ns_to
 from sea_adrc_ros.nodes.common import (float_descriptor, int_descriptor, parse_spec,
                                        plain_descriptor, run_main, Throttle)
 from sea_adrc_ros.qos import ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
+from sensor_msgs.msg import JointState
 
 __all__ = ['PlantNode', 'LockstepTimeout', 'TRUTH_NAMES', 'main']
 

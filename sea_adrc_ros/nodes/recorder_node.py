@@ -1,4 +1,5 @@
-"""MCAP recorder node: raw subscriptions -> rosbag2-compatible ``.mcap`` (ROS 2 Jazzy).
+"""
+MCAP recorder node: raw subscriptions -> rosbag2-compatible ``.mcap`` (ROS 2 Jazzy).
 
 Python API (for the bringup, tests and tools)
 ---------------------------------------------
@@ -59,10 +60,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-
 from sea_adrc_ros.bag.qos_yaml import adapt_request_to_offers, profile_from_rclpy, \
     profile_to_rclpy
-from sea_adrc_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter
+from sea_adrc_ros.bag.writer import BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE
 
 __all__ = ['DEFAULT_TOPICS', 'RecorderNode', 'install_sigterm_handler', 'main', 'make_recorder']
 
@@ -80,12 +80,14 @@ DEFAULT_MAX_BATCH = 100000      # [messages] taken per drain before yielding the
 
 
 def message_class(type_name):
-    """Import the Python class of ``pkg/msg/Type``.
+    """
+    Import the Python class of ``pkg/msg/Type``.
 
     Raises
     ------
     ValueError
         For a name that is not ``pkg/msg/Type``; ImportError/AttributeError if not installed.
+
     """
     parts = type_name.split('/')
     if len(parts) != 3 or not all(parts):
@@ -122,7 +124,8 @@ class _Recorded:
 
 
 class RecorderNode(Node):
-    """Record topics to a rosbag2-compatible MCAP file from raw subscriptions.
+    """
+    Record topics to a rosbag2-compatible MCAP file from raw subscriptions.
 
     Parameters
     ----------
@@ -131,6 +134,7 @@ class RecorderNode(Node):
     **kwargs
         Passed to :class:`rclpy.node.Node` (``context``, ``namespace``, ``cli_args``,
         ``parameter_overrides``, ...).
+
     """
 
     def __init__(self, node_name='recorder', **kwargs):
@@ -256,7 +260,8 @@ class RecorderNode(Node):
         return True
 
     def wait_until_subscribed(self, executor=None, topics=None, timeout_sec=2.0):
-        """Spin (or wait) until the given topics are subscribed and matched to all publishers.
+        """
+        Spin (or wait) until the given topics are subscribed and matched to all publishers.
 
         Parameters
         ----------
@@ -272,10 +277,11 @@ class RecorderNode(Node):
         -------
         bool
             True if all are subscribed and matched in time.
+
         """
         import time
         names = self._wanted if topics is None else [self.resolve_topic_name(t)
-                                                      for t in topics]
+                                                     for t in topics]
         deadline = time.monotonic() + timeout_sec
         while True:
             self.refresh()
@@ -330,7 +336,8 @@ class RecorderNode(Node):
                 entry.count += 1
 
     def drain(self):
-        """Take everything waiting in the subscriptions and write it; return how many.
+        """
+        Take everything waiting in the subscriptions and write it; return how many.
 
         At most ``max_batch`` messages per call (the rest stays queued for the next call).
         """
@@ -363,7 +370,8 @@ class RecorderNode(Node):
 
     # -- results / shutdown ------------------------------------------------------------------
     def stats(self):
-        """Counters: messages written, per-topic counts, publication sequence-number gaps.
+        """
+        Counters: messages written, per-topic counts, publication sequence-number gaps.
 
         ``sequence_gaps`` counts messages missing between consecutive publication sequence
         numbers on topics with a single publisher (a full queue or a best-effort loss).
@@ -399,7 +407,8 @@ class RecorderNode(Node):
 
 
 def make_recorder(context, output, topics=None, namespace=None, use_sim_time=False, **params):
-    """Create a :class:`RecorderNode` for an existing context (bringup helper).
+    """
+    Create a :class:`RecorderNode` for an existing context (bringup helper).
 
     Parameters
     ----------
@@ -415,6 +424,7 @@ def make_recorder(context, output, topics=None, namespace=None, use_sim_time=Fal
         Stamp ``log_time`` with ``/clock`` time.
     **params
         Other recorder parameters (``compression``, ``chunk_size``, ``qos_depth``, ...).
+
     """
     overrides = [Parameter('output', value=str(output)),
                  Parameter('use_sim_time', value=bool(use_sim_time))]
@@ -429,7 +439,8 @@ def _raise_interrupt(signum, frame):
 
 
 def install_sigterm_handler():
-    """Make SIGTERM behave like SIGINT (call before ``rclpy.init``).
+    """
+    Make SIGTERM behave like SIGINT (call before ``rclpy.init``).
 
     rclpy's own handler shuts the context down and then chains to the handler that was
     installed before it; for SIGTERM that is the default action (terminate at once, file left

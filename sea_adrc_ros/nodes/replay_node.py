@@ -1,4 +1,5 @@
-"""Replay node: publish a recorded MCAP bag back onto its topics with the original timing.
+"""
+Replay node: publish a recorded MCAP bag back onto its topics with the original timing.
 
 Python API
 ----------
@@ -39,10 +40,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-
 from sea_adrc_ros.bag.qos_yaml import adapt_offer_to_recorded, profile_to_rclpy
 from sea_adrc_ros.bag.reader import BagReader
-from sea_adrc_ros.bag.schedule import ReplaySchedule, parse_remaps
+from sea_adrc_ros.bag.schedule import parse_remaps, ReplaySchedule
 from sea_adrc_ros.nodes.recorder_node import install_sigterm_handler, message_class
 
 __all__ = ['CLOCK_QOS', 'ReplayNode', 'main', 'make_replay']
@@ -59,7 +59,8 @@ _CATCH_UP_SPINS = 4  # callbacks served after each late publication
 
 
 class ReplayNode(Node):
-    """Publish a bag's messages with their recorded timing.
+    """
+    Publish a bag's messages with their recorded timing.
 
     Parameters
     ----------
@@ -67,6 +68,7 @@ class ReplayNode(Node):
         Node name.
     **kwargs
         Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
+
     """
 
     def __init__(self, node_name='replay', **kwargs):
@@ -126,7 +128,7 @@ class ReplayNode(Node):
             if self.publish_clock else None
         self._stop = False
         self._margin_ns = 2 * _MIN_MARGIN_NS
-        self._counts = {t: 0 for t in names}
+        self._counts = dict.fromkeys(names, 0)
         self._clock_count = 0
         self._loops = 0
         self._max_late_ns = 0
@@ -136,7 +138,7 @@ class ReplayNode(Node):
 
     @property
     def topic_names(self):
-        """Recorded topic -> published (remapped) topic name."""
+        """Map recorded topic -> published (remapped) topic name."""
         return {t: p.topic_name for t, p in self._replay_pubs.items()}
 
     def stop(self):
@@ -161,7 +163,8 @@ class ReplayNode(Node):
         return not self._stop and self.context.ok()
 
     def _wait_until(self, due_ns, executor):
-        """Block until steady time ``due_ns`` [ns]: spin/sleep, then busy-wait the margin.
+        """
+        Block until steady time ``due_ns`` [ns]: spin/sleep, then busy-wait the margin.
 
         The margin adapts to how late spin/sleep wake up here (a loaded machine wakes a
         sleeping thread milliseconds late): it follows 1.5x the worst recent overshoot,
@@ -198,7 +201,8 @@ class ReplayNode(Node):
                 break
 
     def play(self, executor=None, loops=None):
-        """Play the bag (blocking).
+        """
+        Play the bag (blocking).
 
         Parameters
         ----------
@@ -211,6 +215,7 @@ class ReplayNode(Node):
         -------
         dict
             :meth:`stats`.
+
         """
         if self._wait_subs > 0:
             self.wait_for_subscribers(executor)
@@ -274,7 +279,8 @@ class ReplayNode(Node):
 
 def make_replay(context, bag, rate=1.0, topics=None, remap=None, start_offset=0.0, loop=False,
                 publish_clock=False, **params):
-    """Create a :class:`ReplayNode` in an existing context.
+    """
+    Create a :class:`ReplayNode` in an existing context.
 
     Parameters
     ----------
@@ -296,6 +302,7 @@ def make_replay(context, bag, rate=1.0, topics=None, remap=None, start_offset=0.
         Publish ``/clock`` from the log times.
     **params
         ``qos_depth``, ``wait_for_subscribers``.
+
     """
     if isinstance(remap, dict):
         remap = [f'{k}:={v}' for k, v in remap.items()]

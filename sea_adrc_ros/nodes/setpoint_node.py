@@ -1,29 +1,28 @@
-"""Setpoint source: a time profile (constant, step, sine, piecewise, sums) on ``setpoint``.
+"""
+Setpoint source: a time profile (constant, step, sine, piecewise, sums) on ``setpoint``.
 
 Time is the node clock: with ``use_sim_time`` it is the simulation time from ``/clock``
 (profile times are absolute sim times); on the system clock profile time 0 is the node start.
 """
 import math
 
-import rclpy
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64
-
 from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.msgs import stamp_to_ns
 from sea_adrc_ros.nodes.common import (float_descriptor, int_descriptor, parse_spec,
                                        plain_descriptor, run_main)
 from sea_adrc_ros.qos import CLOCK_QOS, SETPOINT_QOS
+from std_msgs.msg import Float64
 
 __all__ = ['SetpointNode', 'main']
 
 
 class SetpointNode(Node):
-    """Publish ``profile(t)`` as ``std_msgs/Float64`` on ``setpoint`` (reliable, transient local).
+    """
+    Publish ``profile(t)`` as ``std_msgs/Float64`` on ``setpoint`` (reliable, transient local).
 
     Parameters (ROS)
     ----------------
@@ -120,7 +119,7 @@ class SetpointNode(Node):
             self._publish(value)
 
     def value_at(self, t: float) -> float:
-        """The profile value at profile time ``t`` [s] (for tests and tools)."""
+        """Return the profile value at profile time ``t`` [s] (for tests and tools)."""
         return self._profile.value(t)
 
 
