@@ -5,11 +5,16 @@ Like the ``test_flake8.py`` / ``test_pep257.py`` that ROS generates for an ament
 with ament's own configuration (google import order, 99 columns, single quotes, ...). The
 canary tests make sure the linters and their plugins really report problems, so that the lint
 tests cannot pass because a plugin is missing or another configuration is read.
+
+Each linter runs in a fresh interpreter (the venv's ``ament_flake8`` / ``ament_pep257``
+scripts): flake8 forks worker processes, and forking the pytest process after the ROS tests
+have started DDS threads can deadlock the child.
 """
 import os
+import re
+import subprocess
+import sys
 
-from ament_flake8.main import main_with_errors
-from ament_pep257.main import main as pep257_main
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -36,6 +41,21 @@ def _checked_files(stdout):
     return {os.path.abspath(line[2:]) for line in listed.splitlines() if line.startswith('* ')}
 
 
+def _run(tool, paths, cwd):
+    """Run ``tool`` (``ament_flake8`` or ``ament_pep257``) on ``paths``: (rc, stdout, stderr)."""
+    exe = os.path.join(os.path.dirname(sys.executable), tool)
+    done = subprocess.run([exe, *map(str, paths)], cwd=cwd, capture_output=True, text=True,
+                          timeout=600)
+    return done.returncode, done.stdout, done.stderr
+
+
+def _flake8(paths, cwd):
+    """Return ``(rc, errors, stdout)`` of ament_flake8; errors as ``path:line:col: CODE text``."""
+    rc, out, _ = _run('ament_flake8', paths, cwd)
+    errors = [line for line in out.splitlines() if re.match(r'^\S+:\d+:\d+: [A-Z]+\d+ ', line)]
+    return rc, errors, out
+
+
 def _codes(errors):
     """Return the error codes in ament_flake8's ``path:line:col: CODE text`` lines."""
     return {error.split(': ', 1)[1].split()[0] for error in errors}
@@ -43,10 +63,8 @@ def _codes(errors):
 
 @pytest.mark.flake8
 @pytest.mark.linter
-def test_flake8(monkeypatch, capsys):
-    monkeypatch.chdir(ROOT)   # ament_flake8 honours AMENT_IGNORE below the working directory
-    rc, errors = main_with_errors(argv=PATHS)
-    out = capsys.readouterr().out
+def test_flake8():
+    rc, errors, out = _flake8(PATHS, ROOT)   # AMENT_IGNORE is honoured below the cwd
     assert rc == 0, \
         'Found %d code style errors / warnings:\n' % len(errors) + '\n'.join(errors)
     assert _checked_files(out) == _python_files()
@@ -54,15 +72,13 @@ def test_flake8(monkeypatch, capsys):
 
 @pytest.mark.pep257
 @pytest.mark.linter
-def test_pep257(monkeypatch, capsys):
-    monkeypatch.chdir(ROOT)
-    rc = pep257_main(argv=PATHS)
-    captured = capsys.readouterr()
-    errors = [line for line in captured.err.splitlines() if line.strip()]
+def test_pep257():
+    rc, out, err = _run('ament_pep257', PATHS, ROOT)
+    errors = [line for line in err.splitlines() if line.strip()]
     assert rc == 0, \
         'Found %d docstring style errors:\n' % (len(errors) - 1) + '\n'.join(errors)
-    checked = {os.path.abspath(line.split(' ', 1)[1])
-               for line in captured.out.splitlines() if line.startswith('checking ')}
+    checked = {os.path.abspath(os.path.join(ROOT, line.split(' ', 1)[1]))
+               for line in out.splitlines() if line.startswith('checking ')}
     assert checked == _python_files()
 
 
@@ -78,11 +94,10 @@ l = dict()
 
 @pytest.mark.flake8
 @pytest.mark.linter
-def test_flake8_plugins_are_active(tmp_path, monkeypatch):
+def test_flake8_plugins_are_active(tmp_path):
     canary = tmp_path / 'canary.py'
     canary.write_text(FLAKE8_CANARY)
-    monkeypatch.chdir(tmp_path)
-    rc, errors = main_with_errors(argv=[str(canary)])
+    rc, errors, _ = _flake8([canary], tmp_path)
     assert rc == 1
     codes = _codes(errors)
     # pyflakes, pycodestyle, flake8-import-order, -quotes, -builtins, -comprehensions
@@ -108,12 +123,10 @@ def not_imperative():
 
 @pytest.mark.pep257
 @pytest.mark.linter
-def test_pep257_checks_are_active(tmp_path, monkeypatch, capsys):
+def test_pep257_checks_are_active(tmp_path):
     canary = tmp_path / 'canary.py'
     canary.write_text(PEP257_CANARY)
-    monkeypatch.chdir(tmp_path)
-    rc = pep257_main(argv=[str(canary)])
-    err = capsys.readouterr().err
+    rc, _, err = _run('ament_pep257', [canary], tmp_path)
     assert rc == 1
     for code in ('D213', 'D400', 'D401'):
         assert f': {code}: ' in err, err

@@ -12,9 +12,11 @@ import sys
 import time
 
 from node_helpers import make_executor, Probe, spin_until
+import numpy as np
 import pytest
+from rclpy.qos import QoSProfile
 from sea_adrc_ros.msgs import stamp_to_ns
-from sea_adrc_ros.qos import COMMAND_QOS, SENSOR_QOS, SETPOINT_QOS
+from sea_adrc_ros.qos import COMMAND_QOS, SETPOINT_QOS
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
@@ -143,30 +145,48 @@ def test_installed_plant_and_controller_processes_run_lockstep(install, ros_env,
     """Three processes, YAML params files, lockstep over DDS; the plant exits when done."""
     env = _installed_env(install, ros_env)
     config = install / 'share' / PKG / 'config'
-    plant = _ros2_run(env, 'plant_node', '--ros-args', '--params-file',
-                      str(config / 'plant.yaml'), '-p', 'duration:=0.3')
+    # The probe exists before the processes, and the plant starts only once the probe has
+    # discovered the controller's command publisher: the plant starts as soon as a controller
+    # connects, and discovery here sometimes takes seconds, so a late probe could miss it all.
+    probe = Probe(ros_context)
+    commands = []
+    # reliable like COMMAND_QOS, but a history deep enough that a busy test process keeps all
+    deep = QoSProfile(depth=5000, reliability=COMMAND_QOS.reliability,
+                      durability=COMMAND_QOS.durability)
+    probe.listen('motor/torque_command', JointState, deep, commands.append)
+    ex = make_executor(ros_context)
+    ex.add_node(probe)
     controller = _ros2_run(env, 'controller_node', '--ros-args', '--params-file',
                            str(config / 'controller_force.yaml'), '-p',
                            'measurement_timeout:=5.0')
     setpoint = _ros2_run(env, 'setpoint_node', '--ros-args', '--params-file',
                          str(config / 'setpoint.yaml'), '-p', 'profile:=0.2')
+    plant = None
     try:
-        probe = Probe(ros_context)
-        commands, motor = [], []
-        probe.listen('motor/torque_command', JointState, COMMAND_QOS, commands.append)
-        probe.listen('motor/joint_state', JointState, SENSOR_QOS, motor.append)
-        ex = make_executor(ros_context)
-        ex.add_node(probe)
+        assert spin_until(ex, lambda: probe.count_publishers('/motor/torque_command') > 0,
+                          timeout=30.0), 'the probe never discovered the controller'
+        plant = _ros2_run(env, 'plant_node', '--ros-args', '--params-file',
+                          str(config / 'plant.yaml'), '-p', 'duration:=1.5')
+    except BaseException:
+        for process in (controller, setpoint):
+            _stop(process)
+        raise
+    started = time.monotonic()
+    try:
         deadline = time.monotonic() + 60.0
         assert spin_until(ex, lambda: plant.poll() is not None, timeout=60.0), \
             'plant did not finish'
         assert time.monotonic() < deadline
+        spin_until(ex, lambda: False, timeout=0.2)   # the last commands in flight
         plant_out = plant.stdout.read()
+        # exit code 0 after duration 1.5 s: the lockstep plant got all 1500 answers
         assert plant.returncode == 0, plant_out
-        # the controller answered every sample, stamped with the sample's stamp
+        # every command (reliable, matched before the plant existed), one per sample, each
+        # stamped with the sample it answers
         stamps = sorted({stamp_to_ns(c.header.stamp) for c in commands})
-        assert len(stamps) >= 250, len(stamps)
-        assert all(s % 1_000_000 == 0 for s in stamps)
+        assert len(stamps) == 1500, (len(stamps), time.monotonic() - started)
+        assert stamps[0] == 0 and stamps[-1] == 1_499_000_000
+        assert np.all(np.diff(stamps) == 1_000_000)
         assert any(c.effort[0] != 0.0 for c in commands)
     finally:
         outs = [_stop(p) for p in (controller, setpoint, plant)]
