@@ -37,12 +37,9 @@ def main(argv=None):
     """Entry point of ``sea_replay``."""
     import sys
 
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
-    from sea_adrc_ros.nodes.recorder_node import install_sigterm_handler
-    from sea_adrc_ros.nodes.replay_node import ReplayNode
+    from sea_adrc_ros.nodes.replay_node import play_main
 
     argv = list(sys.argv[1:] if argv is None else argv)
     ros_args = []
@@ -57,25 +54,8 @@ def main(argv=None):
                  Parameter('loop', value=args.loop), Parameter('publish_clock', value=args.clock),
                  Parameter('qos_depth', value=args.qos_depth),
                  Parameter('wait_for_subscribers', value=args.wait_for_subscribers)]
-    install_sigterm_handler()
-    rclpy.init(args=['sea_replay'] + ros_args)
-    node = None
-    try:
-        node = ReplayNode(parameter_overrides=overrides)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        stats = node.play(executor)
-        print(f'sea_replay: {stats}')
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        print(f'sea_replay: error: {exc}', file=sys.stderr)
-        return 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return play_main(['sea_replay'] + ros_args, overrides,
+                     report=lambda stats: print(f'sea_replay: {stats}'))
 
 
 if __name__ == '__main__':

@@ -31,6 +31,7 @@ bag's ``offered_qos_profiles`` (rosbag2's rule: the common profile if all publis
 else reliable/volatile; keep-last ``qos_depth``).
 """
 import itertools
+import sys
 import time
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -45,7 +46,7 @@ from sea_adrc_ros.bag.reader import BagReader
 from sea_adrc_ros.bag.schedule import parse_remaps, ReplaySchedule
 from sea_adrc_ros.nodes.recorder_node import install_sigterm_handler, message_class
 
-__all__ = ['CLOCK_QOS', 'ReplayNode', 'main', 'make_replay']
+__all__ = ['CLOCK_QOS', 'ReplayNode', 'main', 'make_replay', 'play_main']
 
 # /clock as rclpy's TimeSource subscribes to it (best effort, depth 1): only the latest time
 # matters, and best effort never blocks the player.
@@ -316,24 +317,47 @@ def make_replay(context, bag, rate=1.0, topics=None, remap=None, start_offset=0.
     return ReplayNode(context=context, parameter_overrides=overrides)
 
 
-def main(args=None):
-    """Play the bag given by the ``bag`` parameter; SIGINT/SIGTERM stop it."""
+def play_main(args=None, parameter_overrides=None, report=None) -> int:
+    """
+    Init, play the bag once (or looping) in a single-threaded executor, clean up.
+
+    The body of ``replay_node`` and ``sea_replay``. SIGINT/SIGTERM stop the replay; a bad
+    parameter (e.g. a missing bag) is reported on stderr with exit code 1.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command line for ``rclpy.init`` (``--ros-args ...``).
+    parameter_overrides : list of Parameter, optional
+        Node parameters (``bag``, ``rate``, ...).
+    report : callable, optional
+        Called with the replay statistics (default: the node's logger).
+
+    """
     install_sigterm_handler()
     rclpy.init(args=args)
     node = None
     try:
-        node = ReplayNode()
+        node = ReplayNode(parameter_overrides=parameter_overrides or [])
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         stats = node.play(executor)
-        node.get_logger().info(f'replay done: {stats}')
+        (report or (lambda s: node.get_logger().info(f'replay done: {s}')))(stats)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ValueError as exc:
+        print(f'replay: error: {exc}', file=sys.stderr)
+        return 1
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def main(args=None):
+    """Play the bag given by the ``bag`` parameter; SIGINT/SIGTERM stop it."""
+    return play_main(args)
 
 
 if __name__ == '__main__':
