@@ -4,6 +4,7 @@ Time profiles: constant, step, sine, piecewise-linear and sums of them.
 Used for setpoints and for external torques on the simulated plant. A profile is a pure
 function of time ``t`` [s]; nothing here reads a clock.
 """
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 import math
 from typing import Mapping
@@ -13,11 +14,12 @@ import numpy as np
 __all__ = ['Profile', 'Constant', 'Step', 'Sine', 'Piecewise', 'Sum', 'profile_from_spec']
 
 
-class Profile:
+class Profile(ABC):
     """A scalar signal of time. Subclasses implement :meth:`value`."""
 
-    def value(self, t: float) -> float:  # pragma: no cover - interface
-        raise NotImplementedError
+    @abstractmethod
+    def value(self, t: float) -> float:
+        """Return the value at time ``t`` [s]."""
 
     def __call__(self, t):
         return self.value(t)
