@@ -93,12 +93,17 @@ def _one_process(kind):
         ex.add_node(src)
         spin_until(ex, lambda: src.ld.get_subscription_count() > 0
                    and src.count_publishers('/motor/torque_command') > 0, timeout=10)
-        src.start()
-        spin_until(ex, lambda: len(src.rtt) >= SAMPLES or (src.k >= SAMPLES and not src.sent),
-                   timeout=SAMPLES / RATE + 10, period=0.01)
-        return _percentiles(src.rtt), len(src.rtt)
+        return _measure(src, ex)
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def _measure(src, ex):
+    """Send SAMPLES pairs from ``src`` and return the round-trip percentiles and count."""
+    src.start()
+    spin_until(ex, lambda: len(src.rtt) >= SAMPLES or (src.k >= SAMPLES and not src.sent),
+               timeout=SAMPLES / RATE + 10, period=0.01)
+    return _percentiles(src.rtt), len(src.rtt)
 
 
 _ECHO_MAIN = (
@@ -124,10 +129,7 @@ def _two_processes(kind):
         spin_until(ex, lambda: src.ld.get_subscription_count() > 0
                    and src.count_publishers('/motor/torque_command') > 0, timeout=30)
         spin_until(ex, lambda: False, timeout=1.0)   # discovery settles both ways
-        src.start()
-        spin_until(ex, lambda: len(src.rtt) >= SAMPLES or (src.k >= SAMPLES and not src.sent),
-                   timeout=SAMPLES / RATE + 10, period=0.01)
-        return _percentiles(src.rtt), len(src.rtt)
+        return _measure(src, ex)
     finally:
         rclpy.try_shutdown(context=ctx)
         proc.send_signal(2)

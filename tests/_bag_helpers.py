@@ -77,3 +77,11 @@ def spin_until(executor, predicate, timeout_sec):
             return predicate()
         executor.spin_once(timeout_sec=0.01)
     return True
+
+
+def close_executor(executor):
+    """Destroy every node of ``executor``, then shut it down (fixture teardown)."""
+    for node in list(executor.get_nodes()):
+        executor.remove_node(node)
+        node.destroy_node()
+    executor.shutdown()

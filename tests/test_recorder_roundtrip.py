@@ -1,7 +1,7 @@
 """Recorder node over real DDS: round trip of every package type, QoS matching, bursts."""
 from pathlib import Path
 
-from _bag_helpers import make_message, PACKAGE_TOPICS, spin_until, step_of
+from _bag_helpers import close_executor, make_message, PACKAGE_TOPICS, spin_until, step_of
 from mcap.reader import make_reader
 import pytest
 import rclpy
@@ -26,10 +26,7 @@ def executor(request, ros_context):
     else:
         ex = SingleThreadedExecutor(context=ros_context)
     yield ex
-    for node in list(ex.get_nodes()):
-        ex.remove_node(node)
-        node.destroy_node()
-    ex.shutdown()
+    close_executor(ex)
 
 
 def test_default_topics_match_config_yaml():

@@ -5,7 +5,7 @@ import struct
 import subprocess
 import sys
 
-from _bag_helpers import spin_until
+from _bag_helpers import close_executor, spin_until
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -70,10 +70,7 @@ class Listener:
 def executor(ros_context):
     ex = SingleThreadedExecutor(context=ros_context)
     yield ex
-    for node in list(ex.get_nodes()):
-        ex.remove_node(node)
-        node.destroy_node()
-    ex.shutdown()
+    close_executor(ex)
 
 
 def play(context, executor, listen, bag, **kwargs):
