@@ -84,6 +84,8 @@ class ControllerNode(Node):
 
         self._pub_cmd = self.create_publisher(JointState, 'motor/torque_command', COMMAND_QOS)
         self._cmd_msg = torque_command(0, self.motor_joint, 0.0)
+        self._est_msg = None   # reused named-value message of controller self._est_for
+        self._est_for = None
         self._pub_fwd = (self.create_publisher(Float64MultiArray, 'forward_command',
                                                COMMAND_QOS)
                          if gp('forward_command').value else None)
@@ -298,8 +300,15 @@ class ControllerNode(Node):
         if self._pub_est is not None:
             est = list(ctrl.estimates()) + [self._setpoint, tau, ctrl.unsaturated_torque,
                                             ctrl.load_torque_estimate()]
-            self._pub_est.publish(named_values(
-                stamp_ns, names=ctrl.estimate_names + EXTRA_ESTIMATES, data=est))
+            msg = self._est_msg
+            if msg is None or self._est_for is not ctrl:   # names change with the controller
+                msg = self._est_msg = named_values(
+                    stamp_ns, names=ctrl.estimate_names + EXTRA_ESTIMATES, data=est)
+                self._est_for = ctrl
+            else:
+                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+                msg.position = est
+            self._pub_est.publish(msg)
 
     def _publish_command(self, stamp_ns: int, tau: float):
         # one message reused (rosidl message construction costs more than publishing)
