@@ -64,5 +64,4 @@ def run_ros_scenario_nolog(scenario, variant, executor, sim_time, log):
 
 
 if __name__ == '__main__':
-    del run_ros_scenario
     sys.exit(main())

@@ -1,0 +1,35 @@
+"""Every benchmark script still runs (tiny settings, own ROS domain); no timing is asserted.
+
+Benchmarks measure speed and print figures; this only guards them against bit rot, e.g. a
+removed import, so that ``make bench`` keeps working.
+"""
+from pathlib import Path
+import subprocess
+import sys
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / 'benchmarks'
+
+CASES = {
+    'bench_core.py': (['--repeats', '1', '--steps', '300'], {}, 'us/step'),
+    'bench_lockstep.py': ([], {'BENCH_REPEATS': '1', 'BENCH_DURATION': '0.05'}, 'best:'),
+    'bench_latency.py': ([], {'BENCH_REPEATS': '1', 'BENCH_SAMPLES': '20'}, 'controller/echo'),
+    'bench_realtime.py': ([], {'BENCH_REPEATS': '1', 'BENCH_SECONDS': '0.3'}, 'bare timer'),
+    'bench_recorder.py': (['--seconds', '1', '--repeats', '1', '--messages', '2000'], {},
+                          'lost: 0 of'),
+}
+
+
+def test_every_benchmark_is_covered():
+    assert {p.name for p in BENCH.glob('bench_*.py')} == set(CASES)
+
+
+@pytest.mark.parametrize('script', sorted(CASES))
+def test_benchmark_runs(script, ros_env, domain_id):
+    args, extra, expected = CASES[script]
+    env = dict(ros_env, BENCH_DOMAIN=str(domain_id), SEA_BENCH_DOMAIN=str(domain_id), **extra)
+    done = subprocess.run([sys.executable, str(BENCH / script), *args], capture_output=True,
+                          text=True, timeout=300, env=env, cwd=str(BENCH.parent))
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    assert expected in done.stdout, done.stdout[-3000:]
