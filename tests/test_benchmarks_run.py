@@ -1,4 +1,5 @@
-"""Every benchmark script still runs (tiny settings, own ROS domain); no timing is asserted.
+"""
+Every benchmark script still runs (tiny settings, own ROS domain); no timing is asserted.
 
 Benchmarks measure speed and print figures; this only guards them against bit rot, e.g. a
 removed import, so that ``make bench`` keeps working.
