@@ -24,6 +24,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from sea_adrc_ros.core.runner import CSV_COLUMNS   # the offline runner's columns
 from sea_adrc_ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns
 from sea_adrc_ros.nodes.common import make_executor, spin_until
 from sea_adrc_ros.qos import ANALYSIS_QOS, COMMAND_QOS, SENSOR_QOS
@@ -31,9 +32,6 @@ from sensor_msgs.msg import JointState
 
 __all__ = ['Composition', 'compose', 'run_ros_scenario', 'CSV_COLUMNS', 'main']
 
-#: The offline runner's columns (``sea_adrc_ros.core.runner.CSV_COLUMNS``).
-CSV_COLUMNS = ('t', 'theta_m', 'theta_l', 'tau_m', 'setpoint', 'tau_spring', 'tau_load',
-               'theta_m_meas', 'theta_l_meas', 'omega_m', 'omega_l', 'f1_true', 'f2_true')
 _CONFIG_TO_PARAM = {'variant': 'controller', 'observer_bandwidth': 'observer_bandwidth',
                     'control_bandwidth': 'control_bandwidth',
                     'feedforward_cutoff': 'feedforward_cutoff',

@@ -213,11 +213,6 @@ def check_poles(M, poles, what, dt=None):
     return eig
 
 
-def discrete_pole(omega, dt):
-    """Discrete image ``exp(-omega dt)`` of a continuous pole at ``-omega`` [rad/s]."""
-    return math.exp(-omega * dt)
-
-
 def delta_pole(omega, dt):
     """Delta-operator image ``(exp(-omega dt) - 1)/dt`` [1/s] of a pole at ``-omega``."""
     return math.expm1(-omega * dt) / dt
