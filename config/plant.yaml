@@ -1,5 +1,5 @@
 # Simulated SEA (plant_node). Load with: --ros-args --params-file config/plant.yaml
-# Every parameter is read-only after start; see docs/ros.md.
+# Read-only after start except lockstep_timeout, republish_after, startup_timeout (docs/ros.md).
 /**:
   ros__parameters:
     timing: lockstep            # lockstep (owns time, publishes /clock) | realtime

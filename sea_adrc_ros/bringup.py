@@ -295,7 +295,7 @@ def main(argv=None) -> int:
     parser.add_argument('--record', help='record every topic to this MCAP file')
     parser.add_argument('--duration', type=float, help='simulated time [s] (override)')
     parser.add_argument('--executor', default='events', choices=('events', 'single_threaded'))
-    args, ros_args = parser.parse_known_args(argv)
+    args = parser.parse_args(argv)
     from sea_adrc_ros.core.scenario import load_scenario
     try:
         scenario = load_scenario(args.scenario)

@@ -100,3 +100,15 @@ def test_the_core_imports_and_runs_with_rclpy_unavailable():
                           timeout=120, env={**os.environ, 'PYTHONPATH': str(ROOT)})
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == 'ok'
+
+
+def test_metrics_of_a_run_that_diverged_part_way():
+    """A diverged run leaves NaN rows; the metrics must still come out (diverged=yes)."""
+    import numpy as np
+    from sea_adrc_ros.core.metrics import compute_metrics
+    t = np.arange(10) * 0.1
+    setpoint = np.array([0.5, 0.5, 1.0, 1.0, 1.0, 1.0, np.nan, np.nan, np.nan, np.nan])
+    output = np.array([0.0, 0.4, 0.8, 1.2, 5e3, 1e6, np.nan, np.nan, np.nan, np.nan])
+    metrics = compute_metrics(t, output, setpoint, np.ones(10))
+    assert metrics['diverged'] is True
+    assert metrics['overshoot_pct'] > 100

@@ -76,3 +76,11 @@ def test_bringup_cli_reports_a_bad_scenario(tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('name: x\nmode: speed\nduration: 1\n')
     assert bringup_main([str(bad)]) == 2
+
+
+def test_bringup_rejects_an_unknown_flag(capsys):
+    """A mistyped option is an error, not silently ignored."""
+    with pytest.raises(SystemExit) as exit_info:
+        bringup_main(['config/scenarios/force_nominal.yaml', '--contoller', 'gpio'])
+    assert exit_info.value.code == 2
+    assert 'unrecognized arguments: --contoller' in capsys.readouterr().err

@@ -61,6 +61,13 @@ class Rig:
         spin_until(self.ex, lambda: self.node._setpoint == value, timeout=5.0)
 
 
+def test_a_new_measurement_timeout_also_paces_the_watchdog(ros_context):
+    node = ControllerNode(context=ros_context)
+    assert node.set_parameters([Parameter('measurement_timeout', value=0.2)])[0].successful
+    assert node._watchdog.timer_period_ns == 50_000_000          # timeout / 4
+    node.destroy_node()
+
+
 def test_defaults_need_no_yaml_and_have_descriptors(ros_context):
     node = ControllerNode(context=ros_context)
     assert node.get_parameter('mode').value == 'force'

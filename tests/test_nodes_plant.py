@@ -152,6 +152,9 @@ def test_parameters_profiles_and_qos(ros_context):
     assert plant.plant.external_load_torque(0.0) == 0.25 and plant.plant.x[0] == 0.1
     assert not plant.set_parameters([Parameter('sea.I_L', value=1.0)])[0].successful
     assert plant.set_parameters([Parameter('lockstep_timeout', value=1.0)])[0].successful
+    assert plant.timeout == 1.0                           # takes effect, not only accepted
+    assert plant.set_parameters([Parameter('republish_after', value=0.2)])[0].successful
+    assert plant.republish_after == 0.2
     info = plant.get_publishers_info_by_topic('/motor/joint_state')
     assert info[0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
     sub = plant.get_subscriptions_info_by_topic('/motor/torque_command')

@@ -114,6 +114,9 @@ def test_replay_timing_rate_and_qos(ros_context, executor, bag, rate):
     assert info.durability == DurabilityPolicy.TRANSIENT_LOCAL
     info_b = replay.get_publishers_info_by_topic('/b')[0].qos_profile
     assert info_b.reliability == ReliabilityPolicy.BEST_EFFORT
+    # a second play() is a fresh run with its own statistics
+    again = replay.play(executor)
+    assert again['published'] == stats['published'] and again['loops'] == 1
 
 
 def test_selection_remap_and_start_offset(ros_context, executor, bag):

@@ -403,6 +403,7 @@ class SeaController:
             c_z = c_z + d.k_r * np.concatenate([np.zeros(n_s), C_r[0]])
             c_g = c_g + d.k_r * float(D_r[0, 0]) * Q_g
         self.estimate_names = est_names
+        self._f2_index = est_names.index('f2') if 'f2' in est_names else None
         # Observer states are named by the physical quantity they predict (x[k|k-1] in both
         # ESO forms), so a swap between variants that share quantities keeps them (model_eso
         # <-> split_eso, ESO form changes, gpio <-> gpio_steady).
@@ -438,7 +439,10 @@ class SeaController:
     def reset(self):
         """Zero every observer and filter state and the torque history."""
         self._buf = np.zeros(self._n_z + 4)          # [z, theta_M, theta_L, setpoint, u]
-        self._out = np.zeros(self._n_e + self._n_z)
+        self._out = np.zeros(self._n_e + self._n_z)  # [xhat, z+], written in place by step
+        self._head = self._buf[:self._n_z + 3]       # [z, g]: what u depends on
+        self._stored = self._buf[:self._n_z]
+        self._next = self._out[self._n_e:]
         self.last_torque = 0.0
         self.unsaturated_torque = 0.0
         self.saturated = False
@@ -470,12 +474,16 @@ class SeaController:
         if not (math.isfinite(theta_m) and math.isfinite(theta_l) and math.isfinite(setpoint)):
             raise ValueError(f'controller input must be finite, got measurement '
                              f'{(theta_m, theta_l)} and setpoint {setpoint}')
+        if applied is not None:
+            applied = float(applied)
+            if not math.isfinite(applied):
+                raise ValueError(f'applied torque must be finite, got {applied}')
         buf = self._buf
         n = self._n_z
         buf[n] = theta_m
         buf[n + 1] = theta_l
         buf[n + 2] = setpoint
-        u = float(self._u_row @ buf[:n + 3])
+        u = float(self._u_row @ self._head)
         self.unsaturated_torque = u
         cfg = self.config
         limit = cfg.torque_limit
@@ -484,14 +492,9 @@ class SeaController:
             du = cfg.torque_rate_limit * self.dt
             limited = min(max(limited, self.last_torque - du), self.last_torque + du)
         self.saturated = limited != u
-        if applied is not None:
-            applied = float(applied)
-            if not math.isfinite(applied):
-                raise ValueError(f'applied torque must be finite, got {applied}')
         buf[n + 3] = limited if applied is None else applied
-        out = self._W @ buf
-        self._out = out
-        buf[:n] = out[self._n_e:]
+        np.matmul(self._W, buf, out=self._out)       # [xhat; z+], no allocation
+        self._stored[:] = self._next
         self.last_torque = limited if applied is None else applied
         self.steps += 1
         return limited
@@ -506,9 +509,9 @@ class SeaController:
 
         With the controller's own ``I_L``; NaN for a variant that does not estimate f2.
         """
-        if 'f2' not in self.estimate_names:
+        if self._f2_index is None:
             return math.nan
-        return self.config.model.I_L * float(self._out[self.estimate_names.index('f2')])
+        return self.config.model.I_L * float(self._out[self._f2_index])
 
     @property
     def state(self) -> np.ndarray:

@@ -80,7 +80,8 @@ def compute_metrics(t, output, setpoint, torque, settle_band=0.02, tail=0.1, win
     metrics['disturbance_peak_error'] = math.nan
     if disturbance_time is not None and np.any(t >= disturbance_time):
         metrics['disturbance_peak_error'] = float(np.nanmax(np.abs(e[t >= disturbance_time])))
-    t_step = step_time(r, t)
+    rows = np.isfinite(r) & np.isfinite(t)   # a diverged run leaves NaN rows at its end
+    t_step = step_time(r[rows], t[rows])
     metrics['overshoot_pct'] = math.nan
     metrics['settling_time'] = math.nan
     if t_step is not None:

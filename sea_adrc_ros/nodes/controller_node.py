@@ -99,8 +99,8 @@ class ControllerNode(Node):
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         if self.trigger == 'timer':
             self._timer = self.create_timer(1.0 / self.rate, self._on_timer, clock=steady)
-        self._watchdog = self.create_timer(max(self._timeout / 4.0, 0.002), self._on_watchdog,
-                                           clock=steady)
+        self._steady = steady
+        self._watchdog = self._make_watchdog()
         self._diag_timer = self.create_timer(float(gp('diagnostics_period').value),
                                              self._publish_diagnostics, clock=steady)
         self.get_logger().info(
@@ -194,10 +194,17 @@ class ControllerNode(Node):
                 return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
+    def _make_watchdog(self):
+        """Create the stale-data check timer: four per measurement timeout, at most 500 Hz."""
+        return self.create_timer(max(self._timeout / 4.0, 0.002), self._on_watchdog,
+                                 clock=self._steady)
+
     def _on_parameters_set(self, params):
         for p in params:
             if p.name == 'measurement_timeout':
                 self._timeout = float(p.value)
+                self.destroy_timer(self._watchdog)
+                self._watchdog = self._make_watchdog()
             elif p.name == 'stamp_tolerance':
                 self._tolerance_ns = sec_to_ns(p.value)
         if self._candidate is not None:

@@ -74,6 +74,9 @@ class PlantNode(Node):
         self.republish_after = float(gp('republish_after').value)
         self.startup_timeout = float(gp('startup_timeout').value)
         self.publish_truth = bool(gp('publish_truth').value)
+        # the three lockstep timeouts are the plant's only parameters that change at runtime
+        # (their descriptor ranges validate them; everything else is read-only)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
 
         self._pub_motor = self.create_publisher(JointState, 'motor/joint_state', SENSOR_QOS)
         self._pub_load = self.create_publisher(JointState, 'load/joint_state', SENSOR_QOS)
@@ -161,6 +164,15 @@ class PlantNode(Node):
             read_only=True))
 
     # -- lockstep ----------------------------------------------------------------------------
+    def _on_parameters_set(self, params):
+        for p in params:
+            if p.name == 'lockstep_timeout':
+                self.timeout = float(p.value)
+            elif p.name == 'republish_after':
+                self.republish_after = float(p.value)
+            elif p.name == 'startup_timeout':
+                self.startup_timeout = float(p.value)
+
     def start(self):
         """Publish sample 0 (lockstep) now; idempotent."""
         if not self.started:

@@ -39,19 +39,15 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.bag.qos_yaml import adapt_offer_to_recorded, profile_to_rclpy
 from sea_adrc_ros.bag.reader import BagReader
 from sea_adrc_ros.bag.schedule import parse_remaps, ReplaySchedule
 from sea_adrc_ros.nodes.recorder_node import install_sigterm_handler, message_class
+from sea_adrc_ros.qos import CLOCK_QOS   # as rclpy's TimeSource subscribes to /clock
 
 __all__ = ['CLOCK_QOS', 'ReplayNode', 'main', 'make_replay', 'play_main']
 
-# /clock as rclpy's TimeSource subscribes to it (best effort, depth 1): only the latest time
-# matters, and best effort never blocks the player.
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                       reliability=ReliabilityPolicy.BEST_EFFORT)
 DEFAULT_QOS_DEPTH = 100  # [messages] keep-last depth of the replay publishers
 _MIN_MARGIN_NS = 500_000     # [ns] busy-wait at least this long before a deadline
 _MAX_MARGIN_NS = 5_000_000   # [ns] ... and at most this long (adaptive in between)
@@ -127,12 +123,8 @@ class ReplayNode(Node):
                 message_class(info.msg_type), remaps.get(topic, topic), qos)
         self._clock_pub = self.create_publisher(Clock, '/clock', CLOCK_QOS) \
             if self.publish_clock else None
-        self._stop = False
         self._margin_ns = 2 * _MIN_MARGIN_NS
-        self._counts = dict.fromkeys(names, 0)
-        self._clock_count = 0
-        self._loops = 0
-        self._max_late_ns = 0
+        self._reset_stats()
         self.get_logger().info(
             f'replaying {bag}: {names} at rate {self.rate}'
             + (f', remapped {remaps}' if remaps else '') + (', loop' if self.loop else ''))
@@ -159,6 +151,13 @@ class ReplayNode(Node):
                 executor.spin_once(timeout_sec=0.01)
             else:
                 time.sleep(0.01)
+
+    def _reset_stats(self):
+        self._stop = False
+        self._counts = dict.fromkeys(self._replay_pubs, 0)
+        self._clock_count = 0
+        self._loops = 0
+        self._max_late_ns = 0
 
     def _running(self):
         return not self._stop and self.context.ok()
@@ -218,6 +217,7 @@ class ReplayNode(Node):
             :meth:`stats`.
 
         """
+        self._reset_stats()   # each play() is a fresh run with its own statistics
         if self._wait_subs > 0:
             self.wait_for_subscribers(executor)
         passes = loops if loops is not None else (None if self.loop else 1)
