@@ -3,7 +3,8 @@ Compose the plant, controller and setpoint nodes (and optionally a recorder) in 
 
 ``sea_bringup SCENARIO.yaml [--controller NAME]... [--csv OUT.csv] [--record PATH.mcap]``
 runs a scenario (``sea_adrc_ros.core.scenario``) through the ROS nodes in lockstep and writes
-the offline runner's CSV columns (``sea_sim``), plus a ``controller`` column.
+the offline runner's CSV columns (``sea_sim``), plus a ``controller`` column when several
+controllers run.
 
 Who steps what (lockstep): the plant node publishes ``/clock`` = t_k and sample k; the
 setpoint node answers ``/clock`` with the setpoint of sample k+1 (so the one for sample k

@@ -4,7 +4,7 @@
 Usage::
 
     sea_sim SCENARIO.yaml [--controller NAME]... [--rate HZ] [--seed N]
-            [--csv OUT.csv] [--plot OUT.png]
+            [--csv OUT.csv] [--plot OUT.png] [--design]
 
 The CSV has one row per control step and controller; the ``controller`` column names it.
 """
