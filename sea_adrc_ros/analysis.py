@@ -22,6 +22,7 @@ from sea_adrc_ros.bag.reader import BagReader
 from sea_adrc_ros.core.controllers import ControllerConfig, SeaController, VARIANTS
 from sea_adrc_ros.core.metrics import compute_metrics, step_time
 from sea_adrc_ros.core.params import SeaParameters
+from sea_adrc_ros.msgs import stamp_to_ns
 
 __all__ = ['RecordedRun', 'load_recorded_run', 'reevaluate', 'run_metrics', 'guess_mode']
 
@@ -88,7 +89,7 @@ def _deserializer(type_name):
 
 
 def _stamp_ns(msg):
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    return stamp_to_ns(msg.header.stamp)
 
 
 def guess_mode(path, estimate_names=(), diagnostics_mode=None):

@@ -25,6 +25,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from sea_adrc_ros.core.params import SEA_FIELDS
 from sea_adrc_ros.core.runner import CSV_COLUMNS   # the offline runner's columns
 from sea_adrc_ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns
 from sea_adrc_ros.nodes.common import make_executor, spin_until
@@ -38,7 +39,6 @@ _CONFIG_TO_PARAM = {'variant': 'controller', 'observer_bandwidth': 'observer_ban
                     'feedforward_cutoff': 'feedforward_cutoff',
                     'q_filter_cutoff': 'q_filter_cutoff', 'torque_limit': 'torque_limit',
                     'torque_rate_limit': 'torque_rate_limit', 'eso_form': 'eso_form'}
-_SEA_FIELDS = ('I_M', 'I_L', 'C_M', 'C_L', 'K_L', 'k', 'N')
 
 
 def _spec(value) -> str:
@@ -59,7 +59,7 @@ def plant_parameters(scenario, duration=None, publish_truth=True) -> List[Parame
             Parameter('seed', value=int(scenario.seed)),
             Parameter('initial_state', value=[float(v) for v in scenario.initial_state]),
             Parameter('autostart', value=False)] + \
-        [Parameter('sea.' + f, value=float(getattr(p, f))) for f in _SEA_FIELDS]
+        [Parameter('sea.' + f, value=float(getattr(p, f))) for f in SEA_FIELDS]
 
 
 def controller_parameters(scenario, variant: str, sim_time=True,
@@ -79,7 +79,7 @@ def controller_parameters(scenario, variant: str, sim_time=True,
         value = getattr(cfg, field)
         params.append(Parameter(name, value=float(value) if isinstance(value, (int, float))
                                 else value))
-    params += [Parameter('model.' + f, value=float(getattr(cfg.model, f))) for f in _SEA_FIELDS]
+    params += [Parameter('model.' + f, value=float(getattr(cfg.model, f))) for f in SEA_FIELDS]
     return params
 
 

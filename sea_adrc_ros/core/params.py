@@ -3,7 +3,7 @@ from dataclasses import asdict, dataclass, fields, replace
 import math
 from typing import Mapping
 
-__all__ = ['SeaParameters', 'TABLE_1']
+__all__ = ['SeaParameters', 'TABLE_1', 'SEA_FIELDS', 'SEA_UNITS']
 
 
 @dataclass(frozen=True)
@@ -97,3 +97,11 @@ class SeaParameters:
 
 TABLE_1 = SeaParameters()
 """The paper's Table 1 plant (borrowed by the paper from its ref 24)."""
+
+
+SEA_FIELDS = tuple(f.name for f in fields(SeaParameters))
+"""The parameter names in order: ``('I_M', 'I_L', 'C_M', 'C_L', 'K_L', 'k', 'N')``."""
+
+SEA_UNITS = {'I_M': 'kg m^2', 'I_L': 'kg m^2', 'C_M': 'N m s/rad', 'C_L': 'N m s/rad',
+             'K_L': 'N m/rad', 'k': 'N m/rad', 'N': '-'}
+"""Units of each field, for parameter descriptions."""

@@ -15,7 +15,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock as RclpyClock, ClockType
 from rclpy.node import Node
 from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VARIANTS
-from sea_adrc_ros.core.params import SeaParameters
+from sea_adrc_ros.core.params import SEA_FIELDS, SEA_UNITS, SeaParameters
 from sea_adrc_ros.msgs import (forward_command, MessageRejected, named_values, pick_joint,
                                REJECT_REASONS, sec_to_ns, setpoint_value, stamp_to_ns,
                                torque_command)
@@ -27,9 +27,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 
 __all__ = ['ControllerNode', 'CONFIG_PARAMETERS', 'MODEL_FIELDS', 'EXTRA_ESTIMATES', 'main']
 
-MODEL_FIELDS = ('I_M', 'I_L', 'C_M', 'C_L', 'K_L', 'k', 'N')
-_MODEL_UNITS = {'I_M': 'kg m^2', 'I_L': 'kg m^2', 'C_M': 'N m s/rad', 'C_L': 'N m s/rad',
-                'K_L': 'N m/rad', 'k': 'N m/rad', 'N': '-'}
+MODEL_FIELDS = SEA_FIELDS   # the controller's model: model.I_M ... model.N
 #: ROS parameter -> ControllerConfig field, for the parameters that define the controller.
 CONFIG_PARAMETERS = {
     'controller': 'variant', 'observer_bandwidth': 'observer_bandwidth',
@@ -143,7 +141,7 @@ class ControllerNode(Node):
         for f in MODEL_FIELDS:
             lo = 1e-12 if f in ('I_M', 'I_L', 'k', 'N') else 0.0
             d('model.' + f, getattr(default.model, f), float_descriptor(
-                f"Controller's model parameter {f} [{_MODEL_UNITS[f]}] (default: paper "
+                f"Controller's model parameter {f} [{SEA_UNITS[f]}] (default: paper "
                 "Table 1; independent of the plant's)", lo, 1e9))
         d('motor_joint', 'motor_joint', plain_descriptor(
             'Name of the motor joint in motor/joint_state (and of the command)', read_only=True))

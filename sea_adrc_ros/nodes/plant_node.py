@@ -22,7 +22,7 @@ import time
 from rclpy.clock import Clock as RclpyClock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from sea_adrc_ros.core.params import SeaParameters
+from sea_adrc_ros.core.params import SEA_FIELDS, SEA_UNITS, SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.msgs import (joint_state, MessageRejected, named_values, ns_to_stamp,
@@ -34,9 +34,6 @@ from sensor_msgs.msg import JointState
 
 __all__ = ['PlantNode', 'LockstepTimeout', 'TRUTH_NAMES', 'main']
 
-SEA_FIELDS = ('I_M', 'I_L', 'C_M', 'C_L', 'K_L', 'k', 'N')
-_SEA_UNITS = {'I_M': 'kg m^2', 'I_L': 'kg m^2', 'C_M': 'N m s/rad', 'C_L': 'N m s/rad',
-              'K_L': 'N m/rad', 'k': 'N m/rad', 'N': '-'}
 #: Names (in order) of the values in ``plant/true_state``.
 TRUTH_NAMES = ('theta_m', 'theta_l', 'omega_m', 'omega_l', 'tau_spring', 'tau_load',
                'tau_motor_disturbance', 'f1', 'f2', 'tau_m')
@@ -129,7 +126,7 @@ class PlantNode(Node):
         for f in SEA_FIELDS:
             lo = 1e-12 if f in ('I_M', 'I_L', 'k', 'N') else 0.0
             d('sea.' + f, getattr(table1, f), float_descriptor(
-                f'True plant parameter {f} [{_SEA_UNITS[f]}] (default: paper Table 1)', lo,
+                f'True plant parameter {f} [{SEA_UNITS[f]}] (default: paper Table 1)', lo,
                 1.0e9, read_only=True))
         d('load_torque', '', plain_descriptor(
             'External load torque tau_L(t) [N m]: a number or a YAML/JSON profile such as '
