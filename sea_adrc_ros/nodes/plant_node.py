@@ -25,8 +25,8 @@ from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.core.params import SEA_FIELDS, SEA_UNITS, SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import profile_from_spec
-from sea_adrc_ros.msgs import (joint_state, MessageRejected, named_values, ns_to_stamp,
-                               sec_to_ns, torque_from_command)
+from sea_adrc_ros.msgs import (joint_state, MessageRejected, named_values, sec_to_ns,
+                               torque_from_command)
 from sea_adrc_ros.nodes.common import (float_descriptor, int_descriptor, parse_spec,
                                        plain_descriptor, run_main, Throttle)
 from sea_adrc_ros.qos import ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
@@ -85,6 +85,7 @@ class PlantNode(Node):
         self._msg_motor = joint_state(0, self.motor_joint, 0.0, 0.0)
         self._msg_load = joint_state(0, self.load_joint, 0.0, 0.0)
         self._clock_msg = Clock()
+        self._truth_msg = named_values(0, names=TRUTH_NAMES, data=[0.0] * len(TRUTH_NAMES))
 
         # state of the loop
         self.k = 0                    # index of the sample published last
@@ -194,13 +195,20 @@ class PlantNode(Node):
         stamp_ns, theta_m, theta_l, truth = self._sample
         x = self.plant.x
         if self._pub_clock is not None:
-            self._clock_msg.clock = ns_to_stamp(stamp_ns)
+            stamp = self._clock_msg.clock
+            stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
             self._pub_clock.publish(self._clock_msg)
         self._publish_joints(stamp_ns, theta_m, theta_l, x)
         self._last_publish = time.monotonic()
         if truth is not None:
-            values = [truth[n] for n in TRUTH_NAMES[:-1]] + [self.tau]
-            self._pub_truth.publish(named_values(stamp_ns, names=TRUTH_NAMES, data=values))
+            self._publish_truth(stamp_ns, truth)
+
+    def _publish_truth(self, stamp_ns, truth):
+        """Publish ``plant/true_state`` (``SeaPlant.truth()``), reusing one message."""
+        msg = self._truth_msg
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        msg.position = [truth[n] for n in TRUTH_NAMES[:-1]] + [self.tau]
+        self._pub_truth.publish(msg)
 
     def _publish_joints(self, stamp_ns, theta_m, theta_l, x):
         # messages are reused: building rosidl messages costs more than publishing them
@@ -280,9 +288,7 @@ class PlantNode(Node):
         theta_m, theta_l = self.plant.measure()
         self._publish_joints(stamp_ns, theta_m, theta_l, self.plant.x)
         if self.publish_truth:
-            truth = self.plant.truth()
-            values = [truth[n] for n in TRUTH_NAMES[:-1]] + [self.tau]
-            self._pub_truth.publish(named_values(stamp_ns, names=TRUTH_NAMES, data=values))
+            self._publish_truth(stamp_ns, self.plant.truth())
         if self.n_steps is not None and self.k >= self.n_steps:
             self.finished = True
 
