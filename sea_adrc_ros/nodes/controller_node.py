@@ -1,11 +1,14 @@
 """
 SEA controller node: joint states and setpoint in, motor torque command out.
 
-Thin wrapper around :func:`sea_adrc_ros.core.controllers.make_controller`. Callbacks only
-validate and store; the triggered step (a measurement pair with matching stamps, or a timer
-tick) computes the torque, publishes it stamped with the measurement it answers, and
-publishes the estimates. A parameter change is validated by designing a candidate controller
-with the core; it is swapped in bumplessly (``transfer_state_from``) only if that succeeds.
+Thin wrapper around :func:`sea_adrc_ros.core.controllers.make_controller` and
+:class:`sea_adrc_ros.core.safety.SafetyMonitor` (which stamps are accepted, which pair is
+answered, when the measurements are stale: all decided there, with this node's monotonic
+times passed in). Callbacks only validate and store; the triggered step (a measurement pair
+with matching stamps, or a timer tick) computes the torque, publishes it stamped with the
+measurement it answers, and publishes the estimates. A parameter change is validated by
+designing a candidate controller with the core; it is swapped in bumplessly
+(``transfer_state_from``) only if that succeeds.
 """
 import math
 import time
@@ -16,6 +19,7 @@ from rclpy.clock import Clock as RclpyClock, ClockType
 from rclpy.node import Node
 from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VARIANTS
 from sea_adrc_ros.core.params import SEA_FIELDS, SEA_UNITS, SeaParameters
+from sea_adrc_ros.core.safety import SafetyMonitor, Sample, watchdog_period
 from sea_adrc_ros.msgs import (forward_command, MessageRejected, named_values, pick_joint,
                                REJECT_REASONS, sec_to_ns, setpoint_value, stamp_to_ns,
                                torque_command)
@@ -49,25 +53,18 @@ class ControllerNode(Node):
         self.mode = gp('mode').value
         self.rate = float(gp('rate').value)
         self.trigger = gp('trigger').value
-        if self.trigger not in ('measurement', 'timer'):
-            raise ValueError(f"trigger must be 'measurement' or 'timer', got {self.trigger!r}")
+        # held samples, last answered pair, staleness (raises ValueError for a bad trigger)
+        self.safety = SafetyMonitor(self.trigger, float(gp('measurement_timeout').value),
+                                    sec_to_ns(gp('stamp_tolerance').value))
         self.motor_joint = gp('motor_joint').value
         self.load_joint = gp('load_joint').value
-        self._timeout = float(gp('measurement_timeout').value)
-        self._tolerance_ns = sec_to_ns(gp('stamp_tolerance').value)
         self.controller = make_controller(self._config_from(self._current_values()))
         self._candidate = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
-        # latest inputs: (stamp_ns, position, arrival wall time)
-        self._motor = None
-        self._load = None
         self._setpoint = 0.0
         self.has_setpoint = False
-        self._last_stamp_ns = -1          # stamp of the last answered measurement pair
-        self._last_step_wall = None       # wall time of the last computed step
-        self.stale = False
         self.steps = 0
         self.stale_commands = 0
         self.saturated_steps = 0
@@ -192,19 +189,24 @@ class ControllerNode(Node):
                 return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
+    @property
+    def stale(self) -> bool:
+        """Whether the watchdog holds zero torque (no fresh pair for the timeout)."""
+        return self.safety.stale
+
     def _make_watchdog(self):
         """Create the stale-data check timer: four per measurement timeout, at most 500 Hz."""
-        return self.create_timer(max(self._timeout / 4.0, 0.002), self._on_watchdog,
+        return self.create_timer(watchdog_period(self.safety.timeout), self._on_watchdog,
                                  clock=self._steady)
 
     def _on_parameters_set(self, params):
         for p in params:
             if p.name == 'measurement_timeout':
-                self._timeout = float(p.value)
+                self.safety.timeout = float(p.value)
                 self.destroy_timer(self._watchdog)
                 self._watchdog = self._make_watchdog()
             elif p.name == 'stamp_tolerance':
-                self._tolerance_ns = sec_to_ns(p.value)
+                self.safety.tolerance_ns = sec_to_ns(p.value)
         if self._candidate is not None:
             new, self._candidate = self._candidate, None
             new.transfer_state_from(self.controller)
@@ -232,14 +234,14 @@ class ControllerNode(Node):
     def _on_motor(self, msg: JointState):
         sample = self._take('motor', msg, self.motor_joint)
         if sample is not None:
-            self._motor = sample
+            self.safety.motor = sample
             if self.trigger == 'measurement':
                 self._try_pair()
 
     def _on_load(self, msg: JointState):
         sample = self._take('load', msg, self.load_joint)
         if sample is not None:
-            self._load = sample
+            self.safety.load = sample
             if self.trigger == 'measurement':
                 self._try_pair()
 
@@ -250,31 +252,24 @@ class ControllerNode(Node):
             self._reject(topic, exc)
             return None
         stamp_ns = stamp_to_ns(msg.header.stamp)
-        if stamp_ns <= self._last_stamp_ns and self.trigger == 'measurement':
+        if not self.safety.accepts(stamp_ns):
+            last = self.safety.last_stamp_ns
             self._reject(topic, MessageRejected('old_stamp', f'stamp {stamp_ns} ns is not newer '
-                                                f'than the last answered {self._last_stamp_ns}'))
+                                                f'than the last answered {last}'))
             return None
         self.received[topic] += 1
-        return stamp_ns, position, time.monotonic()
+        return Sample(stamp_ns, position, time.monotonic())
 
     def _try_pair(self):
-        m, ld = self._motor, self._load
-        if m is None or ld is None or abs(m[0] - ld[0]) > self._tolerance_ns:
-            return
-        stamp_ns = max(m[0], ld[0])
-        if stamp_ns <= self._last_stamp_ns:
-            return
-        self._step(stamp_ns, m[1], ld[1])
+        pair = self.safety.measurement_pair()
+        if pair is not None:
+            self._step(*pair)
 
     # -- the step --------------------------------------------------------------------------
     def _on_timer(self):
-        m, ld = self._motor, self._load
-        if m is None or ld is None:
-            return
-        now = time.monotonic()
-        if now - min(m[2], ld[2]) > self._timeout:
-            return   # the watchdog commands zero torque
-        self._step(max(m[0], ld[0]), m[1], ld[1])
+        pair = self.safety.timer_pair(time.monotonic())
+        if pair is not None:   # None when stale: the watchdog commands zero torque
+            self._step(*pair)
 
     def _step(self, stamp_ns: int, theta_m: float, theta_l: float):
         ctrl = self.controller
@@ -293,10 +288,7 @@ class ControllerNode(Node):
                                         'commanding zero torque and resetting the controller')
             ctrl.reset()
             tau = 0.0
-        self._last_stamp_ns = stamp_ns
-        self._last_step_wall = time.monotonic()
-        if self.stale:
-            self.stale = False
+        if self.safety.answered(stamp_ns, time.monotonic()):
             self.get_logger().info('fresh measurements again: control resumed')
         self.steps += 1
         if ctrl.saturated:
@@ -325,14 +317,12 @@ class ControllerNode(Node):
             self._pub_fwd.publish(forward_command([tau], self.motor_joint))
 
     def _on_watchdog(self):
-        if self._last_step_wall is None:
-            return   # not started: nothing to hold
-        if time.monotonic() - self._last_step_wall <= self._timeout:
-            return
-        if not self.stale:
-            self.stale = True
-            self.get_logger().error(
-                f'no fresh measurement pair for {self._timeout} s: commanding zero torque')
+        was_stale = self.safety.stale
+        if not self.safety.watchdog(time.monotonic()):
+            return   # fresh, or not started (nothing to hold)
+        if not was_stale:
+            self.get_logger().error(f'no fresh measurement pair for {self.safety.timeout} s: '
+                                    'commanding zero torque')
         self.stale_commands += 1
         self._publish_command(self.get_clock().now().nanoseconds, 0.0)
 
@@ -352,8 +342,8 @@ class ControllerNode(Node):
         level, message = DiagnosticStatus.OK, 'running'
         if self.stale:
             level, message = DiagnosticStatus.ERROR, (
-                f'measurements stale (> {self._timeout} s): commanding zero torque')
-        elif self._last_step_wall is None:
+                f'measurements stale (> {self.safety.timeout} s): commanding zero torque')
+        elif self.safety.last_step is None:
             level, message = DiagnosticStatus.WARN, 'waiting for motor and load measurements'
         elif self.output_faults and steps == 0:
             level, message = DiagnosticStatus.ERROR, 'controller output not finite'
