@@ -1,9 +1,15 @@
-"""Replay node over real DDS: timing, rate, selection, remapping, offset, loop, /clock, CLI."""
+"""
+Replay node over real DDS: order, rate, selection, remapping, offset, loop, /clock, CLI.
+
+Deadlines are checked exactly with a fake clock given to ``play(pacer=...)``; over real DDS
+only order, counts and generous total bounds are asserted (a loaded machine stalls any
+process for tens of ms, so wall-clock intervals are not a test).
+"""
 import os
-import statistics
 import struct
 import subprocess
 import sys
+import time
 
 from _bag_helpers import close_executor, spin_until
 import pytest
@@ -11,6 +17,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from sea_adrc_ros.bag.schedule import Pacer
 from sea_adrc_ros.bag.writer import BagWriter
 from sea_adrc_ros.nodes.replay_node import make_replay
 from std_msgs.msg import Float64
@@ -85,29 +92,30 @@ def play(context, executor, listen, bag, **kwargs):
 
 
 @pytest.mark.parametrize('rate', [1.0, 2.0])
-def test_replay_timing_rate_and_qos(ros_context, executor, bag, rate):
-    replay, listener, stats = play(ros_context, executor, ['/a', '/b'], bag, rate=rate)
+def test_replay_order_total_duration_and_qos(ros_context, executor, bag, rate):
+    """
+    Over real DDS only what a loaded machine cannot break: order, counts, generous bounds.
+
+    The deadlines themselves are checked exactly on a fake clock (below and in
+    test_replay_schedule.py); wall-clock intervals here would fail under load.
+    """
+    listener = Listener(ros_context, ['/a', '/b'])
+    replay = make_replay(ros_context, bag, rate=rate)
+    executor.add_node(listener.node)
+    executor.add_node(replay)
+    assert replay.wait_for_subscribers(executor, timeout_sec=5.0)
+    start = time.monotonic()
+    stats = replay.play(executor)
+    elapsed = time.monotonic() - start
     assert stats['published'] == N_A + N_A // 2 and stats['loops'] == 1
-    a = listener.got['/a']
-    assert [v for v, _ in a] == [float(i) for i in range(N_A)]
-    assert [v for v, _ in listener.got['/b']] == [float(-i) for i in range(0, N_A, 2)]
-    # Reception time against log time must be a line of slope 1/rate: drift, a wrong rate or
-    # relative sleeps bend or tilt it. This VM can stall any process for ~20-60 ms now and
-    # then (a bare Python loop sees it too), so the fit is robust (Theil-Sen, median
-    # residual) and tolerates such outliers, not a trend.
-    logs = [i * DT_A / 1e6 for i in range(len(a))]       # [ms]
-    recv = [(t - a[0][1]) / 1e6 for _, t in a]           # [ms]
-    slope = statistics.median((recv[j] - recv[i]) / (logs[j] - logs[i])
-                              for i in range(len(a)) for j in range(i + 1, len(a)))
-    assert slope == pytest.approx(1.0 / rate, rel=0.01), (stats, recv)
-    residuals = [r - slope * x for r, x in zip(recv, logs)]
-    centre = statistics.median(residuals)
-    assert statistics.median(abs(r - centre) for r in residuals) < 0.5, (stats, residuals)
-    intervals = [(t1 - t0) / 1e6 for (_, t0), (_, t1) in zip(a, a[1:])]  # [ms]
-    assert statistics.median(intervals) == pytest.approx(DT_A / 1e6 / rate, abs=0.3), intervals
-    # /b keeps its 3 ms offset after /a (interleaving follows the log times)
-    b_offsets = [(tb - ta) / 1e6 for (_, ta), (_, tb) in zip(a[::2], listener.got['/b'])]
-    assert statistics.median(b_offsets) == pytest.approx(3.0 / rate, abs=1.0), b_offsets
+    assert spin_until(executor, lambda: len(listener.got['/a']) >= N_A, 5.0)
+    assert [v for v, _ in listener.got['/a']] == [float(i) for i in range(N_A)]
+    # best effort: /b may lose a sample under load, but never reorders or invents one
+    b = [v for v, _ in listener.got['/b']]
+    assert b == sorted(b, reverse=True) and set(b) <= {float(-i) for i in range(0, N_A, 2)}
+    # never early (absolute deadlines after a 20 ms lead-in), and not stuck
+    nominal = (N_A - 1) * DT_A / 1e9 / rate   # [s] from the first to the last message
+    assert nominal < elapsed < nominal + 3.0, (elapsed, stats)
     # replay offers the recorded QoS
     info = replay.get_publishers_info_by_topic('/a')[0].qos_profile
     assert info.reliability == ReliabilityPolicy.RELIABLE
@@ -117,6 +125,48 @@ def test_replay_timing_rate_and_qos(ros_context, executor, bag, rate):
     # a second play() is a fresh run with its own statistics
     again = replay.play(executor)
     assert again['published'] == stats['published'] and again['loops'] == 1
+
+
+class FakeClock:
+    """Steady time [ns] that moves only when the replay sleeps or polls (exact deadlines)."""
+
+    def __init__(self, start_ns=3_000_000_000):
+        self.now = start_ns
+
+    def sleep(self, seconds):
+        self.now += round(seconds * 1e9)
+
+    def poll(self):
+        self.now += 1_000
+
+
+def test_the_node_publishes_at_the_exact_deadlines_of_a_fake_clock(ros_context, executor,
+                                                                   bag):
+    """Rate, start offset, topic interleaving and the loop restart, through the node."""
+    listener = Listener(ros_context, ['/a', '/b'])
+    replay = make_replay(ros_context, bag, rate=2.0, start_offset=0.1, wait_for_subscribers=5.0)
+    executor.add_node(listener.node)
+    executor.add_node(replay)
+    clock = FakeClock()
+    start = clock.now
+    published = []
+    stats = replay.play(executor, loops=2,
+                        pacer=Pacer(lambda: clock.now, clock.sleep, clock.poll),
+                        before_publish=lambda topic, log_ns: published.append(
+                            (topic, log_ns, clock.now)))
+    assert stats['loops'] == 2 and stats['max_late_ms'] == 0.0
+    origin = T0 + 100_000_000                      # the 0.1 s offset
+    one_pass = sorted([('/a', T0 + i * DT_A) for i in range(10, N_A)]
+                      + [('/b', T0 + i * DT_A + 3_000_000) for i in range(10, N_A, 2)],
+                      key=lambda e: e[1])
+    span = round((one_pass[-1][1] - origin) / 2.0)   # [ns] one pass at rate 2
+    lead_in = 20_000_000
+    want = [(topic, log_ns, start + lead_in + p * span + round((log_ns - origin) / 2.0))
+            for p in range(2) for topic, log_ns in one_pass]
+    assert published == want
+    # and the messages really went out over DDS, in order
+    assert spin_until(executor, lambda: len(listener.got['/a']) >= 2 * (N_A - 10), 5.0)
+    assert [v for v, _ in listener.got['/a']] == [float(i) for i in range(10, N_A)] * 2
 
 
 def test_selection_remap_and_start_offset(ros_context, executor, bag):
@@ -144,10 +194,7 @@ def test_loop_and_clock(ros_context, executor, bag):
     assert values == [float(i) for i in range(N_A)] * 2
     clock = [c for c, _ in listener.got['/clock']]
     assert clock == [T0 + i * DT_A for i in range(N_A)] * 2  # the bag's log times
-    # the second pass starts when the first ends: no overlap, no pause (rosbag2's loop)
-    a = listener.got['/a']
-    gap_ms = (a[N_A][1] - a[N_A - 1][1]) / 1e6
-    assert 0.0 <= gap_ms < 30.0
+    # (the loop restart's timing is checked exactly on a fake clock above)
 
 
 def test_bad_arguments(ros_context, bag):

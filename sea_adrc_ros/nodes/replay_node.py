@@ -23,14 +23,16 @@ each message's log time; a recorded ``/clock`` is then not replayed), ``qos_dept
 played topic before starting).
 
 Timing: message k is due at ``t0 + (log_time_k - origin) / rate`` on the steady clock
-(:class:`~sea_adrc_ros.bag.schedule.ReplaySchedule`); the wait spins the executor until ~1 ms
-before the deadline, then busy-waits, so inter-message intervals follow the recording to well
-under a millisecond and errors do not accumulate. Messages are published as the recorded
+(:class:`~sea_adrc_ros.bag.schedule.ReplaySchedule`, absolute deadlines, so errors do not
+accumulate); :class:`~sea_adrc_ros.bag.schedule.Pacer` waits for each deadline on the clock it
+is given (``time.monotonic_ns`` here, a fake clock in the tests): it spins the executor until
+an adaptive margin (0.5-5 ms) before the deadline, then busy-waits, still spinning with a zero
+timeout. ``play(before_publish=...)`` lets a caller hold each message back, e.g. in lockstep
+until a consumer answered the previous sample. Messages are published as the recorded
 CDR bytes (``Publisher.publish(bytes)`` -> ``publish_raw``), with the QoS recorded in the
 bag's ``offered_qos_profiles`` (rosbag2's rule: the common profile if all publishers agreed,
 else reliable/volatile; keep-last ``qos_depth``).
 """
-import itertools
 import sys
 import time
 
@@ -42,15 +44,13 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.bag.qos_yaml import adapt_offer_to_recorded, profile_to_rclpy
 from sea_adrc_ros.bag.reader import BagReader
-from sea_adrc_ros.bag.schedule import parse_remaps, ReplaySchedule
+from sea_adrc_ros.bag.schedule import Pacer, parse_remaps, play_passes, ReplaySchedule
 from sea_adrc_ros.nodes.recorder_node import install_sigterm_handler, message_class
 from sea_adrc_ros.qos import CLOCK_QOS   # as rclpy's TimeSource subscribes to /clock
 
 __all__ = ['CLOCK_QOS', 'ReplayNode', 'main', 'make_replay', 'play_main']
 
 DEFAULT_QOS_DEPTH = 100  # [messages] keep-last depth of the replay publishers
-_MIN_MARGIN_NS = 500_000     # [ns] busy-wait at least this long before a deadline
-_MAX_MARGIN_NS = 5_000_000   # [ns] ... and at most this long (adaptive in between)
 _LEAD_IN_NS = 20_000_000     # [ns] between play() start and the first message
 _CATCH_UP_SPINS = 4  # callbacks served after each late publication
 
@@ -123,7 +123,6 @@ class ReplayNode(Node):
                 message_class(info.msg_type), remaps.get(topic, topic), qos)
         self._clock_pub = self.create_publisher(Clock, '/clock', CLOCK_QOS) \
             if self.publish_clock else None
-        self._margin_ns = 2 * _MIN_MARGIN_NS
         self._reset_stats()
         self.get_logger().info(
             f'replaying {bag}: {names} at rate {self.rate}'
@@ -162,34 +161,6 @@ class ReplayNode(Node):
     def _running(self):
         return not self._stop and self.context.ok()
 
-    def _wait_until(self, due_ns, executor):
-        """
-        Block until steady time ``due_ns`` [ns]: spin/sleep, then busy-wait the margin.
-
-        The margin adapts to how late spin/sleep wake up here (a loaded machine wakes a
-        sleeping thread milliseconds late): it follows 1.5x the worst recent overshoot,
-        decaying by 2 % a wait, within [0.5, 5] ms.
-        """
-        while self._running():
-            now = time.monotonic_ns()
-            remaining = due_ns - now
-            if remaining <= 0:
-                return
-            if remaining <= self._margin_ns:
-                # busy-wait the last part, still serving nodes in the same executor (a
-                # controller fed by this replay would otherwise drop messages from its queue)
-                if executor is not None:
-                    executor.spin_once(timeout_sec=0.0)
-                continue
-            target = remaining - self._margin_ns
-            if executor is not None:
-                executor.spin_once(timeout_sec=target / 1e9)
-            else:
-                time.sleep(target / 1e9)
-            overshoot = time.monotonic_ns() - now - target
-            margin = max(0.98 * self._margin_ns, 1.5 * overshoot)
-            self._margin_ns = int(min(max(margin, _MIN_MARGIN_NS), _MAX_MARGIN_NS))
-
     @staticmethod
     def _settle(executor, budget_s=0.05):
         """Run the executor's already-pending work (graph, discovery) before timing starts."""
@@ -200,7 +171,20 @@ class ReplayNode(Node):
             if time.monotonic() - before < 1e-4:
                 break
 
-    def play(self, executor=None, loops=None):
+    @staticmethod
+    def steady_pacer(executor=None):
+        """
+        Return the :class:`~sea_adrc_ros.bag.schedule.Pacer` that :meth:`play` uses by default.
+
+        It waits on ``time.monotonic_ns``; with an executor it spins it while waiting (also
+        during the busy-wait margin, so nodes in it keep working), else it sleeps.
+        """
+        if executor is None:
+            return Pacer(time.monotonic_ns, time.sleep)
+        return Pacer(time.monotonic_ns, lambda s: executor.spin_once(timeout_sec=s),
+                     poll=lambda: executor.spin_once(timeout_sec=0.0))
+
+    def play(self, executor=None, loops=None, pacer=None, before_publish=None):
         """
         Play the bag (blocking).
 
@@ -210,6 +194,12 @@ class ReplayNode(Node):
             Spun while waiting between messages (the executor this node and its peers are in).
         loops : int or None
             Number of passes; default 1, or unlimited with the ``loop`` parameter.
+        pacer : sea_adrc_ros.bag.schedule.Pacer, optional
+            Clock and waiting (default :meth:`steady_pacer`); a test passes a fake clock.
+        before_publish : callable (str, int) -> None, optional
+            Called as ``before_publish(topic, log_ns)`` just before each bag message is
+            published (after its deadline), e.g. to wait in lockstep until a consumer has
+            answered the previous sample; the time it takes makes later messages late.
 
         Returns
         -------
@@ -226,49 +216,39 @@ class ReplayNode(Node):
             topics = None
         if executor is not None:
             self._settle(executor)
-        schedule = ReplaySchedule(self.origin_ns, self.rate)
-        started = False
-        while self._running() and (passes is None or self._loops < passes):
-            last_log = None
-            last_clock = None
-            messages = self.reader.messages(topics=topics, start_ns=self.origin_ns)
-            first = next(messages, None)  # read the first chunk before the clock starts
-            if not started:  # a short lead-in absorbs the first publications' set-up cost
-                schedule.start(time.monotonic_ns() + _LEAD_IN_NS)
-                started = True
-            for msg in itertools.chain([] if first is None else [first], messages):
-                if not self._running():
-                    break
-                pub = self._replay_pubs.get(msg.topic)
-                if pub is None and self._clock_pub is None:
-                    continue
-                due = schedule.due_ns(msg.log_time)
-                self._wait_until(due, executor)
-                if not self._running():
-                    break
-                late = time.monotonic_ns() - due
-                if late > self._max_late_ns:
-                    self._max_late_ns = late
-                if self._clock_pub is not None and msg.log_time != last_clock:
-                    clock = Clock()
-                    clock.clock.sec, clock.clock.nanosec = divmod(msg.log_time, 1_000_000_000)
-                    self._clock_pub.publish(clock)
-                    self._clock_count += 1
-                    last_clock = msg.log_time
-                if pub is not None:
-                    pub.publish(msg.data)
-                    self._counts[msg.topic] += 1
-                if executor is not None and late > 0:
-                    # behind schedule (a stall): let same-executor consumers take what was
-                    # just sent (and answer it) before the catch-up burst overflows their
-                    # keep-last queues; spin_once(0) returns at once when nothing is pending
-                    for _ in range(_CATCH_UP_SPINS):
-                        executor.spin_once(timeout_sec=0.0)
-                last_log = msg.log_time
-            self._loops += 1
-            if last_log is None:
-                break  # nothing to play
-            schedule.restart(last_log)
+        pacer = self.steady_pacer(executor) if pacer is None else pacer
+        # a short lead-in absorbs the first publications' set-up cost
+        schedule = ReplaySchedule(self.origin_ns, self.rate, lead_in_ns=_LEAD_IN_NS)
+        last_clock = [None]   # log time [ns] of the last /clock published in this pass
+
+        def open_pass():
+            last_clock[0] = None
+            return ((m.log_time, m) for m in self.reader.messages(
+                topics=topics, start_ns=self.origin_ns))
+
+        def publish(msg, log_ns, late_ns):
+            self._max_late_ns = max(self._max_late_ns, late_ns)
+            if self._clock_pub is not None and log_ns != last_clock[0]:
+                clock = Clock()
+                clock.clock.sec, clock.clock.nanosec = divmod(log_ns, 1_000_000_000)
+                self._clock_pub.publish(clock)
+                self._clock_count += 1
+                last_clock[0] = log_ns
+            pub = self._replay_pubs.get(msg.topic)
+            if pub is not None:
+                if before_publish is not None:
+                    before_publish(msg.topic, log_ns)
+                pub.publish(msg.data)
+                self._counts[msg.topic] += 1
+            if executor is not None and late_ns > 0:
+                # behind schedule (a stall): let same-executor consumers take what was
+                # just sent (and answer it) before the catch-up burst overflows their
+                # keep-last queues; spin_once(0) returns at once when nothing is pending
+                for _ in range(_CATCH_UP_SPINS):
+                    executor.spin_once(timeout_sec=0.0)
+
+        self._loops = play_passes(open_pass, schedule, pacer, publish, passes=passes,
+                                  running=self._running)
         return self.stats()
 
     def stats(self):
