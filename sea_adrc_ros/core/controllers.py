@@ -518,6 +518,15 @@ class SeaController:
         """Return the stored observer and filter states (order of ``state_names``)."""
         return self._buf[:self._n_z].copy()
 
+    @state.setter
+    def state(self, values):
+        """Set the stored observer and filter states (order of ``state_names``, SI units)."""
+        values = np.asarray(values, dtype=float).reshape(-1)
+        if values.shape != (self._n_z,) or not np.all(np.isfinite(values)):
+            raise ValueError(f'state must be {self._n_z} finite values '
+                             f'({", ".join(self.state_names)}), got {values.shape[0]}')
+        self._buf[:self._n_z] = values
+
     def transfer_state_from(self, other: 'SeaController'):
         """Take over ``other``'s states where names match, and its last torque (bumpless)."""
         theirs = dict(zip(other.state_names, other.state))
