@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench venv clean
+.PHONY: demo test bench mutate venv clean
 
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -24,6 +24,23 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+# Mutation score of the core (docs/testing.md): not part of `make test`. A fresh run each time;
+# `mutants/` keeps the results (`$(VENV)/bin/mutmut results`, `... show NAME`).
+MUTATE_STAMP := $(VENV)/.installed-mutate
+MUTATE_JOBS  ?= 2
+
+$(MUTATE_STAMP): $(STAMP) requirements-mutate.txt
+	$(PY) -m pip install --quiet -r requirements-mutate.txt
+	touch $(MUTATE_STAMP)
+
+mutate: $(MUTATE_STAMP)
+	rm -rf mutants && mkdir mutants
+	start=$$(date +%s); OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 nice -n 10 \
+		$(VENV)/bin/mutmut run --max-children $(MUTATE_JOBS) > mutants/run.log 2>&1 \
+		|| { tail -50 mutants/run.log; exit 1; }; \
+		echo "mutmut run: $$(( $$(date +%s) - start )) s (log: mutants/run.log)"
+	$(PY) tools/mutation_summary.py
 
 clean:
 	rm -rf $(VENV) build install log out

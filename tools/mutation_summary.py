@@ -1,0 +1,59 @@
+"""
+Summarise a `make mutate` run (mutmut 3): kill rate per module and overall, and the survivors.
+
+Reads ``mutants/**/*.py.meta`` (mutmut's results). Mutants named in ``docs/testing.md`` (in
+backquotes) are the ones accepted there as equivalent or harmless, each with its reason; the
+score is over the others. Prints a Markdown table for the docs, then every survivor not
+listed there. Exits 1 if the score is below the target (90 %).
+"""
+import json
+from pathlib import Path
+import re
+import sys
+
+TARGET = 90.0
+KILLED = {1, 3, 36, 24, -24, 152, 255}          # killed, or the tests hung (mutmut: timeout)
+NAME = re.compile(r'`(sea_adrc_ros\.[^`\s]+__mutmut_\d+)`')
+
+
+def main(root='.'):
+    root = Path(root)
+    accepted = set(NAME.findall((root / 'docs' / 'testing.md').read_text())) \
+        if (root / 'docs' / 'testing.md').exists() else set()
+    rows, unexplained = [], []
+    totals = [0, 0, 0, 0]
+    for meta in sorted((root / 'mutants').rglob('*.py.meta')):
+        codes = json.loads(meta.read_text())['exit_code_by_key']
+        if not codes:
+            continue
+        module = str(meta.relative_to(root / 'mutants'))[:-len('.meta')]
+        killed = sum(1 for c in codes.values() if c in KILLED)
+        timeouts = sum(1 for c in codes.values() if c in KILLED - {1, 3})
+        alive = sorted(k for k, c in codes.items() if c not in KILLED)   # None: not run
+        equivalent = [k for k in alive if k in accepted]
+        unexplained += [(k, codes[k]) for k in alive if k not in accepted]
+        scored = len(codes) - len(equivalent)
+        rows.append((module, len(codes), killed, timeouts, len(equivalent), scored))
+        for i, v in enumerate((len(codes), killed, len(equivalent), scored)):
+            totals[i] += v
+    print('| module | mutants | killed (of which timeouts) | accepted survivors '
+          '| kill rate of the rest |')
+    print('|---|---:|---:|---:|---:|')
+    for module, n, killed, timeouts, equivalent, scored in rows:
+        print(f'| `{module}` | {n} | {killed} ({timeouts}) | {equivalent} '
+              f'| {100.0 * killed / max(scored, 1):.1f} % |')
+    n, killed, equivalent, scored = totals
+    score = 100.0 * killed / max(scored, 1)
+    print(f'| **all** | {n} | {killed} | {equivalent} | **{score:.1f} %** |')
+    print(f'\nraw kill rate {100.0 * killed / max(n, 1):.1f} %; score over the non-accepted '
+          f'{score:.1f} % (target {TARGET:g} %)')
+    if unexplained:
+        print(f'\n{len(unexplained)} survivors not accepted in docs/testing.md '
+              f'(exit code 0 survived, 33 no test covers it):')
+        for name, code in unexplained:
+            print(f'  {name}  [{code}]')
+    return 0 if score >= TARGET else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main(*sys.argv[1:]))
