@@ -94,6 +94,13 @@ def test_reevaluating_the_recorded_controller_reproduces_its_commands(recorded):
 
 
 def test_replaying_the_bag_into_a_fresh_controller_reproduces_the_recorded_commands(recorded):
+    """
+    Every recorded sample, replayed over DDS, is answered with the recorded command.
+
+    The sensor topics are best effort (as recorded), so the replay runs in lockstep with the
+    controller: a motor sample goes out only once every earlier one was answered. No keep-last
+    queue can then overflow, whatever the machine's load; the test needs no luck.
+    """
     scenario, bags, _ = recorded
     recorded_run = load_recorded_run(bags['model_eso'])
     expected = dict(zip(np.round(recorded_run.columns['t'] * 1e9).astype(np.int64),
@@ -117,10 +124,21 @@ def test_replaying_the_bag_into_a_fresh_controller_reproduces_the_recorded_comma
                              wait_for_subscribers=2.0)
         for node in (controller, probe, replay):
             executor.add_node(node)
-        replay.play(executor)
-        spin_until(executor, lambda: len(answers) >= len(expected), 5.0)
+        sent = []   # motor samples published so far
+        stalls = []
+
+        def lockstep(topic, log_ns):
+            if topic == '/motor/joint_state':
+                if not spin_until(executor, lambda: len(answers) >= len(sent), 10.0):
+                    stalls.append(len(sent))
+                sent.append(log_ns)
+
+        stats = replay.play(executor, before_publish=lockstep)
+        spin_until(executor, lambda: len(answers) >= len(expected), 10.0)
+        assert stats['topics']['/motor/joint_state'] == len(expected) == len(sent)
         missing = sorted(set(expected) - set(answers))
-        assert not missing, f'{len(missing)} unanswered samples, first ones {missing[:10]}'
+        assert not missing and not stalls, \
+            f'{len(missing)} unanswered samples, first ones {missing[:10]}; stalls {stalls[:10]}'
         stamps = sorted(expected)
         got = np.array([answers[s] for s in stamps])
         want = np.array([expected[s] for s in stamps])
