@@ -105,10 +105,11 @@ def probe(controller):
 @dataclass
 class Loop:
     """
-    A discrete closed loop ``X+ = M X + B w``, ``y = C X + D w``.
+    A discrete closed loop ``X+ = M X + B w + B_noise n``, ``y = C X + D w + D_noise n``.
 
     ``X = [plant state; controller state]``, ``w = [setpoint, tau_L, tau_1]`` held over a
-    period; the rows of ``y`` are named by :data:`SPRING` etc., then the estimates.
+    period, ``n`` the measurement noise on ``[th_M, th_L]`` [rad]; the rows of ``y`` are
+    named by :data:`SPRING` etc., then the estimates.
     """
 
     M: np.ndarray
@@ -116,6 +117,8 @@ class Loop:
     C: np.ndarray
     D: np.ndarray
     dt: float
+    B_noise: np.ndarray = None
+    D_noise: np.ndarray = None
 
     def spectral_radius(self):
         """Largest eigenvalue modulus of ``M``."""
@@ -126,6 +129,29 @@ class Loop:
         B = self.B if B is None else B
         D = self.D if D is None else D
         return self.C @ np.linalg.solve(z * np.eye(self.M.shape[0]) - self.M, B) + D
+
+    def noise_autocovariance(self, row, lags, std):
+        """
+        Autocovariance ``E[y_k+l y_k]`` of output ``row`` driven by white measurement noise.
+
+        ``std`` is the noise standard deviation on ``[th_M, th_L]`` [rad]; the stationary
+        state covariance comes from the discrete Lyapunov equation
+        ``P = M P M' + B_n S B_n'``. Returns the values for ``l = 0 .. lags - 1``.
+        """
+        from scipy.linalg import matrix_balance, solve_discrete_lyapunov
+        S = np.diag(np.square(std))
+        # balanced (M_b = T^-1 M T): the loop's states span radians to N m per rad
+        M_b, T = matrix_balance(self.M, permute=False)
+        B_b = np.linalg.solve(T, self.B_noise)
+        P = T @ solve_discrete_lyapunov(M_b, B_b @ S @ B_b.T) @ T.T
+        c, d = self.C[row], self.D_noise[row]
+        gamma = np.empty(lags)
+        gamma[0] = c @ P @ c + d @ S @ d
+        v = self.M @ P @ c + self.B_noise @ S @ d        # E[X_k+1 y_k]
+        for lag in range(1, lags):
+            gamma[lag] = c @ v
+            v = self.M @ v
+        return gamma
 
     def dc_gain(self):
         """Steady-state gain from held inputs to outputs (the loop must be stable)."""
@@ -163,7 +189,13 @@ def closed_loop(controller, plant_params, dt=None):
     C[4:, :n_x] = maps.E_g @ C_y
     C[4:, n_x:] = maps.E_z
     D[4:, SETPOINT] = maps.E_g @ e_sp
-    return Loop(M, B, C, D, dt)
+    # noise n on the measured angles enters the controller only: g = C_y x + [n; 0]
+    c_n = maps.c_g[:2]
+    B_noise = np.vstack([g_u @ c_n[None, :], maps.B_g[:, :2] + maps.B_u @ c_n[None, :]])
+    D_noise = np.zeros((4 + n_e, 2))
+    D_noise[TORQUE] = c_n
+    D_noise[4:] = maps.E_g[:, :2]
+    return Loop(M, B, C, D, dt, B_noise, D_noise)
 
 
 def characteristic_ratio(M, expected, points=None):

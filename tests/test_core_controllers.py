@@ -25,8 +25,9 @@ def metrics(scenario):
 
 @pytest.fixture(scope='module')
 def paper_runs():
-    names = ['force_nominal', 'force_dob_comparison', 'force_inertia_mismatch', 'force_noise',
-             'position_nominal', 'position_inertia_mismatch', 'position_noise']
+    # the noise cases are statistics over 20 seeds: tests/test_core_noise.py
+    names = ['force_nominal', 'force_dob_comparison', 'force_inertia_mismatch',
+             'position_nominal', 'position_inertia_mismatch']
     return {name: metrics(name) for name in names}
 
 
@@ -192,14 +193,12 @@ def test_transfer_state_is_bumpless_for_a_bandwidth_change():
 
 
 # -- paper claims -----------------------------------------------------------------------------
-@pytest.mark.parametrize('scenario', ['position_nominal', 'position_noise'])
-def test_zero_steady_state_error_for_every_position_variant(paper_runs, scenario):
-    for variant, result in paper_runs[scenario].items():
+def test_zero_steady_state_error_for_every_position_variant(paper_runs):
+    for variant, result in paper_runs['position_nominal'].items():
         assert not result.metrics['diverged'], variant
         tail = result.columns['t'] > result.columns['t'][-1] - 1.0
         error = np.mean(result.columns['setpoint'][tail] - result.columns['theta_l'][tail])
-        bound = 1e-6 if scenario == 'position_nominal' else 2e-3   # noise: a mean of noise
-        assert abs(error) < bound, (variant, error)
+        assert abs(error) < 1e-6, (variant, error)
 
 
 @pytest.mark.parametrize('variant', ['eladrc', 'gpio', 'gpio_steady', 'model_eso'])
@@ -216,12 +215,11 @@ def test_claim_model_information_beats_conventional_ladrc(paper_runs):
     assert runs['split_eso'].metrics['rms_error'] < 0.5 * runs['ladrc'].metrics['rms_error']
 
 
-def test_claim_adrc_beats_dob_with_and_without_noise(paper_runs):
-    """§5.1, Figs 6-7 and 9-10: lower interaction-force error than the DOB."""
-    for scenario in ('force_dob_comparison', 'force_noise'):
-        runs = paper_runs[scenario]
-        assert runs['model_eso'].metrics['rms_error'] < runs['dob'].metrics['rms_error']
-        assert runs['model_eso'].metrics['overshoot_pct'] < runs['dob'].metrics['overshoot_pct']
+def test_claim_adrc_beats_dob_without_noise(paper_runs):
+    """§5.1, Figs 6-7: lower interaction-force error than the DOB (noise: test_core_noise)."""
+    runs = paper_runs['force_dob_comparison']
+    assert runs['model_eso'].metrics['rms_error'] < runs['dob'].metrics['rms_error']
+    assert runs['model_eso'].metrics['overshoot_pct'] < runs['dob'].metrics['overshoot_pct']
 
 
 def test_claim_force_control_survives_100x_load_inertia_mismatch(paper_runs):
@@ -252,15 +250,6 @@ def test_claim_gpio_diverges_with_doubled_load_inertia_and_steady_does_not(paper
     assert steady['overshoot_pct'] < eladrc['overshoot_pct']
     assert steady['disturbance_peak_error'] < eladrc['disturbance_peak_error']
     assert steady['effort_rms'] < 0.5 * eladrc['effort_rms']
-
-
-def test_claim_under_noise_the_proposed_adrc_overshoots_less_with_less_control_noise(
-        paper_runs):
-    """§5.2, Figs 18-19 (omega_o 20, f1 and f2 only)."""
-    runs = paper_runs['position_noise']
-    proposed, eladrc = runs['model_eso'].metrics, runs['eladrc'].metrics
-    assert proposed['overshoot_pct'] < eladrc['overshoot_pct']
-    assert proposed['torque_noise_rms'] < eladrc['torque_noise_rms']
 
 
 def test_open_loop_reevaluation_feeds_the_observer_the_recorded_torque():

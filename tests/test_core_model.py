@@ -92,8 +92,9 @@ def test_measurement_noise_is_seeded_and_in_degrees():
     b = SeaPlant(SeaParameters(), 1e-3, noise_std_deg=(1.14, 2.0), seed=7)
     samples = np.array([a.measure() for _ in range(20000)])
     assert samples[:5].tolist() == [list(b.measure()) for _ in range(5)]
-    np.testing.assert_allclose(np.rad2deg(samples.std(axis=0)), [1.14, 2.0], rtol=0.03)
-    assert np.all(np.abs(samples.mean(axis=0)) < 3e-4)
+    n, sigma = len(samples), np.deg2rad([1.14, 2.0])     # bounds: 4 standard errors
+    np.testing.assert_allclose(samples.std(axis=0) / sigma, 1.0, atol=4 / np.sqrt(2 * n))
+    assert np.all(np.abs(samples.mean(axis=0)) < 4 * sigma / np.sqrt(n))
 
 
 def test_plant_rejects_bad_inputs():
