@@ -1,0 +1,225 @@
+"""Core (no ROS): scenario validation, the offline runner's columns and metric windows."""
+import math
+
+import numpy as np
+import pytest
+from sea_adrc_ros.core.controllers import SeaController, VARIANTS
+from sea_adrc_ros.core.metrics import compute_metrics
+from sea_adrc_ros.core.params import SeaParameters
+from sea_adrc_ros.core.plant import SeaPlant
+from sea_adrc_ros.core.runner import CSV_COLUMNS, metrics_of, run_closed_loop, run_scenario
+from sea_adrc_ros.core.scenario import (load_scenario, Scenario, scenario_from_dict,
+                                        SCENARIO_KEYS)
+
+BASE = {'name': 'case', 'mode': 'force', 'duration': 0.05}
+
+
+def test_a_minimal_scenario_gets_the_documented_defaults():
+    sc = scenario_from_dict(dict(BASE))
+    assert (sc.name, sc.mode, sc.duration, sc.rate, sc.seed) == ('case', 'force', 0.05,
+                                                                 1000.0, 0)
+    assert sc.description == '' and sc.controller == {} and sc.source is None
+    assert sc.plant == SeaParameters() and sc.controller_model == SeaParameters()
+    assert sc.noise_std_deg == (0.0, 0.0) and sc.initial_state == (0.0, 0.0, 0.0, 0.0)
+    assert sc.controllers == VARIANTS['force']
+    assert sc.setpoint is None and sc.load_torque is None and sc.motor_torque is None
+    assert scenario_from_dict({**BASE, 'mode': 'position'}).controllers == VARIANTS['position']
+    assert isinstance(sc, Scenario)
+
+
+def test_every_field_is_taken_and_converted():
+    data = {**BASE, 'duration': 2, 'rate': 500, 'seed': '7', 'description': 42,
+            'plant': {'I_L': 0.05}, 'controller_model': {'k': 0.5},
+            'controller': {'observer_bandwidth': 30.0}, 'setpoint': 0.2,
+            'load_torque': {'type': 'step', 'time': 1.0, 'final': 0.1},
+            'motor_torque': 1e-4, 'noise_std_deg': [1, 2], 'initial_state': [1, 2, 3, 4],
+            'controllers': ['model_eso']}
+    sc = scenario_from_dict(data, source='here.yaml')
+    assert (sc.duration, sc.rate, sc.seed, sc.description) == (2.0, 500.0, 7, '42')
+    assert type(sc.duration) is float and type(sc.rate) is float
+    assert sc.plant.I_L == 0.05 and sc.plant.k == 0.48
+    # the controller's model starts from the (overridden) plant, then its own overrides
+    assert sc.controller_model.I_L == 0.05 and sc.controller_model.k == 0.5
+    assert sc.controller == {'observer_bandwidth': 30.0} and sc.controller is not data[
+        'controller']
+    assert (sc.setpoint, sc.motor_torque) == (0.2, 1e-4)
+    assert sc.load_torque == {'type': 'step', 'time': 1.0, 'final': 0.1}
+    assert sc.noise_std_deg == (1.0, 2.0) and sc.initial_state == (1.0, 2.0, 3.0, 4.0)
+    assert sc.controllers == ('model_eso',) and sc.source == 'here.yaml'
+    assert sc.steps == 1000
+
+
+def test_steps_round_to_the_nearest_period_and_configs_follow_the_rate():
+    assert scenario_from_dict({**BASE, 'duration': 0.0029}).steps == 3     # 2.9 periods
+    assert scenario_from_dict({**BASE, 'duration': 0.0031}).steps == 3
+    sc = scenario_from_dict({**BASE, 'controller': {'control_bandwidth': 5.0},
+                             'controller_model': {'N': 10.0}})
+    cfg = sc.controller_config('dob')
+    assert (cfg.mode, cfg.variant, cfg.rate, cfg.control_bandwidth) == ('force', 'dob',
+                                                                        1000.0, 5.0)
+    assert cfg.observer_bandwidth == 40.0 and cfg.model.N == 10.0
+    assert sc.controller_config('dob', rate=250).rate == 250.0
+    assert sc.controller == {'control_bandwidth': 5.0}      # not changed by a config
+    slow = sc.with_rate(200)
+    assert slow.rate == 200.0 and type(slow.rate) is float and sc.rate == 1000.0
+    assert slow.steps == 10 and slow.controller_config('ladrc').rate == 200.0
+
+
+@pytest.mark.parametrize('data,words', [
+    ([('name', 'x')], 'a scenario must be a mapping'),
+    ({**BASE, 'rat': 1, 'zz': 2}, r"unknown scenario key\(s\) \['rat', 'zz'\]; known: "
+                                  r"\['controller', 'controller_model'"),
+    ({'mode': 'force', 'duration': 1}, r"scenario needs 'name' \(scenario name\)"),
+    ({'name': 'x', 'duration': 1}, r"scenario needs 'mode' \(force \| position\)"),
+    ({'name': 'x', 'mode': 'force'}, r"scenario needs 'duration' \(simulated time \[s\]\)"),
+    ({**BASE, 'mode': 'torque'}, r"scenario mode must be one of \['force', 'position'\], "
+                                 r"got 'torque'"),
+    ({**BASE, 'duration': 0}, 'scenario duration must be > 0 s, got 0.0'),
+    ({**BASE, 'duration': -1}, 'scenario duration must be > 0 s'),
+    ({**BASE, 'duration': math.inf}, 'scenario duration must be > 0 s, got inf'),
+    ({**BASE, 'duration': math.nan}, 'scenario duration must be > 0 s'),
+    ({**BASE, 'rate': 0}, 'scenario rate must be > 0 Hz, got 0.0'),
+    ({**BASE, 'rate': math.inf}, 'scenario rate must be > 0 Hz'),
+    ({**BASE, 'controllers': ['ladrc', 'gpio']},
+     r"controller 'gpio' is not a force controller; choose from \['ladrc', 'model_eso', "
+     r"'split_eso', 'dob'\]"),
+    ({**BASE, 'noise_std_deg': [1.0]}, 'noise_std_deg needs 2 values, initial_state 4'),
+    ({**BASE, 'initial_state': [0, 0, 0]}, 'noise_std_deg needs 2 values, initial_state 4'),
+    ({**BASE, 'setpoint': {'type': 'ramp'}}, 'profile type must be one of'),
+    ({**BASE, 'load_torque': {'type': 'step', 'tim': 1}}, 'unknown field'),
+    ({**BASE, 'motor_torque': 'big'}, 'cannot build a profile'),
+    ({**BASE, 'plant': {'k': -1}}, 'k must be > 0'),
+    ({**BASE, 'controller_model': {'J': 1}}, 'unknown SEA parameter'),
+    ({**BASE, 'controllers': ['dob'], 'controller': {'q_filter_cutoff': 5000.0}},
+     r'scenario case, controller dob: q_filter_cutoff 5000 rad/s is at or beyond the Nyquist'),
+])
+def test_invalid_scenarios_are_rejected_with_the_reason(data, words):
+    with pytest.raises(ValueError, match=words):
+        scenario_from_dict(data)
+
+
+def test_empty_optional_sections_mean_defaults():
+    sc = scenario_from_dict({**BASE, 'plant': None, 'controller_model': {}, 'controller': None,
+                             'controllers': [], 'noise_std_deg': None, 'initial_state': []})
+    assert sc.plant == SeaParameters() and sc.controllers == VARIANTS['force']
+    assert sc.noise_std_deg == (0.0, 0.0) and sc.initial_state == (0.0,) * 4
+    assert sc.controller == {}
+    assert set(SCENARIO_KEYS) >= {'name', 'mode', 'duration', 'rate', 'controllers'}
+
+
+def test_load_scenario_reads_yaml_and_records_its_source(tmp_path):
+    path = tmp_path / 'case.yaml'
+    path.write_text('name: tiny\nmode: position\nduration: 0.01\nrate: 500\n'
+                    'controllers: [eladrc]\nsetpoint: {type: step, time: 0.002, final: 0.1}\n')
+    sc = load_scenario(path)
+    assert (sc.name, sc.mode, sc.steps, sc.controllers) == ('tiny', 'position', 5, ('eladrc',))
+    assert sc.source == str(path)
+    load_scenario(str(path))                                   # a str path works too
+
+
+def _plant_and_controller(**plant_args):
+    sc = scenario_from_dict(BASE)
+    controller = SeaController(sc.controller_config('model_eso'))
+    return SeaPlant(SeaParameters(), 1e-3, **plant_args), controller
+
+
+def test_runner_columns_mean_what_the_csv_header_says():
+    load = {'type': 'step', 'time': 0.01, 'final': 0.3}
+    plant, controller = _plant_and_controller(load_torque=load, motor_torque=2e-4,
+                                              x0=[0.2, 0.005, 0.0, 0.0])
+    setpoint = {'type': 'step', 'time': 0.005, 'final': 0.1}
+    columns, estimates = run_closed_loop(plant, controller, setpoint, 20)
+    assert tuple(columns) == CSV_COLUMNS
+    assert all(columns[name].shape == (20,) for name in CSV_COLUMNS)
+    p = SeaParameters()
+    np.testing.assert_allclose(columns['t'], np.arange(20) * 1e-3, atol=1e-15)
+    assert columns['theta_m'][0] == 0.2 and columns['theta_l'][0] == 0.005   # sampled first
+    np.testing.assert_array_equal(columns['setpoint'], np.where(np.arange(20) >= 5, 0.1, 0.0))
+    np.testing.assert_allclose(columns['tau_spring'],
+                               p.k * (columns['theta_m'] / p.N - columns['theta_l']))
+    np.testing.assert_array_equal(columns['tau_load'], np.where(np.arange(20) >= 10, 0.3, 0.0))
+    np.testing.assert_array_equal(columns['f2_true'], columns['tau_load'] / p.I_L)
+    np.testing.assert_allclose(columns['f1_true'], 2e-4 / p.I_M)
+    np.testing.assert_array_equal(columns['theta_m_meas'], columns['theta_m'])   # no noise
+    np.testing.assert_array_equal(columns['theta_l_meas'], columns['theta_l'])
+    assert columns['omega_m'][0] == 0.0 and columns['omega_l'][5] > 0.0
+    # row k+1 is the plant after applying row k's torque for one period
+    check = SeaPlant(SeaParameters(), 1e-3, load_torque=load, motor_torque=2e-4,
+                     x0=[0.2, 0.005, 0.0, 0.0])
+    for k in range(19):
+        check.step(columns['tau_m'][k])
+        np.testing.assert_allclose(check.x, [columns[n][k + 1] for n in
+                                             ('theta_m', 'theta_l', 'omega_m', 'omega_l')],
+                                   rtol=1e-12, atol=1e-15)
+    assert estimates.shape == (20, len(controller.estimate_names))
+    assert np.all(np.isfinite(estimates))
+    assert plant.t == pytest.approx(0.02, abs=1e-15)
+
+
+def test_runner_measures_with_noise_and_reports_progress():
+    plant, controller = _plant_and_controller(noise_std_deg=(1.0, 2.0), seed=1)
+    calls = []
+    columns, _ = run_closed_loop(plant, controller, 0.0, 2001,
+                                 progress=lambda k, n: calls.append((k, n)))
+    assert calls == [(0, 2001), (1000, 2001), (2000, 2001)]
+    noise = np.rad2deg(np.column_stack([columns['theta_m_meas'] - columns['theta_m'],
+                                        columns['theta_l_meas'] - columns['theta_l']]))
+    # 2001 samples: the std estimate has a relative standard error of 1/sqrt(2 n) = 1.6 %
+    np.testing.assert_allclose(noise.std(axis=0), [1.0, 2.0], rtol=0.08)
+
+
+def test_runner_stops_recording_when_the_plant_state_diverges():
+    plant, controller = _plant_and_controller(x0=[2e9, 0.0, 0.0, 0.0])
+    columns, estimates = run_closed_loop(plant, controller, 0.0, 5)
+    assert all(np.all(np.isnan(columns[n])) for n in CSV_COLUMNS)
+    assert np.all(np.isnan(estimates)) and controller.steps == 0
+    plant, controller = _plant_and_controller(x0=[1e9, 0.0, 0.0, 0.0])   # at the bound: runs
+    columns, _ = run_closed_loop(plant, controller, 0.0, 1)
+    assert columns['theta_m'][0] == 1e9 and controller.steps == 1
+    plant, controller = _plant_and_controller(x0=[0.0, -2e9, 0.0, 0.0])  # |x|, either sign
+    assert np.isnan(run_closed_loop(plant, controller, 0.0, 1)[0]['t'][0])
+
+
+def test_run_scenario_result_and_the_metric_window_at_the_next_event():
+    data = {**BASE, 'duration': 0.3, 'controllers': ['model_eso'],
+            'setpoint': {'type': 'step', 'time': 0.05, 'final': 0.2},
+            'motor_torque': {'type': 'step', 'time': 0.02, 'final': 1e-4},   # before: ignored
+            'load_torque': [{'type': 'step', 'time': 0.2, 'final': 0.3},
+                            {'type': 'step', 'time': 0.25, 'final': 0.1}]}
+    sc = scenario_from_dict(data)
+    result = run_scenario(sc, 'model_eso')
+    assert (result.scenario, result.controller, result.mode) == ('case', 'model_eso', 'force')
+    assert result.estimate_names == SeaController(sc.controller_config('model_eso')
+                                                  ).estimate_names
+    assert result.wall_time > 0.0 and len(result.columns['t']) == 300
+    c = result.columns
+    np.testing.assert_array_equal(result.output, c['tau_spring'])
+    np.testing.assert_array_equal(result.estimate('f2'),
+                                  result.estimates[:, result.estimate_names.index('f2')])
+    e = c['setpoint'] - c['tau_spring']
+    after = c['t'] >= 0.2 - 1e-12
+    assert result.metrics['disturbance_peak_error'] == pytest.approx(np.max(np.abs(e[after])))
+    expected = compute_metrics(c['t'], c['tau_spring'], c['setpoint'], c['tau_m'],
+                               window_end=0.2, disturbance_time=0.2)
+    assert result.metrics == pytest.approx(expected)
+    assert metrics_of(result, sc) == pytest.approx(expected)
+    faster = run_scenario(sc, 'model_eso', rate=500)
+    assert len(faster.columns['t']) == 150 and faster.columns['t'][1] == pytest.approx(2e-3)
+
+
+def test_run_scenario_without_a_setpoint_step_has_no_window_and_its_seed_decides_noise():
+    sc = scenario_from_dict({**BASE, 'duration': 0.02, 'mode': 'position', 'setpoint': 0.1,
+                             'load_torque': {'type': 'step', 'time': 0.01, 'final': 0.1},
+                             'noise_std_deg': [1.0, 1.0], 'seed': 5,
+                             'controllers': ['eladrc']})
+    result = run_scenario(sc, 'eladrc')
+    np.testing.assert_array_equal(result.output, result.columns['theta_l'])
+    assert math.isnan(result.metrics['overshoot_pct'])
+    assert math.isnan(result.metrics['disturbance_peak_error'])    # no window: no event time
+    again = run_scenario(sc, 'eladrc')
+    other = run_scenario(sc, 'eladrc', seed=6)
+    np.testing.assert_array_equal(again.columns['theta_l_meas'],
+                                  result.columns['theta_l_meas'])
+    assert not np.array_equal(other.columns['theta_l_meas'], result.columns['theta_l_meas'])
+    plant = SeaPlant(SeaParameters(), 1e-3, noise_std_deg=(1.0, 1.0), seed=5)
+    assert plant.measure()[1] == result.columns['theta_l_meas'][0]      # the scenario's seed
