@@ -13,6 +13,7 @@ def test_constant_is_its_level_everywhere_and_has_no_events():
     assert c.breakpoints() == [] and c.sines() == []
     samples = c.sample([0, 1, 2])
     assert isinstance(samples, np.ndarray) and samples.tolist() == [2.5, 2.5, 2.5]
+    assert Step(1.0, 0.0, 2.0).sample([0, 0.5, 1, 3]).tolist() == [0.0, 0.0, 2.0, 2.0]
     assert Constant().value(0.0) == 0.0
 
 
@@ -86,7 +87,8 @@ def test_piecewise_linear_interpolates_between_neighbours():
 
 
 def test_piecewise_rejects_bad_points_and_interpolation():
-    with pytest.raises(ValueError, match=r'piecewise profile needs at least one \(time, value\)'):
+    with pytest.raises(ValueError,
+                       match=r'^piecewise profile needs at least one \(time, value\) point$'):
         Piecewise(())
     with pytest.raises(ValueError, match='piecewise times must increase strictly'):
         Piecewise(((0.0, 1.0), (0.0, 2.0)))      # equal times are not increasing
