@@ -175,8 +175,9 @@ def ladrc_lti(cfg):
     """
     Assemble eqs 6-12 as LTI objects.
 
-    The 3-state ESO on th_M (``b = 1/I_M``), ZOH, with its poles placed at ``exp(-omega_o dt)`` by python-control's Ackermann on ``Phi`` (current or
-    predictor form), ``u = (-x3 + k1 (r - x1) - k2 x2)/b``, ``r = N P_F(th_L + tau_d/k)``.
+    The 3-state ESO on th_M (``b = 1/I_M``), ZOH, with its poles placed at
+    ``exp(-omega_o dt)`` by python-control's Ackermann on ``Phi`` (current or predictor
+    form), ``u = (-x3 + k1 (r - x1) - k2 x2)/b``, ``r = N P_F(th_L + tau_d/k)``.
 
     Returns ``z -> (u per th_M, u per th_L, u per tau_d)`` at the complex point ``z``.
     """
