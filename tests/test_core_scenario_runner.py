@@ -1,5 +1,6 @@
 """Core (no ROS): scenario validation, the offline runner's columns and metric windows."""
 import math
+import time
 
 import numpy as np
 import pytest
@@ -185,13 +186,18 @@ def test_run_scenario_result_and_the_metric_window_at_the_next_event():
             'setpoint': {'type': 'step', 'time': 0.05, 'final': 0.2},
             'motor_torque': {'type': 'step', 'time': 0.02, 'final': 1e-4},   # before: ignored
             'load_torque': [{'type': 'step', 'time': 0.2, 'final': 0.3},
-                            {'type': 'step', 'time': 0.25, 'final': 0.1}]}
+                            {'type': 'step', 'time': 0.25, 'final': 0.1}],
+            'initial_state': [0.1, 0.0, 0.0, 0.0]}
     sc = scenario_from_dict(data)
+    start = time.perf_counter()
     result = run_scenario(sc, 'model_eso')
+    assert 0.0 < result.wall_time <= time.perf_counter() - start
     assert (result.scenario, result.controller, result.mode) == ('case', 'model_eso', 'force')
+    assert result.columns['theta_m'][0] == 0.1                         # the initial state
+    assert result.columns['f1_true'][-1] == pytest.approx(1e-4 / SeaParameters().I_M)
     assert result.estimate_names == SeaController(sc.controller_config('model_eso')
                                                   ).estimate_names
-    assert result.wall_time > 0.0 and len(result.columns['t']) == 300
+    assert len(result.columns['t']) == 300
     c = result.columns
     np.testing.assert_array_equal(result.output, c['tau_spring'])
     np.testing.assert_array_equal(result.estimate('f2'),
