@@ -1,0 +1,93 @@
+"""Core (no ROS): behaviour the mutation run found unpinned, each against an expectation."""
+import math
+
+import numpy as np
+import pytest
+from sea_adrc_ros.core.controllers import ControllerConfig, DesignError, make_controller
+from sea_adrc_ros.core.params import SeaParameters
+from sea_adrc_ros.core.plant import SeaPlant
+
+P = SeaParameters()
+
+
+def _settle(controller, steps=3000, load=0.3, setpoint=0.0):
+    plant = SeaPlant(P, controller.dt, load_torque=load)
+    for _ in range(steps):
+        plant.step(controller.step(plant.measure(), setpoint))
+    return plant
+
+
+@pytest.mark.parametrize('mode,variant', [('force', 'model_eso'), ('force', 'split_eso'),
+                                          ('position', 'gpio'), ('position', 'model_eso')])
+def test_load_torque_estimate_converges_to_the_true_load_torque(mode, variant):
+    controller = make_controller(ControllerConfig.default(mode, variant=variant))
+    assert controller.load_torque_estimate() == 0.0          # before any step: zero states
+    _settle(controller, load=0.3)
+    # a constant load is an exact f2 = tau_L/I_L for an exact model: I_L f2_hat -> tau_L
+    assert controller.load_torque_estimate() == pytest.approx(0.3, rel=1e-3)
+    doubled = make_controller(ControllerConfig.default(mode, variant=variant,
+                                                       model=P.replace(I_L=2 * P.I_L)))
+    doubled.step((0.0, 0.0), 0.0)
+    f2 = doubled.estimates()[doubled.estimate_names.index('f2')]
+    assert doubled.load_torque_estimate() == pytest.approx(2 * P.I_L * f2)   # its own I_L
+
+
+@pytest.mark.parametrize('mode,variant', [('force', 'ladrc'), ('force', 'dob'),
+                                          ('position', 'eladrc')])
+def test_load_torque_estimate_is_nan_without_an_f2_state(mode, variant):
+    controller = make_controller(ControllerConfig.default(mode, variant=variant))
+    controller.step((0.0, 0.0), 0.1)
+    assert math.isnan(controller.load_torque_estimate())
+
+
+def test_transfer_keeps_the_last_torque_for_the_rate_limit():
+    old = make_controller(ControllerConfig.default('force', variant='model_eso'))
+    plant = SeaPlant(P, old.dt)
+    for _ in range(200):
+        plant.step(old.step(plant.measure(), 0.5))
+    assert abs(old.last_torque) > 1e-4
+    limit = 0.01                                              # N m/s: 1e-5 N m per period
+    new = make_controller(ControllerConfig.default('force', variant='split_eso',
+                                                   torque_rate_limit=limit))
+    new.transfer_state_from(old)
+    assert new.last_torque == old.last_torque
+    u = new.step(plant.measure(), 0.5)
+    assert abs(u - old.last_torque) <= limit * new.dt * (1 + 1e-12)
+
+
+@pytest.mark.parametrize('variant', ['ladrc', 'model_eso', 'split_eso', 'dob'])
+def test_force_variants_share_the_reference_filter_states_by_name(variant):
+    """A swap between force variants keeps P_F's state: its two states carry one name."""
+    controller = make_controller(ControllerConfig.default('force', variant=variant))
+    assert controller.state_names[-2:] == ('reference.pf_0', 'reference.pf_1')
+    other = make_controller(ControllerConfig.default('force', variant='ladrc'))
+    plant = SeaPlant(P, other.dt)
+    for _ in range(50):
+        plant.step(other.step(plant.measure(), 0.5))
+    controller.transfer_state_from(other)
+    np.testing.assert_array_equal(controller.state[-2:], other.state[-2:])
+    assert np.any(other.state[-2:] != 0.0)
+
+
+def test_observer_state_names_are_the_physical_quantities():
+    names = {(m, v): make_controller(ControllerConfig.default(m, variant=v)).state_names
+             for m, v in [('force', 'ladrc'), ('force', 'model_eso'), ('force', 'split_eso'),
+                          ('position', 'eladrc'), ('position', 'gpio')]}
+    assert names['force', 'ladrc'][:3] == ('theta_m', 'omega_m', 'f')
+    assert names['force', 'model_eso'][:6] == ('theta_m', 'theta_l', 'omega_m', 'omega_l',
+                                               'f1', 'f2')
+    assert set(names['force', 'split_eso'][:6]) == set(names['force', 'model_eso'][:6])
+    assert names['position', 'eladrc'] == ('theta_l', "theta_l'", "theta_l''", "theta_l'''",
+                                           'f')
+    assert names['position', 'gpio'][4:] == ('f1', 'f2', "f2'", "f2''")
+
+
+def test_config_replace_rejects_unknown_settings_by_name():
+    config = ControllerConfig.default('force')
+    with pytest.raises(DesignError, match=r"^unknown controller setting\(s\) \['bandwidth', "
+                                          r"'gain'\]$"):
+        config.replace(gain=1.0, bandwidth=2.0)
+    assert config.replace(rate=500.0).rate == 500.0 and config.rate == 1000.0
+    with pytest.raises(DesignError, match=r"^mode must be one of \['force', 'position'\], "
+                                          r"got 'torque'$"):
+        ControllerConfig.default('torque')
