@@ -91,3 +91,17 @@ def test_config_replace_rejects_unknown_settings_by_name():
     with pytest.raises(DesignError, match=r"^mode must be one of \['force', 'position'\], "
                                           r"got 'torque'$"):
         ControllerConfig.default('torque')
+
+
+def test_design_dob_checks_its_cutoff_itself():
+    from sea_adrc_ros.core.laws import design_dob
+    assert design_dob(P, 0.5, 1e-3).omega_q == 0.5            # a slow Q-filter is fine
+    for bad in (0.0, -1.0, math.inf, math.nan):
+        with pytest.raises(DesignError, match=r'^Q-filter cutoff must be > 0 rad/s, got '):
+            design_dob(P, bad, 1e-3)
+    with pytest.raises(DesignError, match=r'^Q-filter cutoff 3141.6 rad/s is beyond the Nyquist '
+                                          r'frequency 3141.6 rad/s of the 1000 Hz rate$'):
+        design_dob(P, 3141.6, 1e-3)
+    with pytest.raises(DesignError, match='beyond the Nyquist'):
+        design_dob(P, math.pi / 2e-3, 2e-3)                    # exactly at Nyquist
+    design_dob(P, 0.999 * math.pi / 2e-3, 2e-3)
