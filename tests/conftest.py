@@ -283,3 +283,14 @@ def ros_env(domain_id):
     env['PYTHONUNBUFFERED'] = '1'
     env.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
     return env
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    """Print the random order's seed (pytest-randomly) and the domains used, even with -q."""
+    seed = getattr(config.option, 'randomly_seed', None)
+    if isinstance(seed, int):
+        terminalreporter.write_line(
+            f'test order: pytest-randomly seed {seed} (repeat it: --randomly-seed={seed})')
+    if _pool:
+        terminalreporter.write_line(f'ROS domain ids of this run: {_pool} '
+                                    f"(stray use: {os.environ.get('ROS_DOMAIN_ID')})")

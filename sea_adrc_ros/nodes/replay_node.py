@@ -38,6 +38,7 @@ import time
 
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -53,6 +54,7 @@ __all__ = ['CLOCK_QOS', 'ReplayNode', 'main', 'make_replay', 'play_main']
 DEFAULT_QOS_DEPTH = 100  # [messages] keep-last depth of the replay publishers
 _LEAD_IN_NS = 20_000_000     # [ns] between play() start and the first message
 _CATCH_UP_SPINS = 4  # callbacks served after each late publication
+_ACK_TIMEOUT_S = 5.0  # [s] longest wait for reliable subscribers' acks before exiting
 
 
 class ReplayNode(Node):
@@ -251,6 +253,32 @@ class ReplayNode(Node):
                                   running=self._running)
         return self.stats()
 
+    def wait_for_acks(self, timeout_sec=_ACK_TIMEOUT_S):
+        """
+        Block until every reliable subscriber acknowledged all replayed messages.
+
+        Call it before destroying the node (``play_main`` does): a reliable message not yet
+        acknowledged when its publisher goes away is lost, e.g. the last ones of a short
+        replay whose subscriber's process is busy.
+
+        Parameters
+        ----------
+        timeout_sec : float
+            Give up after this long [s].
+
+        Returns
+        -------
+        bool
+            True if everything was acknowledged.
+
+        """
+        deadline = time.monotonic() + timeout_sec
+        for pub in self._replay_pubs.values():   # best-effort ones return True at once
+            left = max(0.0, deadline - time.monotonic())
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                return False
+        return True
+
     def stats(self):
         """Messages published per topic, /clock messages, passes, worst lateness [ms]."""
         return {'published': sum(self._counts.values()), 'topics': dict(self._counts),
@@ -322,6 +350,9 @@ def play_main(args=None, parameter_overrides=None, report=None) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         stats = node.play(executor)
+        if not node.wait_for_acks():
+            node.get_logger().warning(
+                f'not every replayed message was acknowledged within {_ACK_TIMEOUT_S} s')
         (report or (lambda s: node.get_logger().info(f'replay done: {s}')))(stats)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
