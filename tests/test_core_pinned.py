@@ -105,3 +105,24 @@ def test_design_dob_checks_its_cutoff_itself():
     with pytest.raises(DesignError, match='beyond the Nyquist'):
         design_dob(P, math.pi / 2e-3, 2e-3)                    # exactly at Nyquist
     design_dob(P, 0.999 * math.pi / 2e-3, 2e-3)
+
+
+def test_make_controller_applies_changes_to_the_given_config():
+    position = ControllerConfig.default('position', variant='gpio_steady')
+    controller = make_controller(position, rate=500.0)
+    assert (controller.config.mode, controller.config.variant) == ('position', 'gpio_steady')
+    assert controller.config.rate == 500.0 and controller.dt == 2e-3
+    assert make_controller(position).config is position
+    assert make_controller().config == ControllerConfig()            # force ladrc, 1 kHz
+    assert make_controller(variant='dob').config.variant == 'dob'
+
+
+def test_a_full_compensation_without_the_derivative_states_is_rejected():
+    """u_d of eq 36 needs f2' and f2'': an observer with f2 alone cannot give them."""
+    from sea_adrc_ros.core import controllers
+    cfg = ControllerConfig.default('position', variant='gpio')
+    with pytest.raises(DesignError, match=r"^u_d needs disturbance derivatives \[\(1, 1\), "
+                                          r"\(1, 2\)\] that this observer does not estimate$"):
+        controllers._design_position_generalized(cfg, (1, 1), False)
+    design = controllers._design_position_generalized(cfg, (1, 1), True)   # steady: fine
+    assert set(design.info['u_d']) == {'f1', 'f2'}
