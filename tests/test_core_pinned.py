@@ -121,8 +121,8 @@ def test_a_full_compensation_without_the_derivative_states_is_rejected():
     """u_d of eq 36 needs f2' and f2'': an observer with f2 alone cannot give them."""
     from sea_adrc_ros.core import controllers
     cfg = ControllerConfig.default('position', variant='gpio')
-    with pytest.raises(DesignError, match=r"^u_d needs disturbance derivatives \[\(1, 1\), "
-                                          r"\(1, 2\)\] that this observer does not estimate$"):
+    with pytest.raises(DesignError, match=r'^u_d needs disturbance derivatives \[\(1, 1\), '
+                                          r'\(1, 2\)\] that this observer does not estimate$'):
         controllers._design_position_generalized(cfg, (1, 1), False)
     design = controllers._design_position_generalized(cfg, (1, 1), True)   # steady: fine
     assert set(design.info['u_d']) == {'f1', 'f2'}
