@@ -126,3 +126,24 @@ def test_a_full_compensation_without_the_derivative_states_is_rejected():
         controllers._design_position_generalized(cfg, (1, 1), False)
     design = controllers._design_position_generalized(cfg, (1, 1), True)   # steady: fine
     assert set(design.info['u_d']) == {'f1', 'f2'}
+
+
+def test_u_d_needs_the_input_relative_degree_to_be_the_order():
+    """Eq 36 holds only if C A^i B_u = 0 for i < n - 1 (relative degree n)."""
+    from sea_adrc_ros.core.laws import disturbance_compensation
+    A = np.eye(3, k=1)                                       # triple integrator, y = x1
+    C = np.array([[1.0, 0.0, 0.0]])
+    B_f = np.array([[0.0], [0.0], [1.0]])
+    for B_u in ([0.0, 1e6, 0.0], [1.0, 0.0, 0.0]):          # relative degree 2, then 1
+        with pytest.raises(DesignError, match=r'^u_d of eq 36 needs the input relative degree '
+                                              r'to equal the order 3; Markov parameters'):
+            disturbance_compensation(A, np.array(B_u), B_f, C, np.zeros(3))
+    # a Markov parameter below 1e-12 of the largest counts as zero: relative degree 2 here
+    A2 = np.eye(2, k=1)
+    D = disturbance_compensation(A2, np.array([1e-12, 1e3]), np.array([[0.0], [1.0]]),
+                                 np.array([[1.0, 0.0]]), np.zeros(2))
+    # y'' = x2' = 1e3 u + f: u_d = -f/1e3 cancels f
+    np.testing.assert_allclose(D, [[-1e-3, 0.0]], atol=1e-15)
+    with pytest.raises(DesignError, match='relative degree'):
+        disturbance_compensation(A2, np.array([1e-8, 1e3]), np.array([[0.0], [1.0]]),
+                                 np.array([[1.0, 0.0]]), np.zeros(2))
