@@ -11,20 +11,20 @@ simulator's ``plant/true_state``, still gives measurements, commands and estimat
 its observers are fed the recorded (applied) torque, so their estimates are those the new
 tuning would have produced on that data; its own commands are returned for comparison.
 """
-from dataclasses import dataclass, field
 import math
 from pathlib import Path
-from typing import Dict, Optional
 
 import numpy as np
 
 from sea_adrc_ros.bag.reader import BagReader
 from sea_adrc_ros.core.controllers import ControllerConfig, SeaController, VARIANTS
-from sea_adrc_ros.core.metrics import compute_metrics, step_time
+from sea_adrc_ros.core.metrics import step_time
 from sea_adrc_ros.core.params import SeaParameters
+from sea_adrc_ros.core.record import empty_columns, RunRecord, TRUTH_COLUMNS
 from sea_adrc_ros.msgs import stamp_to_ns
 
-__all__ = ['RecordedRun', 'load_recorded_run', 'reevaluate', 'run_metrics', 'guess_mode']
+__all__ = ['RecordedRun', 'load_recorded_run', 'reevaluate', 'run_metrics', 'guess_mode',
+           'load_step_events']
 
 TOPICS = {
     'motor': 'motor/joint_state', 'load': 'load/joint_state', 'command': 'motor/torque_command',
@@ -33,51 +33,24 @@ TOPICS = {
 }
 
 
-@dataclass
-class RecordedRun:
+RecordedRun = RunRecord
+"""A recorded run is a :class:`~sea_adrc_ros.core.record.RunRecord` like any other."""
+
+
+def load_step_events(t, tau_load):
     """
-    A recorded run on the measurement time base.
+    Return the times [s] where a recorded true load torque steps (the fallback rule).
 
-    ``columns`` has ``t`` [s] (from the sample stamps), ``theta_m_meas``/``theta_l_meas``
-    [rad], ``tau_m`` [N m] (command answering the sample, NaN if none), ``setpoint`` (the one
-    the controller used, else the last one received), and from ``plant/true_state`` when
-    recorded: ``theta_m``, ``theta_l``, ``tau_spring``, ``tau_load``, ``f1_true``,
-    ``f2_true``. ``estimates`` is ``(steps, n)`` in ``estimate_names`` order: the
-    controller's estimates followed by what the node appends (``setpoint``, ``tau_m``, ...).
+    Used when a bag does not say which load profile ran: a step is a sample-to-sample change
+    50x larger than the median change, so a sine is not mistaken for one.
     """
-
-    path: str
-    columns: Dict[str, np.ndarray]
-    estimate_names: tuple = ()
-    estimates: Optional[np.ndarray] = None
-    mode: Optional[str] = None
-    controller: Optional[str] = None
-    has_truth: bool = False
-    extras: dict = field(default_factory=dict)
-
-    @property
-    def steps(self):
-        return len(self.columns['t'])
-
-    def output(self, params: SeaParameters = None):
-        """
-        Return the controlled quantity: spring torque [N m] (force) or load angle [rad].
-
-        True values when the simulator's truth was recorded, else from the measurements.
-        """
-        c = self.columns
-        if self.mode == 'position':
-            return c['theta_l'] if self.has_truth else c['theta_l_meas']
-        if self.has_truth:
-            return c['tau_spring']
-        p = params or SeaParameters()
-        return p.k * (c['theta_m_meas'] / p.N - c['theta_l_meas'])
-
-    def estimate(self, name):
-        """One estimate's series (NaN where not recorded)."""
-        if name not in self.estimate_names:
-            return np.full(self.steps, np.nan)
-        return self.estimates[:, self.estimate_names.index(name)]
+    if tau_load is None or not np.any(np.isfinite(tau_load)):
+        return ()
+    change = np.abs(np.diff(np.nan_to_num(tau_load)))
+    if change.size == 0:
+        return ()
+    threshold = max(50.0 * float(np.median(change)), 1e-9)
+    return tuple(float(x) for x in t[np.flatnonzero(change > threshold) + 1])
 
 
 def _deserializer(type_name):
@@ -162,12 +135,13 @@ def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
     if stamps.size == 0:
         raise ValueError(f'{path}: no motor/load measurement pairs with matching stamps')
     t = stamps / 1e9
-    columns = {
+    columns = empty_columns(stamps.size)
+    columns.update({
         't': t,
         'theta_m_meas': np.array([motor[s] for s in stamps]),
         'theta_l_meas': np.array([load[s] for s in stamps]),
         'tau_m': np.array([command.get(int(s), math.nan) for s in stamps]),
-    }
+    })
     est = None
     if estimates:
         width = len(estimate_names)
@@ -179,30 +153,26 @@ def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
         values = np.array([v for _, v in setpoints])
         idx = np.searchsorted(log_times, stamps, side='right') - 1
         columns['setpoint'] = np.where(idx >= 0, values[np.clip(idx, 0, None)], math.nan)
-    else:
-        columns['setpoint'] = np.full(stamps.size, math.nan)
     has_truth = bool(truth)
     if has_truth:
-        for key, column in (('theta_m', 'theta_m'), ('theta_l', 'theta_l'),
-                            ('tau_spring', 'tau_spring'), ('tau_load', 'tau_load'),
-                            ('f1', 'f1_true'), ('f2', 'f2_true'), ('omega_m', 'omega_m'),
-                            ('omega_l', 'omega_l')):
+        for key, column in TRUTH_COLUMNS.items():
             columns[column] = np.array([truth.get(int(s), {}).get(key, math.nan)
                                         for s in stamps])
     mode = guess_mode(path, estimate_names, diagnostics.get('mode'))
     controller = diagnostics.get('controller') or Path(str(path)).stem
-    return RecordedRun(str(path), columns, tuple(estimate_names), est, mode, controller,
-                       has_truth,
-                       {'topics': {k: v.count for k, v in reader.topics.items()}})
+    rate = 1.0 / float(np.median(np.diff(t))) if t.size > 1 else math.nan
+    return RunRecord(label=controller, mode=mode, columns=columns, rate=rate,
+                     variant=diagnostics.get('controller', ''),
+                     estimate_names=tuple(estimate_names), estimates=est,
+                     model=SeaParameters(), has_truth=has_truth,
+                     events=load_step_events(t, columns['tau_load'] if has_truth else None),
+                     source=str(path),
+                     configuration={'topics': {k: v.count for k, v in reader.topics.items()}})
 
 
-def run_metrics(run: RecordedRun, params=None, window_end=None) -> dict:
-    """Closed-loop metrics of a recorded run (as the offline runner computes them)."""
-    c = run.columns
-    valid = np.isfinite(c['tau_m'])
-    return compute_metrics(c['t'][valid], run.output(params)[valid], c['setpoint'][valid],
-                           c['tau_m'][valid], window_end=window_end,
-                           disturbance_time=window_end)
+def run_metrics(run: RunRecord) -> dict:
+    """Closed-loop metrics of a recorded run (the record's one rule)."""
+    return run.compute_metrics()
 
 
 def reevaluate(run: RecordedRun, config: ControllerConfig) -> dict:

@@ -16,11 +16,12 @@ def plot_runs(runs, path, title=None):
 
     Parameters
     ----------
-    runs : list of dict
-        Each with ``label``, ``mode`` ('force' | 'position') and arrays ``t``, ``output``
-        (spring torque [N m] or load angle [rad]), ``setpoint``, ``tau_m`` [N m],
-        ``tau_load`` [N m] and optionally ``tau_load_estimate`` [N m]. A run that diverges
-        is drawn clipped to the others' range and labelled with its divergence time.
+    runs : list of RunRecord
+        :class:`~sea_adrc_ros.core.record.RunRecord` of one scenario: each is drawn with its
+        label, controlled output (spring torque [N m] or load angle [rad]), setpoint, motor
+        torque [N m], true load torque and load-torque estimate ``I_L f2_hat`` [N m]. A run
+        that diverges is drawn clipped to the others' range and labelled with its
+        divergence time.
     path : str or Path
         Output PNG.
     title : str, optional
@@ -31,6 +32,7 @@ def plot_runs(runs, path, title=None):
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
+    runs = [_series(r) for r in runs]
     mode = runs[0]['mode']
     fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
     ax_track, ax_u, ax_d = axes
@@ -72,6 +74,14 @@ def plot_runs(runs, path, title=None):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _series(record):
+    """Return the arrays one run contributes to the figure."""
+    c = record.columns
+    return {'label': record.label, 'mode': record.mode, 't': c['t'], 'output': record.output,
+            'setpoint': c['setpoint'], 'tau_m': c['tau_m'], 'tau_load': c['tau_load'],
+            'tau_load_estimate': record.load_torque_estimate}
 
 
 def _limits(ax, series, robust):

@@ -15,9 +15,9 @@ import sys
 
 import numpy as np
 
-from sea_adrc_ros.analysis import load_recorded_run, run_metrics, setpoint_step_time
+from sea_adrc_ros.analysis import load_recorded_run
+from sea_adrc_ros.core.metrics import format_metric, METRIC_LABELS
 from sea_adrc_ros.plotting import plot_runs
-from sea_adrc_ros.sim import METRIC_COLUMNS
 
 __all__ = ['make_report', 'main']
 
@@ -29,25 +29,6 @@ def _group_and_label(path: Path):
     if (path.parent / 'metadata.yaml').exists():      # file inside a bag folder
         return path.parent.parent.name or 'bags', path.parent.name
     return path.parent.name or 'bags', path.stem
-
-
-def _disturbance_time(run, t_step):
-    """
-    First step of the true load torque after the setpoint step, if recorded.
-
-    A step is a sample-to-sample change 50x larger than the median change (so a sine is not
-    mistaken for one).
-    """
-    tau = run.columns.get('tau_load')
-    if tau is None or t_step is None:
-        return None
-    change = np.abs(np.diff(np.nan_to_num(tau)))
-    if change.size == 0:
-        return None
-    threshold = max(50.0 * float(np.median(change)), 1e-9)
-    times = run.columns['t'][np.flatnonzero(change > threshold) + 1]
-    later = times[times > t_step]
-    return float(later[0]) if later.size else None
 
 
 def _clean(value):
@@ -82,36 +63,21 @@ def make_report(bags, out_dir, mode=None, progress=print):
              '[N m]. Overshoot and settling (2 % band) follow the largest setpoint step and end '
              'at the next load step; "dist peak" is the largest error after that load step.', '']
     for group, runs in groups.items():
-        records, rows = [], []
+        rows = []
         for label, run in runs:
-            c = run.columns
-            t_step = setpoint_step_time(run)
-            metrics = run_metrics(run, window_end=_disturbance_time(run, t_step))
+            run.label = label
+            metrics = dict(run.compute_metrics())
             metrics['steps'] = run.steps
-            metrics['commands_missing'] = int(np.sum(~np.isfinite(c['tau_m'])))
+            metrics['commands_missing'] = int(np.sum(~np.isfinite(run.columns['tau_m'])))
             rows.append((label, metrics))
-            records.append({
-                'label': label, 'mode': run.mode, 't': c['t'], 'output': run.output(),
-                'setpoint': c['setpoint'], 'tau_m': c['tau_m'],
-                'tau_load': c.get('tau_load', np.full(run.steps, np.nan)),
-                'tau_load_estimate': _load_torque_estimate(run),
-            })
         figure = out_dir / 'figures' / f'{group}.png'
-        plot_runs(records, figure, title=f'{group} (ROS run, recorded)')
+        plot_runs([run for _, run in runs], figure, title=f'{group} (ROS run, recorded)')
         results[group] = {label: {k: _clean(v) for k, v in m.items()} for label, m in rows}
         lines += [f'## {group}', '', f'![{group}](figures/{figure.name})', '',
-                  '| controller | ' + ' | '.join(lbl for _, lbl in METRIC_COLUMNS) + ' |',
-                  '|---|' + '---|' * len(METRIC_COLUMNS)]
+                  '| controller | ' + ' | '.join(lbl for _, lbl in METRIC_LABELS) + ' |',
+                  '|---|' + '---|' * len(METRIC_LABELS)]
         for label, metrics in rows:
-            cells = []
-            for key, _ in METRIC_COLUMNS:
-                value = metrics.get(key)
-                if isinstance(value, bool):
-                    cells.append('yes' if value else 'no')
-                elif value is None or (isinstance(value, float) and not math.isfinite(value)):
-                    cells.append('–')
-                else:
-                    cells.append(f'{value:.4g}')
+            cells = [format_metric(metrics.get(key)) for key, _ in METRIC_LABELS]
             lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
         lines.append('')
         if progress:
@@ -119,19 +85,6 @@ def make_report(bags, out_dir, mode=None, progress=print):
     (out_dir / 'report.md').write_text('\n'.join(lines) + '\n')
     (out_dir / 'metrics.json').write_text(json.dumps(results, indent=2, sort_keys=True) + '\n')
     return results
-
-
-def _load_torque_estimate(run):
-    """
-    Return the controller's load-torque estimate [N m].
-
-    Its ``tau_load_hat`` if it published one (``I_L f2_hat`` with its own model), else
-    ``I_L f2_hat`` with Table 1's ``I_L``.
-    """
-    if 'tau_load_hat' in run.estimate_names:
-        return run.estimate('tau_load_hat')
-    from sea_adrc_ros.core.params import SeaParameters
-    return SeaParameters().I_L * run.estimate('f2')
 
 
 def main(argv=None):

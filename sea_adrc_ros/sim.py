@@ -9,70 +9,24 @@ Usage::
 The CSV has one row per control step and controller; the ``controller`` column names it.
 """
 import argparse
-import csv
-import math
 import sys
 
-import numpy as np
-
-from .core.runner import CSV_COLUMNS, run_scenario
+from .core.metrics import format_metric, METRIC_LABELS
+from .core.record import write_csv
+from .core.runner import run_scenario
 from .core.scenario import load_scenario
 
-__all__ = ['main', 'format_metrics_table', 'write_csv', 'run_records', 'METRIC_COLUMNS']
-
-METRIC_COLUMNS = (
-    ('rms_error', 'RMS err'), ('peak_error', 'peak err'), ('overshoot_pct', 'overshoot %'),
-    ('settling_time', 'settle s'), ('steady_state_error', 'ss err'),
-    ('disturbance_peak_error', 'dist peak'), ('effort_rms', 'effort RMS'),
-    ('torque_noise_rms', 'dτ RMS'), ('diverged', 'diverged'))
-
-
-def load_torque_estimate(result, model):
-    """Return the controller's external load torque estimate ``I_L f2_hat`` [N m], or NaN."""
-    if 'f2' in result.estimate_names:
-        return model.I_L * result.estimate('f2')
-    return np.full(len(result.columns['t']), np.nan)
-
-
-def run_records(scenario, result):
-    """Convert a run to the plotting dict (see :func:`sea_adrc_ros.plotting.plot_runs`)."""
-    c = result.columns
-    return {'label': result.controller, 'mode': result.mode, 't': c['t'],
-            'output': result.output, 'setpoint': c['setpoint'], 'tau_m': c['tau_m'],
-            'tau_load': c['tau_load'],
-            'tau_load_estimate': load_torque_estimate(result, scenario.controller_model)}
+__all__ = ['main', 'format_metrics_table']
 
 
 def format_metrics_table(name, rows):
     """Format a fixed-width table: ``rows`` is a list of ``(controller, metrics)``."""
-    header = f"{'controller':<12}" + ''.join(f'{label:>12}' for _, label in METRIC_COLUMNS)
+    header = f"{'controller':<12}" + ''.join(f'{label:>12}' for _, label in METRIC_LABELS)
     lines = [f'scenario {name}', header, '-' * len(header)]
     for controller, metrics in rows:
-        cells = []
-        for key, _ in METRIC_COLUMNS:
-            value = metrics.get(key)
-            if isinstance(value, bool):
-                cells.append(f"{'yes' if value else 'no':>12}")
-            elif value is None or (isinstance(value, float) and math.isnan(value)):
-                cells.append(f"{'-':>12}")
-            else:
-                cells.append(f'{value:>12.4g}')
-        lines.append(f'{controller:<12}' + ''.join(cells))
+        cells = ''.join(f'{format_metric(metrics.get(key)):>12}' for key, _ in METRIC_LABELS)
+        lines.append(f'{controller:<12}' + cells)
     return '\n'.join(lines)
-
-
-def write_csv(path, scenario, results):
-    """One CSV: a ``controller`` column, then :data:`CSV_COLUMNS` and ``tau_load_estimate``."""
-    with open(path, 'w', newline='') as stream:
-        writer = csv.writer(stream)
-        writer.writerow(('controller',) + CSV_COLUMNS + ('tau_load_estimate',))
-        for result in results:
-            c = result.columns
-            estimate = load_torque_estimate(result, scenario.controller_model)
-            for k in range(len(c['t'])):
-                writer.writerow([result.controller] + [repr(float(c[name][k]))
-                                                       for name in CSV_COLUMNS]
-                                + [repr(float(estimate[k]))])
 
 
 def main(argv=None):
@@ -111,12 +65,11 @@ def main(argv=None):
         print(f'{r.controller}: {scenario.steps} steps in {r.wall_time:.3f} s wall, real-time '
               f'factor {scenario.duration / max(r.wall_time, 1e-12):.1f}x', file=sys.stderr)
     if args.csv:
-        write_csv(args.csv, scenario, results)
+        write_csv(args.csv, results)
         print(f'wrote {args.csv}', file=sys.stderr)
     if args.plot:
         from .plotting import plot_runs
-        plot_runs([run_records(scenario, r) for r in results], args.plot,
-                  title=scenario.name)
+        plot_runs(results, args.plot, title=scenario.name)
         print(f'wrote {args.plot}', file=sys.stderr)
     return 0
 

@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 
-__all__ = ['compute_metrics', 'METRIC_UNITS', 'step_time']
+__all__ = ['compute_metrics', 'METRIC_UNITS', 'METRIC_LABELS', 'format_metric', 'step_time']
 
 METRIC_UNITS = {
     'rms_error': 'N m | rad', 'peak_error': 'N m | rad', 'overshoot_pct': '%',
@@ -11,6 +11,23 @@ METRIC_UNITS = {
     'peak_torque': 'N m', 'torque_noise_rms': 'N m', 'disturbance_peak_error': 'N m | rad',
     'diverged': '',
 }
+
+
+METRIC_LABELS = (
+    ('rms_error', 'RMS err'), ('peak_error', 'peak err'), ('overshoot_pct', 'overshoot %'),
+    ('settling_time', 'settle s'), ('steady_state_error', 'ss err'),
+    ('disturbance_peak_error', 'dist peak'), ('effort_rms', 'effort RMS'),
+    ('torque_noise_rms', 'dτ RMS'), ('diverged', 'diverged'))
+"""The metrics tools print, in order, with their short column labels."""
+
+
+def format_metric(value) -> str:
+    """Format one metric for a table: ``yes``/``no``, ``-`` for missing or NaN, else 4 digits."""
+    if isinstance(value, bool):
+        return 'yes' if value else 'no'
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return '-'
+    return f'{value:.4g}'
 
 
 def step_time(setpoint_values, t):

@@ -1,46 +1,22 @@
 """Offline closed-loop runner: plant + controller stepped in lockstep, no ROS."""
-from dataclasses import dataclass, field
 import time
-from typing import Dict
 
 import numpy as np
 
 from .controllers import SeaController
-from .metrics import compute_metrics, step_time
 from .plant import SeaPlant
 from .profiles import profile_from_spec
+from .record import COLUMN_NAMES, RunRecord
 from .scenario import Scenario
 
-__all__ = ['RunResult', 'run_scenario', 'run_closed_loop', 'CSV_COLUMNS']
+__all__ = ['RunResult', 'run_scenario', 'run_closed_loop', 'CSV_COLUMNS', 'scenario_record',
+           'metrics_of']
 
-CSV_COLUMNS = ('t', 'theta_m', 'theta_l', 'tau_m', 'setpoint', 'tau_spring', 'tau_load',
-               'theta_m_meas', 'theta_l_meas', 'omega_m', 'omega_l', 'f1_true', 'f2_true')
-"""Per-step columns: time [s]; true angles [rad]; applied torque [N m]; setpoint; spring and
-external load torques [N m]; measured angles [rad]; true velocities [rad/s]; true
-disturbances as accelerations [rad/s^2]."""
+CSV_COLUMNS = COLUMN_NAMES
+"""Per-step columns (:data:`sea_adrc_ros.core.record.COLUMNS` has their units)."""
 
-
-@dataclass
-class RunResult:
-    """One closed-loop run: per-step arrays (``columns``), estimates, metrics."""
-
-    scenario: str
-    controller: str
-    mode: str
-    columns: Dict[str, np.ndarray]
-    estimate_names: tuple
-    estimates: np.ndarray
-    metrics: dict = field(default_factory=dict)
-    wall_time: float = 0.0
-
-    @property
-    def output(self):
-        """Return the controlled quantity: spring torque (force) or load angle (position)."""
-        return self.columns['tau_spring'] if self.mode == 'force' else self.columns['theta_l']
-
-    def estimate(self, name):
-        """One estimate's time series."""
-        return self.estimates[:, self.estimate_names.index(name)]
+RunResult = RunRecord
+"""An offline run is a :class:`~sea_adrc_ros.core.record.RunRecord` like any other."""
 
 
 def run_closed_loop(plant: SeaPlant, controller: SeaController, setpoint, steps,
@@ -79,8 +55,28 @@ def run_closed_loop(plant: SeaPlant, controller: SeaController, setpoint, steps,
     return {name: data[:, i] for i, name in enumerate(CSV_COLUMNS)}, estimates
 
 
-def run_scenario(scenario: Scenario, variant: str, rate=None, seed=None) -> RunResult:
-    """Run one controller of ``scenario`` offline and compute its metrics."""
+def scenario_record(scenario: Scenario, variant: str, columns, estimate_names=(),
+                    estimates=None, source='offline', wall_time=0.0,
+                    rate=None) -> RunRecord:
+    """
+    Wrap one run of ``scenario``'s ``variant`` as a :class:`RunRecord` with its metrics.
+
+    The record knows the controller's configuration (rate, model) and the scenario's
+    disturbance events, so every producer (offline, ROS) gets the same metric window.
+    """
+    config = scenario.controller_config(variant, rate=rate)
+    record = RunRecord(label=variant, mode=scenario.mode, columns=columns, rate=config.rate,
+                       variant=variant, estimate_names=tuple(estimate_names),
+                       estimates=estimates, model=config.model,
+                       events=scenario.disturbance_events(), has_truth=True,
+                       scenario=scenario.name, source=source, wall_time=wall_time,
+                       configuration={'controller': config, 'plant': scenario.plant})
+    record.compute_metrics()
+    return record
+
+
+def run_scenario(scenario: Scenario, variant: str, rate=None, seed=None) -> RunRecord:
+    """Run one controller of ``scenario`` offline; return its record with metrics."""
     if rate is not None:
         scenario = scenario.with_rate(rate)
     config = scenario.controller_config(variant)
@@ -91,18 +87,11 @@ def run_scenario(scenario: Scenario, variant: str, rate=None, seed=None) -> RunR
     start = time.perf_counter()
     columns, estimates = run_closed_loop(plant, controller, scenario.setpoint, scenario.steps)
     wall = time.perf_counter() - start
-    result = RunResult(scenario.name, variant, scenario.mode, columns,
-                       controller.estimate_names, estimates, wall_time=wall)
-    result.metrics = metrics_of(result, scenario)
-    return result
+    return scenario_record(scenario, variant, columns, controller.estimate_names, estimates,
+                           wall_time=wall)
 
 
-def metrics_of(result: RunResult, scenario: Scenario) -> dict:
-    """Metrics of a run, the overshoot/settling window ending at the next disturbance."""
-    c = result.columns
-    t_step = step_time(c['setpoint'][np.isfinite(c['setpoint'])], c['t'][np.isfinite(c['t'])])
-    events = sorted(set(profile_from_spec(scenario.load_torque).breakpoints())
-                    | set(profile_from_spec(scenario.motor_torque).breakpoints()))
-    window_end = next((e for e in events if t_step is not None and e > t_step), None)
-    return compute_metrics(c['t'], result.output, c['setpoint'], c['tau_m'],
-                           window_end=window_end, disturbance_time=window_end)
+def metrics_of(result: RunRecord, scenario: Scenario) -> dict:
+    """Return the metrics of ``result`` with ``scenario``'s disturbance events as its window."""
+    result.events = scenario.disturbance_events()
+    return result.compute_metrics()

@@ -64,6 +64,12 @@ class Scenario:
                         rate=float(rate or self.rate))
         return ControllerConfig.default(self.mode, **settings)
 
+    def disturbance_events(self) -> tuple:
+        """Return the times [s] where an external torque profile steps or starts."""
+        events = set(profile_from_spec(self.load_torque).breakpoints()) \
+            | set(profile_from_spec(self.motor_torque).breakpoints())
+        return tuple(sorted(float(e) for e in events))
+
     def with_rate(self, rate):
         """Return a copy at another control rate [Hz]."""
         from dataclasses import replace
