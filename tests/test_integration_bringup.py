@@ -48,6 +48,10 @@ def test_ros_lockstep_equals_offline_runner(path, variant, duration, domain_id):
     offline = run_scenario(scenario, variant)
     ros = run_ros_scenario(scenario, variant, domain_id=domain_id)
     n = scenario.steps
+    # Lockstep: the plant sends sample k+1 only after the command for sample k arrived, so
+    # every sample is answered and no keep-last queue can overflow, however loaded the
+    # machine. A republish would mean a lost message or a step stalled > 0.5 s (the plant's
+    # republish_after, wall time): generous, and the only time bound here.
     assert ros['steps'] == n and ros['plant']['republished'] == 0
     for column in CSV_COLUMNS:
         a, b = offline.columns[column], ros['columns'][column]
