@@ -2,9 +2,8 @@
 Compose the plant, controller and setpoint nodes (and optionally a recorder) in ONE executor.
 
 ``sea_bringup SCENARIO.yaml [--controller NAME]... [--csv OUT.csv] [--record PATH.mcap]``
-runs a scenario (``sea_adrc_ros.core.scenario``) through the ROS nodes in lockstep and writes
-the offline runner's CSV columns (``sea_sim``), plus a ``controller`` column when several
-controllers run.
+runs a scenario (``sea_adrc_ros.core.scenario``) through the ROS nodes in lockstep; each run
+is a :class:`~sea_adrc_ros.core.record.RunRecord`, so the CSV is ``sea_sim``'s (one writer).
 
 Who steps what (lockstep): the plant node publishes ``/clock`` = t_k and sample k; the
 setpoint node answers ``/clock`` with the setpoint of sample k+1 (so the one for sample k
@@ -14,11 +13,10 @@ sample k+1. The per-step order is the offline runner's: measure, setpoint(t_k), 
 step, plant step -- so noise-free runs agree with ``run_scenario`` to rounding.
 """
 import argparse
-import csv
 import json
 import sys
 import time
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional
 
 import numpy as np
 import rclpy
@@ -26,13 +24,17 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sea_adrc_ros.core.params import SEA_FIELDS
-from sea_adrc_ros.core.runner import CSV_COLUMNS   # the offline runner's columns
+from sea_adrc_ros.core.record import COLUMN_NAMES, empty_columns, RunRecord, TRUTH_COLUMNS
+from sea_adrc_ros.core.record import write_csv
+from sea_adrc_ros.core.runner import scenario_record
 from sea_adrc_ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns
 from sea_adrc_ros.nodes.common import make_executor, spin_until
 from sea_adrc_ros.qos import ANALYSIS_QOS, COMMAND_QOS, SENSOR_QOS
 from sensor_msgs.msg import JointState
 
 __all__ = ['Composition', 'compose', 'run_ros_scenario', 'CSV_COLUMNS', 'main']
+
+CSV_COLUMNS = COLUMN_NAMES
 
 _CONFIG_TO_PARAM = {'variant': 'controller', 'observer_bandwidth': 'observer_bandwidth',
                     'control_bandwidth': 'control_bandwidth',
@@ -91,12 +93,14 @@ def setpoint_parameters(scenario) -> List[Parameter]:
 
 
 class RunLogger(Node):
-    """Collects, per sample stamp, what the offline runner records (for the CSV)."""
+    """Collects, per sample stamp, what the offline runner records (a RunRecord's columns)."""
 
     def __init__(self, motor_joint='motor_joint', load_joint='load_joint', **kwargs):
         super().__init__('run_logger', **kwargs)
         self._joints = {'motor': motor_joint, 'load': load_joint}
         self.rows: Dict[int, dict] = {}
+        self.estimates: Dict[int, list] = {}
+        self.estimate_names = ()
         self.create_subscription(JointState, 'plant/true_state', self._on_truth, ANALYSIS_QOS)
         self.create_subscription(JointState, 'controller/estimates', self._on_est,
                                  ANALYSIS_QOS)
@@ -111,13 +115,12 @@ class RunLogger(Node):
 
     def _on_truth(self, msg):
         v = named_values_to_dict(msg)
-        self._row(msg).update(theta_m=v['theta_m'], theta_l=v['theta_l'],
-                              tau_spring=v['tau_spring'], tau_load=v['tau_load'],
-                              omega_m=v['omega_m'], omega_l=v['omega_l'], f1_true=v['f1'],
-                              f2_true=v['f2'])
+        self._row(msg).update({column: v[key] for key, column in TRUTH_COLUMNS.items()})
 
     def _on_est(self, msg):
         self._row(msg)['setpoint'] = named_values_to_dict(msg)['setpoint']
+        self.estimate_names = tuple(msg.name)
+        self.estimates[stamp_to_ns(msg.header.stamp)] = list(msg.position)
 
     def _on_meas(self, column, which, msg):
         self._row(msg)[column] = pick_joint(msg, self._joints[which])[0]
@@ -125,15 +128,22 @@ class RunLogger(Node):
     def _on_cmd(self, msg):
         self._row(msg)['tau_m'] = float(msg.effort[0])
 
-    def columns(self, n_steps: int, dt: float) -> Dict[str, np.ndarray]:
-        """Arrays of :data:`CSV_COLUMNS` for samples 0..n_steps-1 (NaN where missing)."""
+    def columns(self, n_steps: int) -> Dict[str, np.ndarray]:
+        """Return every record column for samples 0..n_steps-1 (NaN where missing)."""
         stamps = sorted(self.rows)[:n_steps]
-        out = {c: np.full(len(stamps), np.nan) for c in CSV_COLUMNS}
+        out = empty_columns(len(stamps))
         for i, s in enumerate(stamps):
             out['t'][i] = s * 1e-9
             for c, v in self.rows[s].items():
                 out[c][i] = v
         return out
+
+    def estimate_array(self, n_steps: int) -> np.ndarray:
+        """Return the controller's estimates per sample ``(n_steps, n)`` (NaN if missing)."""
+        stamps = sorted(self.rows)[:n_steps]
+        width = len(self.estimate_names)
+        return np.array([self.estimates.get(s, [np.nan] * width) for s in stamps],
+                        dtype=float).reshape(len(stamps), width)
 
 
 class Composition:
@@ -245,12 +255,13 @@ def compose(scenario, variant: str, context, *, duration: Optional[float] = None
 def run_ros_scenario(scenario, variant: str, *, duration: Optional[float] = None,
                      record: Optional[str] = None, executor: str = 'events',
                      sim_time: bool = True, domain_id: Optional[int] = None,
-                     context=None) -> dict:
+                     context=None) -> RunRecord:
     """
     Run one controller of ``scenario`` through the ROS nodes (lockstep, one executor).
 
-    Returns ``{'columns': {...CSV_COLUMNS arrays}, 'wall_time': s, 'steps': n,
-    'plant': counters}``. A private context is created (and shut down) unless one is given.
+    Returns the run's :class:`~sea_adrc_ros.core.record.RunRecord` (``source='ros'``, with
+    metrics; the plant's counters under ``configuration['plant_counters']``). A private
+    context is created (and shut down) unless one is given.
     """
     own = context is None
     if own:
@@ -262,27 +273,19 @@ def run_ros_scenario(scenario, variant: str, *, duration: Optional[float] = None
         try:
             wall = comp.run()
             steps = comp.plant.k
-            columns = comp.logger.columns(steps, 1.0 / scenario.rate)
+            columns = comp.logger.columns(steps)
+            names = comp.logger.estimate_names
+            estimates = comp.logger.estimate_array(steps)
             counters = comp.plant.describe()
         finally:
             comp.destroy()
     finally:
         if own:
             rclpy.try_shutdown(context=context)
-    return {'columns': columns, 'wall_time': wall, 'steps': steps, 'plant': counters}
-
-
-def write_csv(path, runs: Sequence[tuple]):
-    """Write ``[(controller, columns), ...]`` as one CSV (a ``controller`` column if several)."""
-    several = len(runs) > 1
-    with open(path, 'w', newline='') as stream:
-        writer = csv.writer(stream)
-        writer.writerow((['controller'] if several else []) + list(CSV_COLUMNS))
-        for name, cols in runs:
-            n = len(cols['t'])
-            for i in range(n):
-                row = [repr(float(cols[c][i])) for c in CSV_COLUMNS]
-                writer.writerow(([name] if several else []) + row)
+    result = scenario_record(scenario, variant, columns, names, estimates, source='ros',
+                             wall_time=wall)
+    result.configuration['plant_counters'] = counters
+    return result
 
 
 def main(argv=None) -> int:
@@ -315,11 +318,11 @@ def main(argv=None) -> int:
         except Exception as exc:   # a clear one-line error, exit code 1
             print(f'sea_bringup: {scenario.name}/{variant}: {exc}', file=sys.stderr)
             return 1
-        sim = result['steps'] / scenario.rate
-        print(f'{scenario.name} {variant}: {result["steps"]} steps, {sim:g} s simulated in '
-              f'{result["wall_time"]:.2f} s (real-time factor '
-              f'{sim / max(result["wall_time"], 1e-9):.1f})')
-        runs.append((variant, result['columns']))
+        sim = result.steps / scenario.rate
+        print(f'{scenario.name} {variant}: {result.steps} steps, {sim:g} s simulated in '
+              f'{result.wall_time:.2f} s (real-time factor '
+              f'{sim / max(result.wall_time, 1e-9):.1f})')
+        runs.append(result)
     if args.csv:
         write_csv(args.csv, runs)
         print(f'wrote {args.csv}')

@@ -40,7 +40,6 @@ def main(argv=None):
     import rclpy.logging
 
     from sea_adrc_ros.bringup import run_ros_scenario
-    from sea_adrc_ros.core.metrics import compute_metrics
     from sea_adrc_ros.core.scenario import load_scenario
     from sea_adrc_ros.report import make_report
 
@@ -73,13 +72,11 @@ def main(argv=None):
             except Exception as error:   # report which run failed, keep the exit code
                 print(f'sea_demo: {scenario.name}/{variant} failed: {error}', file=sys.stderr)
                 return 1
-            c = result['columns']
-            output = c['tau_spring'] if scenario.mode == 'force' else c['theta_l']
-            m = compute_metrics(c['t'], output, c['setpoint'], c['tau_m'])
-            sim = result['steps'] / scenario.rate
+            m = result.metrics
+            sim = result.steps / scenario.rate
             parts.append(f'{variant} rms {m["rms_error"]:.4g}'
                          f'{" DIVERGED" if m["diverged"] else ""} '
-                         f'({sim / max(result["wall_time"], 1e-9):.1f}x)')
+                         f'({sim / max(result.wall_time, 1e-9):.1f}x)')
             bags.append(bag)
         print(f'[{i}/{len(scenarios)}] {scenario.name} ({scenario.mode}): ' + '; '.join(parts),
               flush=True)

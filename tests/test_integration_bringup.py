@@ -15,8 +15,10 @@ import pytest
 
 from sea_adrc_ros.bringup import CSV_COLUMNS, main as bringup_main, run_ros_scenario
 from sea_adrc_ros.core.profiles import profile_from_spec
+from sea_adrc_ros.core.record import CSV_HEADER
 from sea_adrc_ros.core.runner import run_scenario
 from sea_adrc_ros.core.scenario import load_scenario
+from sea_adrc_ros.sim import main as sim_main
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SCENARIOS = sorted(glob.glob(os.path.join(HERE, '..', 'config', 'scenarios', '*.yaml')))
@@ -52,14 +54,14 @@ def test_ros_lockstep_equals_offline_runner(path, variant, duration, domain_id):
     # every sample is answered and no keep-last queue can overflow, however loaded the
     # machine. A republish would mean a lost message or a step stalled > 0.5 s (the plant's
     # republish_after, wall time): generous, and the only time bound here.
-    assert ros['steps'] == n and ros['plant']['republished'] == 0
+    assert ros.steps == n and ros.configuration['plant_counters']['republished'] == 0
     for column in CSV_COLUMNS:
-        a, b = offline.columns[column], ros['columns'][column]
+        a, b = offline.columns[column], ros.columns[column]
         assert len(b) == n and not np.isnan(b).any(), column
         np.testing.assert_allclose(b, a, rtol=0, atol=1e-9, err_msg=column)
     if duration > SHORT:   # the long case crossed the setpoint step: the loop did work
-        assert np.abs(ros['columns']['tau_m']).max() > 0
-        assert np.ptp(ros['columns']['setpoint']) > 0
+        assert np.abs(ros.columns['tau_m']).max() > 0
+        assert np.ptp(ros.columns['setpoint']) > 0
 
 
 def test_bringup_cli_writes_the_runner_columns_for_two_controllers(tmp_path, domain_id,
@@ -71,9 +73,18 @@ def test_bringup_cli_writes_the_runner_columns_for_two_controllers(tmp_path, dom
                          '--duration', '0.1', '--csv', str(out)])
     assert code == 0
     lines = out.read_text().splitlines()
-    assert lines[0].split(',') == ['controller'] + list(CSV_COLUMNS)
+    assert lines[0].split(',') == list(CSV_HEADER)
     assert len(lines) == 1 + 2 * 100
     assert {line.split(',')[0] for line in lines[1:]} == {'ladrc', 'model_eso'}
+    # sea_sim writes the same header (one writer) and, noise-free, the same values
+    offline = tmp_path / 'offline.csv'
+    assert sim_main([path, '--controller', 'model_eso', '--csv', str(offline)]) == 0
+    sim_lines = offline.read_text().splitlines()
+    assert sim_lines[0] == lines[0]
+    ros_rows = [line.split(',') for line in lines[1:] if line.startswith('model_eso,')]
+    sim_rows = [line.split(',') for line in sim_lines[1:101]]
+    np.testing.assert_allclose(np.array([r[1:] for r in ros_rows], float),
+                               np.array([r[1:] for r in sim_rows], float), rtol=0, atol=1e-9)
 
 
 def test_bringup_cli_reports_a_bad_scenario(tmp_path):

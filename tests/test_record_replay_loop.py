@@ -52,7 +52,7 @@ def test_a_lockstep_bag_has_one_message_per_step_per_topic(recorded):
     scenario, bags, ros = recorded
     reader = BagReader(bags['model_eso'])
     assert reader.complete
-    steps = ros['model_eso']['steps']
+    steps = ros['model_eso'].steps
     assert steps == scenario.steps
     for topic in STEP_TOPICS:
         assert reader.topics[topic].count == steps, topic
