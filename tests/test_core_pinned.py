@@ -147,3 +147,47 @@ def test_u_d_needs_the_input_relative_degree_to_be_the_order():
     with pytest.raises(DesignError, match='relative degree'):
         disturbance_compensation(A2, np.array([1e-8, 1e3]), np.array([[0.0], [1.0]]),
                                  np.array([[1.0, 0.0]]), np.zeros(2))
+
+
+def test_plant_takes_profile_objects_for_both_torques_and_a_column_initial_state():
+    from sea_adrc_ros.core.profiles import Constant, Step
+    plant = SeaPlant(P, 1e-3, load_torque=Step(0.0, 0.0, 0.2), motor_torque=Constant(1e-4),
+                     x0=np.array([[0.1], [0.0], [0.0], [0.0]]))
+    assert plant.x.shape == (4,) and plant.x[0] == 0.1
+    assert plant.external_motor_torque() == 1e-4 and plant.external_load_torque() == 0.2
+    assert type(Constant(3).level) is float                # stored converted
+
+
+def test_measurement_noise_is_the_seeded_generators_draw_added_per_channel():
+    std_deg = (1.0, 3.0)
+    plant = SeaPlant(P, 1e-3, noise_std_deg=std_deg, seed=11, x0=[0.5, -0.2, 0.0, 0.0])
+    draws = np.random.default_rng(11).standard_normal((3, 2)) * np.deg2rad(std_deg)
+    for draw in draws:
+        np.testing.assert_allclose(np.subtract(plant.measure(), [0.5, -0.2]), draw,
+                                   rtol=1e-12, atol=1e-15)
+
+
+def test_split_channel_refuses_channels_coupled_through_unmeasured_states():
+    from sea_adrc_ros.core.observers import extend, split_channel
+    A = np.zeros((4, 4))
+    A[0, 2] = A[1, 3] = 1.0
+    A[2, 3] = -0.5                                   # motor acceleration from load velocity
+    model = extend(A, [[0.0], [0.0], [1.0], [0.0]], [[0, 0], [0, 0], [1, 0], [0, 1]],
+                   [[1, 0, 0, 0], [0, 1, 0, 0]], (1, 1), ('a', 'b', 'c', 'd'), ('u',),
+                   ('a', 'b'), ('f1', 'f2'), (0, 1, 0, 1))
+    with pytest.raises(DesignError, match=r'^channels are coupled through unmeasured states; '
+                                          r'they cannot be split$'):
+        split_channel(model, 0)
+
+
+def test_channel_outputs_must_measure_one_state_with_unit_gain():
+    from sea_adrc_ros.core.observers import extend, split_channel
+    A = np.zeros((4, 4))
+    A[0, 2] = A[1, 3] = 1.0
+    for C in ([[2, 0, 0, 0], [0, 1, 0, 0]], [[1, 1, 0, 0], [0, 1, 0, 0]]):
+        model = extend(A, [[0.0], [0.0], [1.0], [0.0]], [[0, 0], [0, 0], [1, 0], [0, 1]],
+                       C, (1, 1), ('a', 'b', 'c', 'd'), ('u',), ('a', 'b'), ('f1', 'f2'),
+                       (0, 1, 0, 1))
+        with pytest.raises(DesignError, match=r'^output a must measure one state directly for '
+                                              r'the channel structure, got C row'):
+            split_channel(model, 1)
