@@ -191,3 +191,55 @@ def test_channel_outputs_must_measure_one_state_with_unit_gain():
         with pytest.raises(DesignError, match=r'^output a must measure one state directly for '
                                               r'the channel structure, got C row'):
             split_channel(model, 1)
+
+
+def test_rate_limit_passes_small_changes_and_clips_large_ones_to_the_bound():
+    """A rate limit of R N m/s allows exactly R dt per period, in either direction."""
+    R = 2.0
+    controller = make_controller(ControllerConfig.default('force', variant='model_eso',
+                                                          torque_rate_limit=R))
+    du = R * controller.dt                                  # 2e-3 N m per period
+    free = make_controller(ControllerConfig.default('force', variant='model_eso'))
+    y = (0.0, 0.0)
+    small = free.step(y, 1e-4)                              # unlimited command, |u| < du
+    assert abs(small) < du
+    assert controller.step(y, 1e-4) == small and not controller.saturated
+    big = free.step(y, 10.0)                                # a large positive command
+    assert big > small + du
+    assert controller.step(y, 10.0) == pytest.approx(small + du, abs=1e-15)
+    assert controller.saturated and controller.unsaturated_torque == pytest.approx(big)
+    last = controller.last_torque
+    assert controller.step(y, -10.0) == pytest.approx(last - du, abs=1e-15)
+    assert controller.steps == 3
+
+
+def test_rate_limit_follows_the_applied_torque_in_open_loop_reevaluation():
+    R = 1.0
+    controller = make_controller(ControllerConfig.default('force', variant='ladrc',
+                                                          torque_rate_limit=R))
+    du = R * controller.dt
+    controller.step((0.0, 0.0), 5.0, applied=0.3)           # the plant really got 0.3 N m
+    assert controller.last_torque == 0.3
+    u = controller.step((0.0, 0.0), 5.0, applied=0.3)
+    assert u == pytest.approx(0.3 + du, abs=1e-15)          # limited around 0.3, not 0 + du
+
+
+def test_design_eso_checks_its_own_arguments():
+    from sea_adrc_ros.core.observers import design_eso, extend
+    model = extend([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[0.0], [1.0]], [[1.0, 0.0]],
+                   (1,), ('x', 'v'), ('u',), ('x',), ('f',))
+    with pytest.raises(DesignError, match=r"^ESO form must be one of \('current', "
+                                          r"'predictor'\), got 'future'$"):
+        design_eso(model, 40.0, 1e-3, 'future')
+    for bad in (0.0, -1.0, math.nan):
+        with pytest.raises(DesignError, match=r'^observer bandwidth must be > 0 rad/s, got '):
+            design_eso(model, bad, 1e-3)
+        with pytest.raises(DesignError, match=r'^sample period must be > 0 s, got '):
+            design_eso(model, 40.0, bad)
+    with pytest.raises(DesignError, match=r'^observer bandwidth 4000.0 rad/s is beyond the '
+                                          r'Nyquist frequency 3141.6 rad/s of the 1000 Hz '
+                                          r'rate$'):
+        design_eso(model, 4000.0, 1e-3)
+    eso = design_eso(model, 40.0, 1e-3, 'predictor')
+    np.testing.assert_allclose(np.abs(np.linalg.eigvals(eso.Phi - eso.L_pred @ model.C)),
+                               math.exp(-0.04), rtol=1e-4)
