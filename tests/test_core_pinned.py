@@ -243,3 +243,18 @@ def test_design_eso_checks_its_own_arguments():
     eso = design_eso(model, 40.0, 1e-3, 'predictor')
     np.testing.assert_allclose(np.abs(np.linalg.eigvals(eso.Phi - eso.L_pred @ model.C)),
                                math.exp(-0.04), rtol=1e-4)
+
+
+@pytest.mark.parametrize('mode,variant', [('force', 'split_eso'), ('position', 'eladrc'),
+                                          ('position', 'gpio'), ('position', 'model_eso')])
+def test_predictor_estimates_do_not_see_this_steps_sample(mode, variant):
+    """x[k|k-1] (predictor) is fixed before y_k arrives; x[k|k] (current) moves with it."""
+    estimates = {}
+    for form in ('predictor', 'current'):
+        for y in ((0.0, 0.0), (0.01, 0.002)):
+            c = make_controller(ControllerConfig.default(mode, variant=variant, eso_form=form))
+            c.step(y, 0.0)
+            estimates[form, y] = c.estimates()
+    np.testing.assert_array_equal(estimates['predictor', (0.0, 0.0)],
+                                  estimates['predictor', (0.01, 0.002)])
+    assert np.any(estimates['current', (0.0, 0.0)] != estimates['current', (0.01, 0.002)])
