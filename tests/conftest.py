@@ -30,6 +30,7 @@ unless set, ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (no discovery beyond thi
 """
 import errno
 import fcntl
+import gc
 import itertools
 import os
 
@@ -273,6 +274,10 @@ def ros_context(domain_id):
         yield context
     finally:
         rclpy.try_shutdown(context=context)
+        # The DDS participant goes only when the Context is collected: until then a node the
+        # test did not destroy keeps its latched (transient local) data alive on this domain,
+        # and the pool reuses domains, so a later test would hear it.
+        gc.collect()
 
 
 @pytest.fixture
