@@ -27,6 +27,7 @@ from sea_adrc_ros.core.params import SEA_FIELDS
 from sea_adrc_ros.core.record import COLUMN_NAMES, empty_columns, RunRecord, TRUTH_COLUMNS
 from sea_adrc_ros.core.record import write_csv
 from sea_adrc_ros.core.runner import scenario_record
+from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX
 from sea_adrc_ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns
 from sea_adrc_ros.nodes.common import make_executor, spin_until
 from sea_adrc_ros.qos import ANALYSIS_QOS, COMMAND_QOS, SENSOR_QOS
@@ -35,12 +36,6 @@ from sensor_msgs.msg import JointState
 __all__ = ['Composition', 'compose', 'run_ros_scenario', 'CSV_COLUMNS', 'main']
 
 CSV_COLUMNS = COLUMN_NAMES
-
-_CONFIG_TO_PARAM = {'variant': 'controller', 'observer_bandwidth': 'observer_bandwidth',
-                    'control_bandwidth': 'control_bandwidth',
-                    'feedforward_cutoff': 'feedforward_cutoff',
-                    'q_filter_cutoff': 'q_filter_cutoff', 'torque_limit': 'torque_limit',
-                    'torque_rate_limit': 'torque_rate_limit', 'eso_form': 'eso_form'}
 
 
 def _spec(value) -> str:
@@ -72,16 +67,16 @@ def controller_parameters(scenario, variant: str, sim_time=True,
     Same config as the offline runner: ``scenario.controller_config(variant)``.
     """
     cfg = scenario.controller_config(variant)
-    params = [Parameter('mode', value=cfg.mode), Parameter('rate', value=float(cfg.rate)),
-              Parameter('use_sim_time', value=bool(sim_time)),
+    params = [Parameter('use_sim_time', value=bool(sim_time)),
               Parameter('publish_estimates', value=bool(publish_estimates)),
               # lockstep: the plant waits for us, however slow the wall clock is
               Parameter('measurement_timeout', value=60.0)]
-    for field, name in _CONFIG_TO_PARAM.items():
-        value = getattr(cfg, field)
-        params.append(Parameter(name, value=float(value) if isinstance(value, (int, float))
-                                else value))
-    params += [Parameter('model.' + f, value=float(getattr(cfg.model, f))) for f in SEA_FIELDS]
+    for s in CONTROLLER_SETTINGS:            # the one table: every design setting
+        if s.field.startswith(MODEL_PREFIX):
+            value = getattr(cfg.model, s.field[len(MODEL_PREFIX):])
+        else:
+            value = getattr(cfg, s.field)
+        params.append(Parameter(s.name, value=float(value) if s.kind == 'float' else value))
     return params
 
 

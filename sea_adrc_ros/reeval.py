@@ -15,12 +15,14 @@ import numpy as np
 
 from sea_adrc_ros.analysis import load_recorded_run, reevaluate
 from sea_adrc_ros.core.controllers import ControllerConfig, DesignError
-from sea_adrc_ros.core.params import SeaParameters
+from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
+from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX
 
 __all__ = ['main', 'compare']
 
-_SETTINGS = ('observer_bandwidth', 'control_bandwidth', 'feedforward_cutoff',
-             'q_filter_cutoff', 'torque_limit', 'torque_rate_limit')
+#: The design settings a re-evaluation may change (from the one table, core.settings).
+_SETTINGS = [s for s in CONTROLLER_SETTINGS if s.field not in ('mode', 'variant', 'rate')
+             and not s.field.startswith(MODEL_PREFIX)]
 
 
 def compare(run, result):
@@ -48,21 +50,24 @@ def main(argv=None):
     parser.add_argument('--controller', required=True, help='variant to run')
     parser.add_argument('--mode', choices=('force', 'position'), default=None,
                         help="default: the recorded controller's mode")
-    for name in _SETTINGS:
-        parser.add_argument('--' + name.replace('_', '-'), type=float, default=None,
-                            help=f'{name} (default: the paper value for the mode)')
-    parser.add_argument('--eso-form', choices=('current', 'predictor'), default=None)
+    for s in _SETTINGS:
+        unit = f' [{s.unit}]' if s.unit else ''
+        parser.add_argument('--' + s.name.replace('_', '-'), dest=s.field, default=None,
+                            type=float if s.kind == 'float' else str,
+                            choices=s.choices_for('force') if s.choices else None,
+                            help=f'{s.description}{unit} (default: the paper value for the '
+                                 'mode)')
     parser.add_argument('--model', action='append', default=[], metavar='FIELD=VALUE',
-                        help="the controller's model, e.g. --model I_L=0.045 (repeatable)")
+                        help="the controller's model, e.g. --model I_L=0.045 (repeatable; "
+                             f"fields {', '.join(SEA_FIELDS)})")
     parser.add_argument('--csv', help='per-step CSV: t, tau_recorded, tau_new, estimates')
     parser.add_argument('--plot', help='PNG: recorded against re-evaluated command and f2')
     args = parser.parse_args(argv)
     try:
         run = load_recorded_run(args.bag)
         mode = args.mode or run.mode
-        changes = {n: getattr(args, n) for n in _SETTINGS if getattr(args, n) is not None}
-        if args.eso_form:
-            changes['eso_form'] = args.eso_form
+        changes = {s.field: getattr(args, s.field) for s in _SETTINGS
+                   if getattr(args, s.field) is not None}
         model = {}
         for item in args.model:
             key, _, value = item.partition('=')

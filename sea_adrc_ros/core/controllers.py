@@ -24,23 +24,12 @@ from .design import DesignError, zoh
 from .laws import (chain_gains, design_dob, discretize_filter, disturbance_compensation,
                    feedforward_filter, reference_scaling, state_feedback)
 from .model import canonical_form, STATE_NAMES, state_space
-from .observers import design_eso, extend, FORMS, split_channel
+from .observers import design_eso, extend, split_channel
 from .params import SeaParameters
+from .settings import CONTROLLER_SETTINGS, PAPER_BANDWIDTHS, SettingError, VARIANTS
 
 __all__ = ['ControllerConfig', 'SeaController', 'make_controller', 'VARIANTS', 'DesignError',
            'PAPER_BANDWIDTHS']
-
-VARIANTS = {
-    'force': ('ladrc', 'model_eso', 'split_eso', 'dob'),
-    'position': ('eladrc', 'gpio', 'gpio_steady', 'model_eso'),
-}
-"""Controller names per mode (DESIGN §3)."""
-
-PAPER_BANDWIDTHS = {
-    'force': {'observer_bandwidth': 40.0, 'control_bandwidth': 10.0},
-    'position': {'observer_bandwidth': 40.0, 'control_bandwidth': 20.0},
-}
-"""The paper's §5 defaults [rad/s]."""
 
 G_INDEX = {'theta_m': 0, 'theta_l': 1, 'setpoint': 2}
 """Positions of the signals in this step's input vector ``g``."""
@@ -112,37 +101,33 @@ class ControllerConfig:
         return 1.0 / self.rate
 
     def validate(self):
-        """Raise :class:`DesignError` naming the first invalid setting."""
+        """
+        Raise :class:`DesignError` naming the first invalid setting.
+
+        The ranges are those of :data:`~sea_adrc_ros.core.settings.CONTROLLER_SETTINGS`; the
+        bandwidths the variant uses must also be below the Nyquist frequency ``pi * rate``.
+        """
         if self.mode not in VARIANTS:
             raise DesignError(f'mode must be one of {sorted(VARIANTS)}, got {self.mode!r}')
         if self.variant not in VARIANTS[self.mode]:
             raise DesignError(f'controller {self.variant!r} is not a {self.mode} controller; '
                               f'choose one of {list(VARIANTS[self.mode])}')
-        for name in ('rate', 'observer_bandwidth', 'control_bandwidth', 'feedforward_cutoff',
-                     'q_filter_cutoff', 'torque_limit', 'torque_rate_limit'):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or math.isnan(value) or value <= 0:
-                raise DesignError(f'{name} must be a number > 0, got {value!r}')
-        for name in ('rate', 'observer_bandwidth', 'control_bandwidth', 'feedforward_cutoff',
-                     'q_filter_cutoff'):
-            if math.isinf(getattr(self, name)):
-                raise DesignError(f'{name} must be finite')
-        nyquist = math.pi * self.rate
-        used = ['observer_bandwidth', 'control_bandwidth']
-        if self.mode == 'force':
-            used.append('feedforward_cutoff')
-        if self.variant == 'dob':
-            used.append('q_filter_cutoff')
-        for name in used:
-            if getattr(self, name) >= nyquist:
-                raise DesignError(f'{name} {getattr(self, name):g} rad/s is at or beyond the '
-                                  f'Nyquist frequency {nyquist:.1f} rad/s of the '
-                                  f'{self.rate:g} Hz rate')
-        if self.eso_form not in FORMS:
-            raise DesignError(f'eso_form must be one of {FORMS}, got {self.eso_form!r}')
         if not isinstance(self.model, SeaParameters):
             raise DesignError('model must be SeaParameters')
+        table = [s for s in CONTROLLER_SETTINGS if not s.field.startswith('model.')]
+        for setting in table:
+            try:
+                setting.check(getattr(self, setting.field), self.mode)
+            except SettingError as error:
+                raise DesignError(str(error)) from None
+        nyquist = math.pi * self.rate
+        for setting in table:
+            value = getattr(self, setting.field)
+            if setting.below_nyquist and setting.applies(self.mode, self.variant) \
+                    and value >= nyquist:
+                raise DesignError(f'{setting.field} {value:g} rad/s is at or beyond the '
+                                  f'Nyquist frequency {nyquist:.1f} rad/s of the '
+                                  f'{self.rate:g} Hz rate')
 
 
 @dataclass

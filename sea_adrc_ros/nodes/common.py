@@ -10,7 +10,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 import yaml
 
 __all__ = ['float_descriptor', 'int_descriptor', 'plain_descriptor', 'parse_spec',
-           'make_executor', 'spin_until', 'run_main', 'Throttle', 'EXECUTORS']
+           'make_executor', 'spin_until', 'run_main', 'Throttle', 'EXECUTORS',
+           'setting_descriptor', 'declare_settings']
 
 INF = math.inf
 EXECUTORS = ('events', 'single_threaded')
@@ -39,6 +40,33 @@ def plain_descriptor(description: str, read_only: bool = False, dynamic_typing: 
     return ParameterDescriptor(description=description, read_only=read_only,
                                dynamic_typing=dynamic_typing,
                                additional_constraints=additional_constraints)
+
+
+def setting_descriptor(setting, mode: str = 'force') -> ParameterDescriptor:
+    """
+    Build the parameter descriptor of a :class:`~sea_adrc_ros.core.settings.Setting`.
+
+    The description carries the unit and the range text; numbers get the table's static
+    range as ``floating_point_range``, strings with choices ``additional_constraints``.
+    """
+    unit = f' [{setting.unit}]' if setting.unit else ''
+    text = setting.range_text(mode).replace('\\|', '|')
+    description = f'{setting.description}{unit}' + (f'; {text}' if text else '')
+    if setting.used_by:
+        description += f' ({setting.used_by})'
+    if setting.kind == 'float':
+        lo, hi = setting.descriptor_range
+        return float_descriptor(description, lo, hi, read_only=setting.read_only)
+    return plain_descriptor(description, read_only=setting.read_only,
+                            additional_constraints=text if setting.choices else '')
+
+
+def declare_settings(node, settings, mode: str = 'force', defaults=None):
+    """Declare every setting on ``node`` with its descriptor and default (or ``defaults``)."""
+    defaults = defaults or {}
+    for s in settings:
+        node.declare_parameter(s.name, defaults.get(s.name, s.default_for(mode)),
+                               setting_descriptor(s, mode))
 
 
 def parse_spec(value):

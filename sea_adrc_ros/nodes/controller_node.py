@@ -18,12 +18,14 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock as RclpyClock, ClockType
 from rclpy.node import Node
 from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VARIANTS
-from sea_adrc_ros.core.params import SEA_FIELDS, SEA_UNITS, SeaParameters
+from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.safety import SafetyMonitor, Sample, watchdog_period
+from sea_adrc_ros.core.settings import (CONTROLLER_SETTINGS, MODEL_PREFIX, NODE_SETTINGS,
+                                        setting, SettingError)
 from sea_adrc_ros.msgs import (forward_command, MessageRejected, named_values, pick_joint,
                                REJECT_REASONS, sec_to_ns, setpoint_value, stamp_to_ns,
                                torque_command)
-from sea_adrc_ros.nodes.common import float_descriptor, plain_descriptor, run_main, Throttle
+from sea_adrc_ros.nodes.common import declare_settings, run_main, Throttle
 from sea_adrc_ros.qos import (ANALYSIS_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS,
                               SETPOINT_QOS)
 from sensor_msgs.msg import JointState
@@ -32,13 +34,10 @@ from std_msgs.msg import Float64, Float64MultiArray
 __all__ = ['ControllerNode', 'CONFIG_PARAMETERS', 'MODEL_FIELDS', 'EXTRA_ESTIMATES', 'main']
 
 MODEL_FIELDS = SEA_FIELDS   # the controller's model: model.I_M ... model.N
-#: ROS parameter -> ControllerConfig field, for the parameters that define the controller.
-CONFIG_PARAMETERS = {
-    'controller': 'variant', 'observer_bandwidth': 'observer_bandwidth',
-    'control_bandwidth': 'control_bandwidth', 'feedforward_cutoff': 'feedforward_cutoff',
-    'q_filter_cutoff': 'q_filter_cutoff', 'torque_limit': 'torque_limit',
-    'torque_rate_limit': 'torque_rate_limit', 'eso_form': 'eso_form',
-}
+#: ROS parameter -> ControllerConfig field, for the parameters that define the controller
+#: (from the one table, core.settings; mode and rate are read-only and set at start).
+CONFIG_PARAMETERS = {s.name: s.field for s in CONTROLLER_SETTINGS
+                     if s.field not in ('mode', 'rate') and not s.field.startswith(MODEL_PREFIX)}
 #: Values appended to ``controller/estimates`` after the controller's own estimates.
 EXTRA_ESTIMATES = ('setpoint', 'tau_m', 'tau_unsaturated', 'tau_load_hat')
 
@@ -104,64 +103,13 @@ class ControllerNode(Node):
 
     # -- parameters ------------------------------------------------------------------------
     def _declare(self):
-        d = self.declare_parameter
-        d('mode', 'force', plain_descriptor(
-            "'force' (setpoint: spring torque tau_d [N m]) or 'position' (setpoint: load "
-            'angle [rad])', read_only=True, additional_constraints='force | position'))
+        """Declare every parameter from the one table (core.settings), mode first."""
+        declare_settings(self, [setting('mode')])
         mode = self.get_parameter('mode').value
         if mode not in VARIANTS:
             raise ValueError(f'mode must be one of {sorted(VARIANTS)}, got {mode!r}')
-        default = ControllerConfig.default(mode)
-        d('controller', default.variant, plain_descriptor(
-            f'Controller variant; {mode} mode: {" | ".join(VARIANTS[mode])}. Changeable at '
-            'runtime (bumpless)', additional_constraints=' | '.join(VARIANTS[mode])))
-        d('rate', 1000.0, float_descriptor(
-            'Control rate [Hz]; the design period is 1/rate. With trigger=measurement it must '
-            'equal the measurement rate', 1.0, 100000.0, read_only=True))
-        d('observer_bandwidth', default.observer_bandwidth, float_descriptor(
-            'ESO bandwidth omega_o [rad/s] (paper: 40)', 1e-3, 1e6))
-        d('control_bandwidth', default.control_bandwidth, float_descriptor(
-            f'Closed-loop bandwidth omega_c [rad/s] (paper: {default.control_bandwidth:g} in '
-            f'{mode} mode)', 1e-3, 1e6))
-        d('feedforward_cutoff', default.feedforward_cutoff, float_descriptor(
-            'Force mode: Butterworth cutoff of the feedforward filter P_F (eq 46) [rad/s]',
-            1e-3, 1e6))
-        d('q_filter_cutoff', default.q_filter_cutoff, float_descriptor(
-            'Force dob: Q-filter cutoff of the disturbance observer [rad/s]', 1e-3, 1e6))
-        d('torque_limit', default.torque_limit, float_descriptor(
-            'Motor torque saturation |tau_m| <= limit [N m] (.inf: none)', 1e-12, math.inf))
-        d('torque_rate_limit', default.torque_rate_limit, float_descriptor(
-            'Largest torque change per second [N m/s] (.inf: none)', 1e-12, math.inf))
-        d('eso_form', default.eso_form, plain_descriptor(
-            "Discrete ESO form: 'current' or 'predictor'",
-            additional_constraints='current | predictor'))
-        for f in MODEL_FIELDS:
-            lo = 1e-12 if f in ('I_M', 'I_L', 'k', 'N') else 0.0
-            d('model.' + f, getattr(default.model, f), float_descriptor(
-                f"Controller's model parameter {f} [{SEA_UNITS[f]}] (default: paper "
-                "Table 1; independent of the plant's)", lo, 1e9))
-        d('motor_joint', 'motor_joint', plain_descriptor(
-            'Name of the motor joint in motor/joint_state (and of the command)', read_only=True))
-        d('load_joint', 'load_joint', plain_descriptor(
-            'Name of the load joint in load/joint_state', read_only=True))
-        d('trigger', 'measurement', plain_descriptor(
-            "'measurement': one command per motor/load pair with matching stamps; 'timer': "
-            'a steady-clock timer at rate, holding the latest measurements', read_only=True,
-            additional_constraints='measurement | timer'))
-        d('stamp_tolerance', 0.0, float_descriptor(
-            'Largest stamp difference [s] between a motor and a load sample of one pair', 0.0,
-            1.0))
-        d('measurement_timeout', 0.05, float_descriptor(
-            'Wall time [s] without a fresh measurement pair before commanding zero torque '
-            '(ERROR diagnostic)', 1e-3, 60.0))
-        d('publish_estimates', True, plain_descriptor(
-            'Publish controller/estimates (named ESO estimates, setpoint, torque)',
-            read_only=True))
-        d('forward_command', False, plain_descriptor(
-            'Also publish std_msgs/Float64MultiArray on forward_command (ros2_control '
-            'forward command controller)', read_only=True))
-        d('diagnostics_period', 1.0, float_descriptor(
-            'Period of /diagnostics [s] (wall)', 0.01, 60.0, read_only=True))
+        declare_settings(self, [s for s in CONTROLLER_SETTINGS if s.name != 'mode'], mode)
+        declare_settings(self, NODE_SETTINGS, mode)
 
     def _current_values(self) -> dict:
         names = list(CONFIG_PARAMETERS) + ['model.' + f for f in MODEL_FIELDS]
@@ -175,12 +123,16 @@ class ControllerNode(Node):
     def _on_set_parameters(self, params) -> SetParametersResult:
         values = self._current_values()
         changed = False
+        node_settings = {s.name: s for s in NODE_SETTINGS}
         for p in params:
             if p.name in values:
                 values[p.name] = p.value
                 changed = True
-            elif p.name == 'measurement_timeout' and not p.value > 0:
-                return SetParametersResult(successful=False, reason='timeout must be > 0')
+            elif p.name in node_settings:
+                try:
+                    node_settings[p.name].check(p.value, self.mode)
+                except SettingError as exc:
+                    return SetParametersResult(successful=False, reason=str(exc))
         self._candidate = None
         if changed:
             try:

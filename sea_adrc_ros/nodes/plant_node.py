@@ -24,6 +24,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.core.params import SEA_FIELDS, SEA_UNITS, SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
+from sea_adrc_ros.core.settings import MODEL_PREFIX, setting
 from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.msgs import (joint_state, MessageRejected, named_values, sec_to_ns,
                                torque_from_command)
@@ -124,11 +125,11 @@ class PlantNode(Node):
             'Joint name of the motor (motor side of the gearbox)', read_only=True))
         d('load_joint', 'load_joint', plain_descriptor('Joint name of the load', read_only=True))
         table1 = SeaParameters()
-        for f in SEA_FIELDS:
-            lo = 1e-12 if f in ('I_M', 'I_L', 'k', 'N') else 0.0
+        for f in SEA_FIELDS:    # the model fields' ranges of the one table (core.settings)
+            lo, hi = setting(MODEL_PREFIX + f).descriptor_range
             d('sea.' + f, getattr(table1, f), float_descriptor(
                 f'True plant parameter {f} [{SEA_UNITS[f]}] (default: paper Table 1)', lo,
-                1.0e9, read_only=True))
+                hi, read_only=True))
         d('load_torque', '', plain_descriptor(
             'External load torque tau_L(t) [N m]: a number or a YAML/JSON profile such as '
             '"{type: step, time: 1.0, final: 0.1}"; types constant|step|sine|piecewise, a list '

@@ -1,0 +1,317 @@
+"""
+The one parameter table: every controller setting with its unit, range, default and meaning.
+
+:data:`CONTROLLER_SETTINGS` defines what :class:`~sea_adrc_ros.core.controllers.
+ControllerConfig` holds (its checks come from here), and everything else is generated from it:
+the controller node's parameter descriptors, the bringup's node parameters, ``sea_reeval``'s
+flags and the parameter tables of ``docs/ros.md`` (:func:`markdown_table`, checked by a test).
+:data:`NODE_SETTINGS` are the controller node's own settings (timing, joints, topics), which
+are not part of a controller's design.
+
+A range is static: ``minimum``/``maximum`` (inclusive, or exclusive where ``exclusive`` says
+so) and whether ``inf`` is allowed. The one dynamic rule, bandwidths below the Nyquist
+frequency ``pi * rate``, is checked by ``ControllerConfig.validate`` for the settings marked
+``below_nyquist`` and stated in their descriptions.
+
+Designed for ``K`` actuators: an actuator-prefixed parameter (``hip.observer_bandwidth``)
+takes the same :class:`Setting` (a later issue).
+"""
+from dataclasses import dataclass
+import math
+import sys
+from typing import Callable, Optional, Tuple, Union
+
+from .observers import FORMS
+from .params import SEA_FIELDS, SEA_UNITS, SeaParameters
+
+__all__ = ['Setting', 'CONTROLLER_SETTINGS', 'NODE_SETTINGS', 'MODEL_PREFIX', 'setting',
+           'markdown_table', 'SettingError', 'POSITIVE_MINIMUM', 'VARIANTS', 'PAPER_BANDWIDTHS']
+
+MODEL_PREFIX = 'model.'
+"""Parameter prefix of the controller's model fields (``model.I_L``)."""
+
+POSITIVE_MINIMUM = sys.float_info.min
+"""The descriptor's lower bound for a setting that must be ``> 0`` (2.2e-308)."""
+
+VARIANTS = {
+    'force': ('ladrc', 'model_eso', 'split_eso', 'dob'),
+    'position': ('eladrc', 'gpio', 'gpio_steady', 'model_eso'),
+}
+"""The core's variant table: controller names per mode (their designs: ``controllers``)."""
+
+PAPER_BANDWIDTHS = {
+    'force': {'observer_bandwidth': 40.0, 'control_bandwidth': 10.0},
+    'position': {'observer_bandwidth': 40.0, 'control_bandwidth': 20.0},
+}
+"""The paper's §5 defaults [rad/s]."""
+
+_VARIANTS, _PAPER = VARIANTS, PAPER_BANDWIDTHS
+_APPLIES = {'': lambda mode, variant: True,
+            'force mode': lambda mode, variant: mode == 'force',
+            'force dob': lambda mode, variant: mode == 'force' and variant == 'dob'}
+
+
+class SettingError(ValueError):
+    """A setting's value is out of its range or of the wrong type (the message names it)."""
+
+
+@dataclass(frozen=True)
+class Setting:
+    """
+    One setting: its name, type, unit, default, range and meaning.
+
+    Attributes
+    ----------
+    name : str
+        Parameter name (ROS parameter, YAML key, CLI flag ``--name-with-dashes``).
+    kind : {'float', 'str', 'bool'}
+    default : value or callable(mode) -> value
+    unit : str
+    description : str
+    minimum, maximum : float, optional
+        Inclusive bounds (``minimum`` exclusive when ``exclusive``).
+    allow_inf : bool
+        ``inf`` is a valid value (no limit).
+    choices : tuple or callable(mode) -> tuple, optional
+    read_only : bool
+        Fixed at start (a node must be restarted to change it).
+    field : str, optional
+        The ``ControllerConfig`` field (``model.X`` for the model); None for node settings.
+    below_nyquist : bool
+        Must be below ``pi * rate`` [rad/s] (checked by ``ControllerConfig.validate``).
+    used_by : str
+        When it matters, for the docs ('' for always).
+
+    """
+
+    name: str
+    kind: str
+    default: Union[object, Callable]
+    unit: str = ''
+    description: str = ''
+    minimum: Optional[float] = None
+    maximum: Optional[float] = None
+    exclusive: bool = False
+    allow_inf: bool = False
+    choices: Union[None, Tuple, Callable] = None
+    read_only: bool = False
+    field: Optional[str] = None
+    below_nyquist: bool = False
+    used_by: str = ''
+
+    def applies(self, mode: str, variant: str) -> bool:
+        """Whether this setting matters for ``variant`` in ``mode`` (see ``used_by``)."""
+        return _APPLIES[self.used_by](mode, variant)
+
+    def default_for(self, mode: str = 'force'):
+        """Return the default value in ``mode``."""
+        return self.default(mode) if callable(self.default) else self.default
+
+    def choices_for(self, mode: str = 'force'):
+        """Return the allowed values in ``mode`` (None: any value in range)."""
+        return self.choices(mode) if callable(self.choices) else self.choices
+
+    @property
+    def descriptor_range(self):
+        """``(from, to)`` for a parameter descriptor: the static range, inclusive."""
+        lo = -math.inf if self.minimum is None else self.minimum
+        if self.exclusive and lo == 0.0:
+            lo = POSITIVE_MINIMUM
+        hi = math.inf if self.maximum is None else self.maximum
+        return lo, hi
+
+    def check(self, value, mode: str = 'force'):
+        """
+        Raise :class:`SettingError` naming this setting if ``value`` is not valid here.
+
+        Numbers: a real number (not a bool), not NaN, finite unless ``allow_inf``, within
+        the range. Strings: one of the choices.
+        """
+        if self.kind == 'float':
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or math.isnan(value):
+                raise SettingError(f'{self.name} must be a number{self._range_text()}, '
+                                   f'got {value!r}')
+            if math.isinf(value) and not self.allow_inf:
+                raise SettingError(f'{self.name} must be finite')
+            lo, hi = self.minimum, self.maximum
+            too_low = lo is not None and (value <= lo if self.exclusive else value < lo)
+            if too_low or (hi is not None and value > hi):
+                raise SettingError(f'{self.name} must be a number{self._range_text()}, '
+                                   f'got {value!r}')
+        elif self.kind == 'bool':
+            if not isinstance(value, bool):
+                raise SettingError(f'{self.name} must be true or false, got {value!r}')
+        else:
+            if not isinstance(value, str):
+                raise SettingError(f'{self.name} must be a string, got {value!r}')
+            choices = self.choices_for(mode)
+            if choices is not None and value not in choices:
+                raise SettingError(f'{self.name} must be one of {list(choices)}, got {value!r}')
+
+    def _range_text(self):
+        if self.minimum is None and self.maximum is None:
+            return ''
+        if self.maximum is None:
+            return f' {">" if self.exclusive else ">="} {self.minimum:g}'
+        if self.minimum is None:
+            return f' <= {self.maximum:g}'
+        return f' in [{self.minimum:g}, {self.maximum:g}]'
+
+    def range_text(self, mode: str = 'force') -> str:
+        """Human-readable range for the docs and descriptors."""
+        choices = self.choices_for(mode)
+        if choices is not None:
+            return ' \\| '.join(choices)
+        if self.kind != 'float':
+            return ''
+        text = self._range_text().strip() or 'any'
+        if self.allow_inf:
+            text += ', .inf: none'
+        if self.below_nyquist:
+            text += ', < π·rate'
+        return text
+
+
+def _model_setting(name):
+    positive = name in SeaParameters._POSITIVE
+    return Setting(MODEL_PREFIX + name, 'float', getattr(SeaParameters(), name), SEA_UNITS[name],
+                   f"Controller's model: {name} (default Table 1; independent of the plant's)",
+                   minimum=0.0, exclusive=positive, field=MODEL_PREFIX + name)
+
+
+CONTROLLER_SETTINGS = (
+    Setting('mode', 'str', 'force', '',
+            "'force' (setpoint: spring torque tau_d [N m]) or 'position' (setpoint: load "
+            'angle [rad])', choices=tuple(_VARIANTS), read_only=True, field='mode'),
+    Setting('controller', 'str', lambda mode: _VARIANTS[mode][0], '',
+            'Controller variant (changeable at runtime, bumpless)',
+            choices=lambda mode: _VARIANTS[mode], field='variant'),
+    Setting('rate', 'float', 1000.0, 'Hz',
+            'Control rate; the design period is 1/rate. With trigger=measurement it must '
+            'equal the measurement rate', minimum=1.0, maximum=100000.0, read_only=True,
+            field='rate'),
+    Setting('observer_bandwidth', 'float', lambda mode: _PAPER[mode]['observer_bandwidth'],
+            'rad/s', 'ESO bandwidth omega_o: every observer pole at exp(-omega_o/rate) '
+            '(paper: 40)', minimum=0.0, exclusive=True, below_nyquist=True,
+            field='observer_bandwidth'),
+    Setting('control_bandwidth', 'float', lambda mode: _PAPER[mode]['control_bandwidth'],
+            'rad/s', 'Closed-loop bandwidth omega_c (paper: 10 in force, 20 in position mode)',
+            minimum=0.0, exclusive=True, below_nyquist=True, field='control_bandwidth'),
+    Setting('feedforward_cutoff', 'float', 200.0, 'rad/s',
+            'Butterworth cutoff of the feedforward filter P_F (eq 46)', minimum=0.0,
+            exclusive=True, below_nyquist=True, field='feedforward_cutoff',
+            used_by='force mode'),
+    Setting('q_filter_cutoff', 'float', 40.0, 'rad/s',
+            'Q-filter cutoff of the disturbance observer', minimum=0.0, exclusive=True,
+            below_nyquist=True, field='q_filter_cutoff', used_by='force dob'),
+    Setting('torque_limit', 'float', math.inf, 'N m',
+            'Motor torque saturation |tau_m| <= limit', minimum=0.0, exclusive=True,
+            allow_inf=True, field='torque_limit'),
+    Setting('torque_rate_limit', 'float', math.inf, 'N m/s',
+            'Largest torque change per second', minimum=0.0, exclusive=True, allow_inf=True,
+            field='torque_rate_limit'),
+    Setting('eso_form', 'str', 'current', '',
+            "Discrete ESO form: 'current' (x[k|k], corrects with this sample) or 'predictor' "
+            '(x[k|k-1])', choices=FORMS, field='eso_form'),
+) + tuple(_model_setting(f) for f in SEA_FIELDS)
+"""Every setting of a controller's design (``ControllerConfig``), in table order."""
+
+NODE_SETTINGS = (
+    Setting('motor_joint', 'str', 'motor_joint', '',
+            'Name of the motor joint in motor/joint_state (and of the command)',
+            read_only=True),
+    Setting('load_joint', 'str', 'load_joint', '', 'Name of the load joint in load/joint_state',
+            read_only=True),
+    Setting('trigger', 'str', 'measurement', '',
+            "'measurement': one command per motor/load pair with matching stamps; 'timer': a "
+            'steady-clock timer at rate, holding the latest measurements',
+            choices=('measurement', 'timer'), read_only=True),
+    Setting('stamp_tolerance', 'float', 0.0, 's',
+            'Largest stamp difference between a motor and a load sample of one pair',
+            minimum=0.0, maximum=1.0),
+    Setting('measurement_timeout', 'float', 0.05, 's',
+            'Wall time without a fresh measurement pair before commanding zero torque '
+            '(ERROR diagnostic)', minimum=1e-3, maximum=60.0),
+    Setting('publish_estimates', 'bool', True, '',
+            'Publish controller/estimates (named ESO estimates, setpoint, torque)',
+            read_only=True),
+    Setting('forward_command', 'bool', False, '',
+            'Also publish std_msgs/Float64MultiArray on forward_command (ros2_control forward '
+            'command controller)', read_only=True),
+    Setting('diagnostics_period', 'float', 1.0, 's', 'Period of /diagnostics (wall time)',
+            minimum=0.01, maximum=60.0, read_only=True),
+)
+"""The controller node's own settings (not part of a controller's design)."""
+
+_BY_NAME = {s.name: s for s in CONTROLLER_SETTINGS + NODE_SETTINGS}
+_BY_FIELD = {s.field: s for s in CONTROLLER_SETTINGS}
+
+
+def setting(name: str) -> Setting:
+    """Return the setting called ``name`` (parameter name or ``ControllerConfig`` field)."""
+    if name in _BY_NAME:
+        return _BY_NAME[name]
+    if name in _BY_FIELD:
+        return _BY_FIELD[name]
+    raise KeyError(f'no setting {name!r}; known: {sorted(_BY_NAME)}')
+
+
+def markdown_table(settings, mode: str = 'force') -> str:
+    """Return the docs' table of ``settings``: name, default, unit, range, read-only, use."""
+    rows = ['| parameter | default | unit | range | read-only | description |',
+            '|---|---|---|---|---|---|']
+    for s in settings:
+        default = s.default_for(mode)
+        if callable(s.default):
+            default = ' / '.join(f'{s.default_for(m)!s} ({m})' for m in _VARIANTS)
+        elif isinstance(default, float) and math.isinf(default):
+            default = '.inf'
+        elif isinstance(default, bool):
+            default = str(default).lower()
+        description = (s.description + (f' ({s.used_by})' if s.used_by else '')
+                       ).replace('|', '\\|')
+        choices = s.range_text(mode) if not callable(s.choices) else \
+            '; '.join(f'{m}: ' + ' \\| '.join(s.choices_for(m)) for m in _VARIANTS)
+        rows.append(f'| `{s.name}` | {default} | {s.unit or "–"} | {choices or "–"} | '
+                    f'{"yes" if s.read_only else "no"} | {description} |')
+    return '\n'.join(rows)
+
+
+_DOC_TABLES = {'controller': CONTROLLER_SETTINGS, 'node': NODE_SETTINGS}
+
+
+def render_docs(text: str) -> str:
+    """
+    Return ``text`` with every generated table block rewritten from the table.
+
+    A block is ``<!-- settings: controller -->`` (or ``node``) up to ``<!-- /settings -->``.
+    """
+    out, rest = [], text
+    while '<!-- settings: ' in rest:
+        head, _, tail = rest.partition('<!-- settings: ')
+        name, _, tail = tail.partition(' -->')
+        _, end, tail = tail.partition('<!-- /settings -->')
+        if not end or name not in _DOC_TABLES:
+            raise ValueError(f'bad generated-table block {name!r}')
+        out += [head, f'<!-- settings: {name} -->\n', markdown_table(_DOC_TABLES[name]),
+                '\n<!-- /settings -->']
+        rest = tail
+    return ''.join(out) + rest
+
+
+def main(argv=None):
+    """Rewrite the generated parameter tables of the given markdown files in place."""
+    import sys as _sys
+    paths = (argv if argv is not None else _sys.argv[1:]) or ['docs/ros.md']
+    for path in paths:
+        with open(path) as stream:
+            text = stream.read()
+        with open(path, 'w') as stream:
+            stream.write(render_docs(text))
+        print(f'updated {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
