@@ -18,38 +18,40 @@ NAME = re.compile(r'`(sea_adrc_ros\.[^`\s]+__mutmut_\d+)`')
 
 def main(root='.'):
     root = Path(root)
-    accepted = set(NAME.findall((root / 'docs' / 'testing.md').read_text())) \
-        if (root / 'docs' / 'testing.md').exists() else set()
+    docs = root / 'docs' / 'testing.md'
+    accepted = set(NAME.findall(docs.read_text())) if docs.exists() else set()
     rows, unexplained = [], []
-    totals = [0, 0, 0, 0]
+    totals = [0, 0, 0, 0, 0, 0]
     for meta in sorted((root / 'mutants').rglob('*.py.meta')):
         codes = json.loads(meta.read_text())['exit_code_by_key']
         if not codes:
             continue
         module = str(meta.relative_to(root / 'mutants'))[:-len('.meta')]
-        killed = sum(1 for c in codes.values() if c in KILLED)
-        timeouts = sum(1 for c in codes.values() if c in KILLED - {1, 3})
-        alive = sorted(k for k, c in codes.items() if c not in KILLED)   # None: not run
+        checked = {k: c for k, c in codes.items() if c is not None}   # None: not run
+        killed = sum(1 for c in checked.values() if c in KILLED)
+        timeouts = sum(1 for c in checked.values() if c in KILLED - {1, 3})
+        alive = sorted(k for k, c in checked.items() if c not in KILLED)
         equivalent = [k for k in alive if k in accepted]
-        unexplained += [(k, codes[k]) for k in alive if k not in accepted]
-        scored = len(codes) - len(equivalent)
-        rows.append((module, len(codes), killed, timeouts, len(equivalent), scored))
-        for i, v in enumerate((len(codes), killed, len(equivalent), scored)):
-            totals[i] += v
-    print('| module | mutants | killed (of which timeouts) | accepted survivors '
-          '| kill rate of the rest |')
-    print('|---|---:|---:|---:|---:|')
-    for module, n, killed, timeouts, equivalent, scored in rows:
-        print(f'| `{module}` | {n} | {killed} ({timeouts}) | {equivalent} '
-              f'| {100.0 * killed / max(scored, 1):.1f} % |')
-    n, killed, equivalent, scored = totals
+        unexplained += [(k, checked[k]) for k in alive if k not in accepted]
+        scored = len(checked) - len(equivalent)
+        row = (len(codes), len(codes) - len(checked), killed, timeouts, len(equivalent), scored)
+        rows.append((module, *row))
+        totals = [a + b for a, b in zip(totals, row)]
+    print('| module | mutants | not run | killed (timeouts) | accepted survivors '
+          '| other survivors | kill rate of the non-accepted |')
+    print('|---|---:|---:|---:|---:|---:|---:|')
+    for module, n, not_run, killed, timeouts, equivalent, scored in rows:
+        print(f'| `{module}` | {n} | {not_run} | {killed} ({timeouts}) | {equivalent} '
+              f'| {scored - killed} | {100.0 * killed / max(scored, 1):.1f} % |')
+    n, not_run, killed, timeouts, equivalent, scored = totals
     score = 100.0 * killed / max(scored, 1)
-    print(f'| **all** | {n} | {killed} | {equivalent} | **{score:.1f} %** |')
-    print(f'\nraw kill rate {100.0 * killed / max(n, 1):.1f} %; score over the non-accepted '
-          f'{score:.1f} % (target {TARGET:g} %)')
+    print(f'| **all** | {n} | {not_run} | {killed} ({timeouts}) | {equivalent} '
+          f'| {scored - killed} | **{score:.1f} %** |')
+    print(f'\nkilled {killed} of {n - not_run} run ({100.0 * killed / max(n - not_run, 1):.1f} %);'
+          f' over the non-accepted {score:.1f} % (target {TARGET:g} %)')
     if unexplained:
         print(f'\n{len(unexplained)} survivors not accepted in docs/testing.md '
-              f'(exit code 0 survived, 33 no test covers it):')
+              f'(exit code 0: survived, 33: no test covers it):')
         for name, code in unexplained:
             print(f'  {name}  [{code}]')
     return 0 if score >= TARGET else 1
