@@ -13,6 +13,8 @@
       - plant/true_state
       - /clock
       - /diagnostics
+      - controller/configuration   # latched: which controller, rate and model ran
+      - plant/configuration        # latched: which plant, torques and noise (simulation)
     output: ''             # *.mcap file or bag folder; '' = sea_<date>.mcap in the cwd
     compression: zstd      # zstd | lz4 | none (chunk compression)
     chunk_size: 1048576    # [bytes] uncompressed chunk size

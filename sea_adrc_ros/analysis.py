@@ -21,15 +21,17 @@ from sea_adrc_ros.core.controllers import ControllerConfig, SeaController, VARIA
 from sea_adrc_ros.core.metrics import step_time
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.record import empty_columns, RunRecord, TRUTH_COLUMNS
-from sea_adrc_ros.msgs import stamp_to_ns
+from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS
+from sea_adrc_ros.msgs import configuration_from_message, stamp_to_ns
 
 __all__ = ['RecordedRun', 'load_recorded_run', 'reevaluate', 'run_metrics', 'guess_mode',
-           'load_step_events']
+           'load_step_events', 'describe_run']
 
 TOPICS = {
     'motor': 'motor/joint_state', 'load': 'load/joint_state', 'command': 'motor/torque_command',
     'setpoint': 'setpoint', 'estimates': 'controller/estimates', 'truth': 'plant/true_state',
-    'diagnostics': '/diagnostics',
+    'diagnostics': '/diagnostics', 'controller_configuration': 'controller/configuration',
+    'plant_configuration': 'plant/configuration',
 }
 
 
@@ -66,16 +68,46 @@ def _stamp_ns(msg):
 
 
 def guess_mode(path, estimate_names=(), diagnostics_mode=None):
-    """Force or position: the controller's diagnostics, else the path, else the estimates."""
+    """
+    Fallback mode of a bag without ``controller/configuration``.
+
+    The controller's diagnostics if recorded, else from the estimates (ELADRC's and gpio's
+    states exist in position mode only), else force. Never from the path: a file name says
+    nothing reliable.
+    """
     if diagnostics_mode in VARIANTS:
         return diagnostics_mode
-    text = str(path).lower()
-    for mode in ('position', 'force'):
-        if mode in text:
-            return mode
     if "theta_l'" in estimate_names or "f2'" in estimate_names:
         return 'position'
     return 'force'
+
+
+def describe_run(controller_config, plant_config, diagnostics, estimate_names, t, tau_load):
+    """
+    Return what a bag says about its run: mode, variant, rate, model, events, and how known.
+
+    From the recorded ``controller/configuration`` and ``plant/configuration`` (the first of
+    each: the configuration at the start). Without them, the stated fallbacks: mode from
+    :func:`guess_mode`, the variant from the diagnostics, the rate from the median sample
+    period, Table 1 as the model, load-torque steps from the recorded truth
+    (:func:`load_step_events`); ``source`` says which.
+    """
+    if controller_config:
+        settings = {k: v for k, v in controller_config.items()
+                    if k in {s.name for s in CONTROLLER_SETTINGS}}
+        config = ControllerConfig.from_settings(settings)
+        described = {'mode': config.mode, 'variant': config.variant, 'rate': config.rate,
+                     'model': config.model, 'config': config, 'source': 'recorded'}
+    else:
+        described = {'mode': guess_mode(None, estimate_names, diagnostics.get('mode')),
+                     'variant': diagnostics.get('controller', ''),
+                     'rate': 1.0 / float(np.median(np.diff(t))) if t.size > 1 else math.nan,
+                     'model': SeaParameters(), 'config': None, 'source': 'fallback'}
+    if plant_config and 'events' in plant_config:
+        described['events'] = tuple(float(e) for e in plant_config['events'])
+    else:
+        described['events'] = load_step_events(t, tau_load)
+    return described
 
 
 def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
@@ -103,6 +135,7 @@ def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
     setpoints = []                       # (log_time_ns, value)
     estimate_names = ()
     diagnostics = {}
+    configurations = {'controller_configuration': [], 'plant_configuration': []}
 
     def pick(msg, joint):
         names = list(msg.name)
@@ -126,6 +159,8 @@ def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
             estimates[_stamp_ns(msg)] = np.array(msg.position, dtype=float)
         elif kind == 'truth':
             truth[_stamp_ns(msg)] = dict(zip(msg.name, msg.position))
+        elif kind in configurations:
+            configurations[kind].append(configuration_from_message(msg))
         elif kind == 'diagnostics':
             for status in msg.status:
                 for kv in status.values:
@@ -158,16 +193,20 @@ def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
         for key, column in TRUTH_COLUMNS.items():
             columns[column] = np.array([truth.get(int(s), {}).get(key, math.nan)
                                         for s in stamps])
-    mode = guess_mode(path, estimate_names, diagnostics.get('mode'))
-    controller = diagnostics.get('controller') or Path(str(path)).stem
-    rate = 1.0 / float(np.median(np.diff(t))) if t.size > 1 else math.nan
-    return RunRecord(label=controller, mode=mode, columns=columns, rate=rate,
-                     variant=diagnostics.get('controller', ''),
-                     estimate_names=tuple(estimate_names), estimates=est,
-                     model=SeaParameters(), has_truth=has_truth,
-                     events=load_step_events(t, columns['tau_load'] if has_truth else None),
-                     source=str(path),
-                     configuration={'topics': {k: v.count for k, v in reader.topics.items()}})
+    controllers = configurations['controller_configuration']
+    plants = configurations['plant_configuration']
+    about = describe_run(controllers[0] if controllers else None,
+                         plants[0] if plants else None, diagnostics, estimate_names, t,
+                         columns['tau_load'] if has_truth else None)
+    label = about['variant'] or Path(str(path)).stem
+    return RunRecord(label=label, mode=about['mode'], columns=columns, rate=about['rate'],
+                     variant=about['variant'], estimate_names=tuple(estimate_names),
+                     estimates=est, model=about['model'], has_truth=has_truth,
+                     events=about['events'], source=str(path),
+                     configuration={'topics': {k: v.count for k, v in reader.topics.items()},
+                                    'controller': controllers, 'plant': plants,
+                                    'described_by': about['source'],
+                                    'controller_config': about['config']})
 
 
 def run_metrics(run: RunRecord) -> dict:
@@ -180,7 +219,8 @@ def reevaluate(run: RecordedRun, config: ControllerConfig) -> dict:
     Run ``config``'s controller open loop over ``run``'s measurements.
 
     The observers see the recorded torque (what the plant received); steps without a
-    recorded command are skipped. The rate is taken from the recording's sample period.
+    recorded command are skipped. The rate is the recorded controller's (its
+    ``controller/configuration``); only for a bag without one, the median sample period.
 
     Returns
     -------
@@ -190,8 +230,8 @@ def reevaluate(run: RecordedRun, config: ControllerConfig) -> dict:
 
     """
     c = run.columns
-    dt = float(np.median(np.diff(c['t']))) if run.steps > 1 else config.dt
-    config = config.replace(rate=round(1.0 / dt, 9))
+    if math.isfinite(run.rate):
+        config = config.replace(rate=float(run.rate))
     controller = SeaController(config)
     tau_new = np.full(run.steps, math.nan)
     est = np.full((run.steps, len(controller.estimate_names)), math.nan)

@@ -8,16 +8,18 @@ Conventions (DESIGN.md section 5): angles [rad], velocities [rad/s], torques [N 
 stamp is handled as an integer number of nanoseconds, so matching a command to the measurement
 it answers is an exact integer comparison.
 """
+import json
 import math
 from typing import Dict, Iterable, Mapping, Optional, Sequence, Tuple
 
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 
 __all__ = ['MessageRejected', 'REJECT_REASONS', 'stamp_to_ns', 'ns_to_stamp', 'ns_to_sec',
            'sec_to_ns', 'pick_joint', 'joint_state', 'named_values', 'named_values_to_dict',
-           'torque_command', 'torque_from_command', 'forward_command', 'setpoint_value']
+           'torque_command', 'torque_from_command', 'forward_command', 'setpoint_value',
+           'configuration_message', 'configuration_from_message']
 
 #: Rejection categories, used as counter keys in diagnostics.
 REJECT_REASONS = ('empty', 'size_mismatch', 'unknown_joint', 'duplicate_joint', 'non_finite')
@@ -224,3 +226,33 @@ def setpoint_value(msg: Float64) -> float:
     if not math.isfinite(value):
         raise MessageRejected('non_finite', f'setpoint is {value!r}')
     return value
+
+
+# -- self-description ----------------------------------------------------------------------
+def configuration_message(values: Mapping) -> String:
+    """
+    Encode a node's configuration as ``std_msgs/String`` holding one JSON object.
+
+    ``inf`` is written as the JSON extension ``Infinity`` (Python reads it back); keys are
+    the parameter names of the one table (``core.settings``) plus the node's own.
+    """
+    return String(data=json.dumps(dict(values), sort_keys=True))
+
+
+def configuration_from_message(msg: String) -> dict:
+    """
+    Decode :func:`configuration_message`.
+
+    Raises
+    ------
+    MessageRejected
+        If the text is not a JSON object.
+
+    """
+    try:
+        values = json.loads(msg.data)
+    except ValueError as exc:
+        raise MessageRejected('non_finite', f'configuration is not JSON: {exc}') from None
+    if not isinstance(values, dict):
+        raise MessageRejected('size_mismatch', 'configuration must be a JSON object')
+    return values

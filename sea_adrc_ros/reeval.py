@@ -55,8 +55,8 @@ def main(argv=None):
         parser.add_argument('--' + s.name.replace('_', '-'), dest=s.field, default=None,
                             type=float if s.kind == 'float' else str,
                             choices=s.choices_for('force') if s.choices else None,
-                            help=f'{s.description}{unit} (default: the paper value for the '
-                                 'mode)')
+                            help=f'{s.description}{unit} (default: the recorded '
+                                 "controller's, else the paper value for the mode)")
     parser.add_argument('--model', action='append', default=[], metavar='FIELD=VALUE',
                         help="the controller's model, e.g. --model I_L=0.045 (repeatable; "
                              f"fields {', '.join(SEA_FIELDS)})")
@@ -66,14 +66,20 @@ def main(argv=None):
     try:
         run = load_recorded_run(args.bag)
         mode = args.mode or run.mode
+        recorded = run.configuration.get('controller_config')
         changes = {s.field: getattr(args, s.field) for s in _SETTINGS
                    if getattr(args, s.field) is not None}
         model = {}
         for item in args.model:
             key, _, value = item.partition('=')
             model[key] = float(value)
-        config = ControllerConfig.default(mode, variant=args.controller,
-                                          model=SeaParameters.from_mapping(model), **changes)
+        if recorded is not None and recorded.mode == mode:
+            # start from the recorded controller (settings, model); change what is asked
+            config = recorded.replace(variant=args.controller, **changes,
+                                      model=SeaParameters.from_mapping(model, base=recorded.model))
+        else:
+            config = ControllerConfig.default(mode, variant=args.controller,
+                                              model=SeaParameters.from_mapping(model), **changes)
         result = reevaluate(run, config)
     except (ValueError, OSError, DesignError) as error:
         print(f'sea_reeval: error: {error}', file=sys.stderr)

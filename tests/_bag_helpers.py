@@ -1,11 +1,12 @@
 """Helpers shared by the recorder/replay tests (real rclpy, no mocks)."""
+import json
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, String
 
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                         reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -14,6 +15,9 @@ COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 SETPOINT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+CONFIGURATION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                               reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 # topic -> (type, QoS the test publisher offers)
 PACKAGE_TOPICS = {
@@ -25,6 +29,8 @@ PACKAGE_TOPICS = {
     '/plant/true_state': (JointState, SENSOR_QOS),
     '/clock': (Clock, SENSOR_QOS),
     '/diagnostics': (DiagnosticArray, COMMAND_QOS),
+    '/controller/configuration': (String, CONFIGURATION_QOS),
+    '/plant/configuration': (String, CONFIGURATION_QOS),
 }
 
 
@@ -33,6 +39,8 @@ def make_message(topic, k):
     cls = PACKAGE_TOPICS[topic][0]
     if cls is Float64:
         return Float64(data=0.5 * k)
+    if cls is String:
+        return String(data=f'{{"topic": "{topic}", "k": {k}}}')
     if cls is Clock:
         msg = Clock()
         msg.clock.sec, msg.clock.nanosec = divmod(1_000_000 * (k + 1), 1_000_000_000)
@@ -66,6 +74,8 @@ def step_of(topic, msg):
         return round(msg.data / 0.5)
     if topic == '/clock':
         return round((msg.clock.sec * 1_000_000_000 + msg.clock.nanosec) / 1_000_000) - 1
+    if topic.endswith('/configuration'):
+        return json.loads(msg.data)['k']
     return msg.header.stamp.sec
 
 

@@ -88,6 +88,35 @@ class ControllerConfig:
         base.update(changes)
         return cls(**base)
 
+    def as_settings(self) -> dict:
+        """
+        Return the configuration as ``{parameter name: value}`` of the one table.
+
+        The model fields are ``model.I_M`` ...; this is what a node publishes and a bag keeps
+        (``controller/configuration``), and :meth:`from_settings` reads it back.
+        """
+        out = {}
+        for s in CONTROLLER_SETTINGS:
+            if s.field.startswith('model.'):
+                out[s.name] = getattr(self.model, s.field[len('model.'):])
+            else:
+                out[s.name] = getattr(self, s.field)
+        return out
+
+    @classmethod
+    def from_settings(cls, values: dict) -> 'ControllerConfig':
+        """Build from :meth:`as_settings`' mapping; unknown names raise ``DesignError``."""
+        by_name = {s.name: s for s in CONTROLLER_SETTINGS}
+        unknown = sorted(set(values) - set(by_name))
+        if unknown:
+            raise DesignError(f'unknown controller setting(s) {unknown}')
+        model = {s.field[len('model.'):]: values[s.name] for s in CONTROLLER_SETTINGS
+                 if s.field.startswith('model.') and s.name in values}
+        fields_ = {by_name[n].field: v for n, v in values.items()
+                   if not by_name[n].field.startswith('model.')}
+        return cls.default(fields_.pop('mode', 'force'), model=SeaParameters.from_mapping(model),
+                           **fields_)
+
     def replace(self, **changes):
         """Return a copy with ``changes`` (field names) applied; not validated until designed."""
         unknown = set(changes) - {f.name for f in fields(self)}

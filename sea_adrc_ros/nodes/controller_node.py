@@ -22,14 +22,14 @@ from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.safety import SafetyMonitor, Sample, watchdog_period
 from sea_adrc_ros.core.settings import (CONTROLLER_SETTINGS, MODEL_PREFIX, NODE_SETTINGS,
                                         setting, SettingError)
-from sea_adrc_ros.msgs import (forward_command, MessageRejected, named_values, pick_joint,
-                               REJECT_REASONS, sec_to_ns, setpoint_value, stamp_to_ns,
-                               torque_command)
+from sea_adrc_ros.msgs import (configuration_message, forward_command, MessageRejected,
+                               named_values, pick_joint, REJECT_REASONS, sec_to_ns,
+                               setpoint_value, stamp_to_ns, torque_command)
 from sea_adrc_ros.nodes.common import declare_settings, run_main, Throttle
-from sea_adrc_ros.qos import (ANALYSIS_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS,
-                              SETPOINT_QOS)
+from sea_adrc_ros.qos import (ANALYSIS_QOS, COMMAND_QOS, CONFIGURATION_QOS, DIAGNOSTICS_QOS,
+                              SENSOR_QOS, SETPOINT_QOS)
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray, String
 
 __all__ = ['ControllerNode', 'CONFIG_PARAMETERS', 'MODEL_FIELDS', 'EXTRA_ESTIMATES', 'main']
 
@@ -59,6 +59,7 @@ class ControllerNode(Node):
         self.load_joint = gp('load_joint').value
         self.controller = make_controller(self._config_from(self._current_values()))
         self._candidate = None
+        self._configured = set(self._current_values()) | {s.name for s in NODE_SETTINGS}
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
@@ -86,6 +87,8 @@ class ControllerNode(Node):
         self._pub_est = (self.create_publisher(JointState, 'controller/estimates', ANALYSIS_QOS)
                          if gp('publish_estimates').value else None)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
+        self._pub_config = self.create_publisher(String, 'controller/configuration',
+                                                 CONFIGURATION_QOS)
         self.create_subscription(Float64, 'setpoint', self._on_setpoint, SETPOINT_QOS)
         self.create_subscription(JointState, 'motor/joint_state', self._on_motor, SENSOR_QOS)
         self.create_subscription(JointState, 'load/joint_state', self._on_load, SENSOR_QOS)
@@ -97,6 +100,7 @@ class ControllerNode(Node):
         self._watchdog = self._make_watchdog()
         self._diag_timer = self.create_timer(float(gp('diagnostics_period').value),
                                              self._publish_diagnostics, clock=steady)
+        self.publish_configuration()
         self.get_logger().info(
             f'{self.mode} controller {self.controller.config.variant!r} at {self.rate:g} Hz, '
             f'trigger {self.trigger}, joints {self.motor_joint!r}/{self.load_joint!r}')
@@ -110,6 +114,17 @@ class ControllerNode(Node):
             raise ValueError(f'mode must be one of {sorted(VARIANTS)}, got {mode!r}')
         declare_settings(self, [s for s in CONTROLLER_SETTINGS if s.name != 'mode'], mode)
         declare_settings(self, NODE_SETTINGS, mode)
+
+    def configuration(self) -> dict:
+        """Return what this node runs: the controller's settings and the node's own."""
+        values = self.controller.config.as_settings()
+        values.update({s.name: self.get_parameter(s.name).value for s in NODE_SETTINGS})
+        values['node'] = self.get_fully_qualified_name()
+        return values
+
+    def publish_configuration(self):
+        """Publish :meth:`configuration` (latched) on ``controller/configuration``."""
+        self._pub_config.publish(configuration_message(self.configuration()))
 
     def _current_values(self) -> dict:
         names = list(CONFIG_PARAMETERS) + ['model.' + f for f in MODEL_FIELDS]
@@ -167,6 +182,8 @@ class ControllerNode(Node):
             self.get_logger().info(
                 f'controller reconfigured: {old.variant} -> {new.config.variant} '
                 f'({", ".join(p.name for p in params)})')
+        if any(p.name in self._configured for p in params):
+            self.publish_configuration()
 
     # -- inputs: validate and store --------------------------------------------------------
     def _reject(self, topic, exc: MessageRejected):

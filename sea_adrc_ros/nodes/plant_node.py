@@ -24,14 +24,16 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.core.params import SEA_FIELDS, SEA_UNITS, SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
-from sea_adrc_ros.core.settings import MODEL_PREFIX, setting
 from sea_adrc_ros.core.profiles import profile_from_spec
-from sea_adrc_ros.msgs import (joint_state, MessageRejected, named_values, sec_to_ns,
-                               torque_from_command)
+from sea_adrc_ros.core.settings import MODEL_PREFIX, setting
+from sea_adrc_ros.msgs import (configuration_message, joint_state, MessageRejected,
+                               named_values, sec_to_ns, torque_from_command)
 from sea_adrc_ros.nodes.common import (float_descriptor, int_descriptor, parse_spec,
                                        plain_descriptor, run_main, Throttle)
-from sea_adrc_ros.qos import ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
+from sea_adrc_ros.qos import (ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, CONFIGURATION_QOS,
+                              SENSOR_QOS)
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 __all__ = ['PlantNode', 'LockstepTimeout', 'TRUTH_NAMES', 'main']
 
@@ -79,6 +81,10 @@ class PlantNode(Node):
         self._pub_motor = self.create_publisher(JointState, 'motor/joint_state', SENSOR_QOS)
         self._pub_load = self.create_publisher(JointState, 'load/joint_state', SENSOR_QOS)
         self._pub_truth = self.create_publisher(JointState, 'plant/true_state', ANALYSIS_QOS)
+        # what is simulated, latched: a bag of this run says which plant and torques ran
+        self._pub_config = self.create_publisher(String, 'plant/configuration',
+                                                 CONFIGURATION_QOS)
+        self._pub_config.publish(configuration_message(self.configuration()))
         self._pub_clock = (self.create_publisher(Clock, '/clock', CLOCK_QOS)
                            if self.timing == 'lockstep' and gp('publish_clock').value else None)
         self.create_subscription(JointState, 'motor/torque_command', self._on_command,
@@ -109,6 +115,21 @@ class PlantNode(Node):
             self._watchdog = self.create_timer(0.02, self._on_watchdog, clock=steady)
         else:
             self._timer = self.create_timer(self.dt, self._on_tick, clock=steady)
+
+    def configuration(self) -> dict:
+        """Return what this plant simulates: its parameters, torques, noise and timing."""
+        gp = self.get_parameter
+        values = {name: gp(name).value for name in (
+            'timing', 'rate', 'duration', 'motor_joint', 'load_joint', 'seed')}
+        values.update({'sea.' + f: getattr(self.plant.params, f) for f in SEA_FIELDS})
+        values['load_torque'] = parse_spec(gp('load_torque').value)
+        values['motor_torque'] = parse_spec(gp('motor_torque').value)
+        values['noise_std_deg'] = list(gp('noise_std_deg').value)
+        values['initial_state'] = list(gp('initial_state').value)
+        values['events'] = sorted(set(self.plant.load_torque.breakpoints())
+                                  | set(self.plant.motor_torque.breakpoints()))
+        values['node'] = self.get_fully_qualified_name()
+        return values
 
     def _declare(self):
         d = self.declare_parameter

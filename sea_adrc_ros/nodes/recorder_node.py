@@ -68,7 +68,8 @@ __all__ = ['DEFAULT_TOPICS', 'RecorderNode', 'install_sigterm_handler', 'main', 
 
 #: The package's topics (DESIGN.md section 5), relative to the recorder's namespace.
 DEFAULT_TOPICS = ['motor/joint_state', 'load/joint_state', 'setpoint', 'motor/torque_command',
-                  'controller/estimates', 'plant/true_state', '/clock', '/diagnostics']
+                  'controller/estimates', 'plant/true_state', '/clock', '/diagnostics',
+                  'controller/configuration', 'plant/configuration']
 CLOCK_TOPIC = '/clock'
 # Keep-last depth of every recorder subscription: a lockstep sim may publish hundreds of steps
 # between two turns of the recorder in a busy executor; 1000 keeps a burst of 1 s at 1 kHz.
