@@ -258,3 +258,76 @@ def test_predictor_estimates_do_not_see_this_steps_sample(mode, variant):
     np.testing.assert_array_equal(estimates['predictor', (0.0, 0.0)],
                                   estimates['predictor', (0.01, 0.002)])
     assert np.any(estimates['current', (0.0, 0.0)] != estimates['current', (0.01, 0.002)])
+
+
+def test_scenario_record_carries_the_run_configuration():
+    from sea_adrc_ros.core.runner import run_scenario
+    from sea_adrc_ros.core.scenario import scenario_from_dict
+    sc = scenario_from_dict({'name': 'rec', 'mode': 'force', 'duration': 0.02,
+                             'controllers': ['ladrc'], 'controller_model': {'I_L': 0.03},
+                             'load_torque': {'type': 'step', 'time': 0.01, 'final': 0.1},
+                             'motor_torque': {'type': 'step', 'time': 0.015, 'final': 1e-4}})
+    record = run_scenario(sc, 'ladrc', rate=500.0)
+    assert (record.label, record.variant, record.mode, record.scenario) == ('ladrc', 'ladrc',
+                                                                            'force', 'rec')
+    assert record.rate == 500.0 and record.model.I_L == 0.03
+    assert record.source == 'offline' and record.has_truth is True
+    assert record.estimate_names == ('theta_m', 'omega_m', 'f')
+    assert record.estimates.shape == (10, 3) and np.all(np.isfinite(record.estimates))
+    assert tuple(record.events) == (0.01, 0.015)             # load and motor events
+    assert record.configuration['controller'].rate == 500.0
+    assert record.configuration['plant'] == sc.plant
+    assert sc.disturbance_events() == (0.01, 0.015)
+
+
+def test_format_metric_for_tables():
+    from sea_adrc_ros.core.metrics import format_metric
+    assert (format_metric(True), format_metric(False)) == ('yes', 'no')
+    assert format_metric(None) == '-' and format_metric(math.nan) == '-'
+    assert format_metric(math.inf) == '-' and format_metric(-math.inf) == '-'
+    assert format_metric(0.123456) == '0.1235' and format_metric(3) == '3'
+    assert format_metric(12345.0) == '1.234e+04'
+
+
+@pytest.mark.parametrize('variant', ['ladrc', 'model_eso', 'split_eso', 'dob'])
+def test_every_force_summary_prints_the_pd_gains_of_eq_12(variant):
+    from sea_adrc_ros.core.summary import design_summary
+    text = design_summary(make_controller(ControllerConfig.default('force', variant=variant)))
+    assert '\n  k1 = [100]\n  k2 = [20]\n' in text                    # (s + 10)^2
+    if variant in ('ladrc', 'model_eso'):
+        assert '\n  eso: states theta_m, ' in text
+
+
+def test_position_summary_u_d_line_format():
+    from sea_adrc_ros.core.summary import design_summary
+    text = design_summary(make_controller(ControllerConfig.default('position',
+                                                                   variant='model_eso')))
+    line = [x for x in text.splitlines() if x.startswith('  u_d = ')][0]
+    assert line == f'  u_d = ({-P.I_M:.6g}) f1_hat + ({line.split("(")[2].split(")")[0]}) f2_hat'
+
+
+def test_scenario_messages_and_low_rates():
+    from sea_adrc_ros.core.scenario import scenario_from_dict
+    with pytest.raises(ValueError, match=r'^a scenario must be a mapping$'):
+        scenario_from_dict([1, 2])
+    with pytest.raises(ValueError, match=r'^noise_std_deg needs 2 values, initial_state 4$'):
+        scenario_from_dict({'name': 'x', 'mode': 'force', 'duration': 1,
+                            'noise_std_deg': [1.0]})
+    # 0.5 Hz passes the scenario's own check (> 0); the controller's range then refuses it
+    with pytest.raises(ValueError, match=r'^scenario x, controller ladrc: rate must be'):
+        scenario_from_dict({'name': 'x', 'mode': 'force', 'duration': 1, 'rate': 0.5,
+                            'controllers': ['ladrc']})
+
+
+def test_design_eso_bandwidth_edges_and_extend_orders():
+    from sea_adrc_ros.core.observers import design_eso, extend
+    model = extend([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[0.0], [1.0]], [[1.0, 0.0]],
+                   (1,), ('x', 'v'), ('u',), ('x',), ('f',))
+    eso = design_eso(model, 0.5, 1e-3)                        # a slow observer is fine
+    np.testing.assert_allclose(np.abs(np.linalg.eigvals(eso.Phi - eso.L_pred @ model.C)),
+                               math.exp(-0.5e-3), rtol=1e-6)
+    with pytest.raises(DesignError, match='beyond the Nyquist'):
+        design_eso(model, 2 * math.pi, 0.5)                  # omega dt = pi exactly
+    with pytest.raises(ValueError, match=r'^need one extension order >= 1 per disturbance '
+                                         r'column, got \(0,\)$'):
+        extend([[0.0]], [[1.0]], [[1.0]], [[1.0]], (0,), ('x',), ('u',), ('x',), ('f',))
