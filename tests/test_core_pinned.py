@@ -331,3 +331,12 @@ def test_design_eso_bandwidth_edges_and_extend_orders():
     with pytest.raises(ValueError, match=r'^need one extension order >= 1 per disturbance '
                                          r'column, got \(0,\)$'):
         extend([[0.0]], [[1.0]], [[1.0]], [[1.0]], (0,), ('x',), ('u',), ('x',), ('f',))
+
+
+def test_a_mildly_unstable_sampled_loop_is_rejected_too():
+    """ELADRC at 25 Hz: spectral radius about 1.5 (at 20 Hz it is 2.4), at 30 Hz stable."""
+    with pytest.raises(DesignError, match=r'the nominal closed loop is unstable \(spectral '
+                                          r'radius 1\.5'):
+        make_controller(ControllerConfig.default('position', variant='eladrc', rate=25.0))
+    assert make_controller(ControllerConfig.default('position', variant='eladrc',
+                                                    rate=30.0)).nominal_spectral_radius < 1.0
