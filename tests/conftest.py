@@ -222,19 +222,27 @@ def release_domain_id(domain_id):
 
 def next_domain_id():
     """
-    Return the domain id for the next test: the session's pool, cycled.
+    Return the domain id for the next test: a free id of the session's pool, in turn.
 
-    The pool grows (one free, locked id at a time) up to :data:`POOL_SIZE`; once full, ids
-    are reused in turn (each test has shut its context down by then).
+    The pool grows (one free, locked id at a time) up to :data:`POOL_SIZE`, then ids are
+    reused in turn -- but only an id on which no participant is left (its Fast DDS ports are
+    all closed). A node an earlier test leaked, or a subprocess still exiting, keeps its
+    domain out of use, and the pool grows instead, so it is never heard by a later test.
     """
     k = next(_counter)
-    if len(_pool) < POOL_SIZE:
-        try:
-            _pool.append(acquire_domain_id(_BASE))
-        except DomainIdError:
-            if not _pool:
-                raise
-    return _pool[k % len(_pool)]
+    ports = bound_udp_ports()
+    if len(_pool) >= POOL_SIZE:
+        for i in range(len(_pool)):
+            candidate = _pool[(k + i) % len(_pool)]
+            if not domain_in_use(candidate, ports):
+                return candidate
+    try:
+        _pool.append(acquire_domain_id(_BASE, ports))
+        return _pool[-1]
+    except DomainIdError:
+        if not _pool:
+            raise
+        return _pool[k % len(_pool)]   # every id busy and none left: the old behaviour
 
 
 _BASE = None    # validated SEA_TEST_DOMAIN_BASE (pytest_configure)

@@ -109,3 +109,18 @@ def test_a_domain_with_a_dds_participant_is_not_chosen():
         rclpy.try_shutdown(context=context)
         if occupied in conftest._lock_fds:
             release_domain_id(occupied)
+
+
+def test_a_domain_with_a_leaked_participant_is_not_handed_out_again(ros_context, domain_id):
+    """A node left alive by an earlier test keeps its domain away from every later test."""
+    import rclpy
+
+    node = rclpy.create_node('leaked', context=ros_context)
+    try:
+        # more than a whole cycle of the pool: a reuse would hand out domain_id again
+        later = [conftest.next_domain_id() for _ in range(2 * POOL_SIZE + 1)]
+        assert domain_id not in later
+    finally:
+        node.destroy_node()
+    again = [conftest.next_domain_id() for _ in range(len(conftest._pool))]
+    assert domain_id in again   # free again once the participant is gone
