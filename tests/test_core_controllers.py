@@ -111,7 +111,7 @@ def test_fused_step_equals_the_readable_step(mode, variant):
     d = controller.design
     states = [np.zeros(b.P_s.shape[0]) for b in d.observers]
     if d.reference is not None:
-        states.append(np.zeros(d.reference[0].shape[0]))
+        states.append(np.zeros(d.reference.n))
     rng = np.random.default_rng(3)
     for k in range(300):
         y = (rng.normal(0, 0.5), rng.normal(0, 0.05))

@@ -29,6 +29,7 @@ from .params import SeaParameters
 from .settings import CONTROLLER_SETTINGS, PAPER_BANDWIDTHS, SettingError, VARIANTS
 
 __all__ = ['ControllerConfig', 'SeaController', 'make_controller', 'VARIANTS', 'DesignError',
+           'Design', 'ReferenceFilter', 'LinearMaps',
            'PAPER_BANDWIDTHS']
 
 G_INDEX = {'theta_m': 0, 'theta_l': 1, 'setpoint': 2}
@@ -205,16 +206,59 @@ def eso_block(eso, name) -> ObserverBlock:
 
 
 @dataclass
+class ReferenceFilter:
+    """
+    A discrete reference filter on this step's input: ``q = Q_g . g``.
+
+    ``p+ = A p + B q``, ``r = C p + D q`` (force mode: ``r = N P_F(theta_L + tau_d/k)``,
+    eqs 4 and 46); ``state_names`` name ``p``.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    Q_g: np.ndarray
+    state_names: tuple = ()
+
+    @property
+    def n(self) -> int:
+        """Return the number of filter states."""
+        return self.A.shape[0]
+
+
+@dataclass
 class Design:
-    """The linear pieces of one controller (see the module docstring)."""
+    """
+    The linear pieces of one controller (see the module docstring).
+
+    ``u = K_est . xhat + K_g . g + k_r r`` with ``xhat`` the concatenated estimates of
+    ``observers`` and ``r`` the output of ``reference`` (if any).
+    """
 
     observers: list
     K_est: np.ndarray                   # (n_est,) on the concatenated estimates
-    K_g: np.ndarray                     # (3,)
+    K_g: np.ndarray                     # (3,) on g = [theta_M, theta_L, setpoint]
     k_r: float = 0.0
-    reference: Optional[tuple] = None   # (A, B, C, D, Q_g): p+ = A p + B q, r = C p + D q
-    reference_state_names: tuple = ()
+    reference: Optional[ReferenceFilter] = None
     info: dict = field(default_factory=dict)
+
+
+@dataclass
+class LinearMaps:
+    """
+    The fused controller as one linear system (``z`` stacks observer and filter states).
+
+    ``u = c_z . z + c_g . g``; ``xhat = E_z z + E_g g``; ``z+ = A_z z + B_g g + B_u u``.
+    """
+
+    A_z: np.ndarray
+    B_g: np.ndarray
+    B_u: np.ndarray
+    c_z: np.ndarray
+    c_g: np.ndarray
+    E_z: np.ndarray
+    E_g: np.ndarray
 
 
 def _sea_eso_model(p, orders):
@@ -229,7 +273,7 @@ def _force_reference(cfg, k1, k2):
     num, den = feedforward_filter(k1, k2, cfg.feedforward_cutoff)
     A, B, C, D = discretize_filter(num, den, cfg.dt)
     Q_g = np.array([0.0, 1.0, 1.0 / p.k])
-    return (A, B, p.N * C, p.N * D, Q_g), k1, k2
+    return ReferenceFilter(A, B, p.N * C, p.N * D, Q_g, ('pf_0', 'pf_1')), k1, k2
 
 
 def _model_force_law(p, k1, k2, est):
@@ -254,8 +298,8 @@ def _design_force_ladrc(cfg):
     reference, k1, k2 = _force_reference(cfg, k1, k2)
     # eq 9 with eq 12: u = (-f + k1 (r - x1) - k2 x2)/b
     K_est = np.array([-k1, -k2, -1.0]) / b
-    return Design([eso_block(eso, 'eso')], K_est, np.zeros(3), k1 / b, reference,
-                  ('pf_0', 'pf_1'), {'b': b, 'k1': k1, 'k2': k2, 'L': eso.L_pred})
+    return Design(observers=[eso_block(eso, 'eso')], K_est=K_est, K_g=np.zeros(3), k_r=k1 / b,
+                  reference=reference, info={'b': b, 'k1': k1, 'k2': k2, 'L': eso.L_pred})
 
 
 def _design_force_model_eso(cfg):
@@ -264,8 +308,8 @@ def _design_force_model_eso(cfg):
     k1, k2 = chain_gains(2, cfg.control_bandwidth)
     reference, k1, k2 = _force_reference(cfg, k1, k2)
     K_est, k_r = _model_force_law(p, k1, k2, list(eso.model.state_names))
-    return Design([eso_block(eso, 'eso')], K_est, np.zeros(3), k_r, reference,
-                  ('pf_0', 'pf_1'), {'k1': k1, 'k2': k2, 'L': eso.L_pred})
+    return Design(observers=[eso_block(eso, 'eso')], K_est=K_est, K_g=np.zeros(3), k_r=k_r,
+                  reference=reference, info={'k1': k1, 'k2': k2, 'L': eso.L_pred})
 
 
 def _design_force_split_eso(cfg):
@@ -279,9 +323,9 @@ def _design_force_split_eso(cfg):
     k1, k2 = chain_gains(2, cfg.control_bandwidth)
     reference, k1, k2 = _force_reference(cfg, k1, k2)
     K_est, k_r = _model_force_law(p, k1, k2, est)
-    return Design(blocks, K_est, np.zeros(3), k_r, reference, ('pf_0', 'pf_1'),
-                  {'k1': k1, 'k2': k2, 'L_motor': blocks[0].eso.L_pred,
-                   'L_load': blocks[1].eso.L_pred})
+    return Design(observers=blocks, K_est=K_est, K_g=np.zeros(3), k_r=k_r, reference=reference,
+                  info={'k1': k1, 'k2': k2, 'L_motor': blocks[0].eso.L_pred,
+                        'L_load': blocks[1].eso.L_pred})
 
 
 def _design_force_dob(cfg):
@@ -294,8 +338,8 @@ def _design_force_dob(cfg):
     # u = I_M (k1 (r - th_M) - k2 w) + C_M w + k/N^2 th_M - k/N th_L - d_hat
     K_est = np.array([-1.0, p.C_M - p.I_M * k2])
     K_g = np.array([p.k / p.N ** 2 - p.I_M * k1, -p.k / p.N, 0.0])
-    return Design([block], K_est, K_g, p.I_M * k1, reference, ('pf_0', 'pf_1'),
-                  {'k1': k1, 'k2': k2, 'omega_q': dob.omega_q})
+    return Design(observers=[block], K_est=K_est, K_g=K_g, k_r=p.I_M * k1, reference=reference,
+                  info={'k1': k1, 'k2': k2, 'omega_q': dob.omega_q})
 
 
 def _design_position_eladrc(cfg):
@@ -311,8 +355,9 @@ def _design_position_eladrc(cfg):
     k = chain_gains(4, cfg.control_bandwidth)                              # eq 29
     # eq 28: u = (a0 x1 + a1 x2 + a2 x3 + a3 x4 - x5 + u0)/b, u0 = k1 (r - x1) - k2 x2 - ...
     K_est = np.concatenate([a - k, [-1.0]]) / b
-    return Design([eso_block(eso, 'eso')], K_est, np.array([0.0, 0.0, k[0] / b]), 0.0, None,
-                  (), {'b': b, 'a': a, 'k': k, 'L': eso.L_pred})
+    return Design(observers=[eso_block(eso, 'eso')], K_est=K_est,
+                  K_g=np.array([0.0, 0.0, k[0] / b]),
+                  info={'b': b, 'a': a, 'k': k, 'L': eso.L_pred})
 
 
 def _design_position_generalized(cfg, orders, steady):
@@ -340,9 +385,10 @@ def _design_position_generalized(cfg, orders, steady):
         raise DesignError(f'u_d needs disturbance derivatives {sorted(missing)} that this '
                           f'observer does not estimate')
     k_sp = N_u - float(K_x @ N_x)
-    return Design([eso_block(eso, 'eso')], K_est, np.array([0.0, 0.0, k_sp]), 0.0, None, (),
-                  {'K_x': K_x, 'u_d': used, 'u_d_all': D, 'N_x': N_x, 'N_u': N_u,
-                   'L': eso.L_pred})
+    return Design(observers=[eso_block(eso, 'eso')], K_est=K_est,
+                  K_g=np.array([0.0, 0.0, k_sp]),
+                  info={'K_x': K_x, 'u_d': used, 'u_d_all': D, 'N_x': N_x, 'N_u': N_u,
+                        'L': eso.L_pred})
 
 
 DESIGNS: Dict[Tuple[str, str], Callable] = {
@@ -389,7 +435,7 @@ class SeaController:
         blocks = d.observers
         n_s = sum(b.P_s.shape[0] for b in blocks)
         ref = d.reference
-        n_p = 0 if ref is None else ref[0].shape[0]
+        n_p = 0 if ref is None else ref.n
         n_z = n_s + n_p
         est_names = tuple(n for b in blocks for n in b.estimate_names)
         n_e = len(est_names)
@@ -411,37 +457,37 @@ class SeaController:
         c_z = d.K_est @ E_z
         c_g = d.K_est @ E_g + d.K_g
         if ref is not None:
-            A_r, B_r, C_r, D_r, Q_g = ref
-            A_z[n_s:, n_s:] = A_r
-            B_g[n_s:] = np.outer(B_r[:, 0], Q_g)
-            c_z = c_z + d.k_r * np.concatenate([np.zeros(n_s), C_r[0]])
-            c_g = c_g + d.k_r * float(D_r[0, 0]) * Q_g
+            A_z[n_s:, n_s:] = ref.A
+            B_g[n_s:] = np.outer(ref.B[:, 0], ref.Q_g)
+            c_z = c_z + d.k_r * np.concatenate([np.zeros(n_s), ref.C[0]])
+            c_g = c_g + d.k_r * float(ref.D[0, 0]) * ref.Q_g
         self.estimate_names = est_names
         self._f2_index = est_names.index('f2') if 'f2' in est_names else None
         # Observer states are named by the physical quantity they predict (x[k|k-1] in both
         # ESO forms), so a swap between variants that share quantities keeps them (model_eso
         # <-> split_eso, ESO form changes, gpio <-> gpio_steady).
         self.state_names = tuple(s for b in blocks for s in b.state_names) \
-            + tuple(f'reference.{s}' for s in d.reference_state_names)
+            + tuple(f'reference.{s}' for s in (ref.state_names if ref is not None else ()))
         if len(set(self.state_names)) != len(self.state_names):
             raise DesignError(f'duplicate state names in {self.state_names}')
         self._n_z, self._n_e = n_z, n_e
         self._u_row = np.concatenate([c_z, c_g])                       # u = c . [z, g]
         self._W = np.vstack([np.hstack([E_z, E_g, np.zeros((n_e, 1))]),  # xhat
                              np.hstack([A_z, B_g, B_u])])                # z+
-        self._linear = (A_z, B_g, B_u, c_z, c_g, E_z, E_g)
+        self.linear = LinearMaps(A_z, B_g, B_u, c_z, c_g, E_z, E_g)
 
     def _check_nominal_stability(self):
         """Reject a design whose loop with the controller's own model is unstable."""
         p = self.config.model
         m = state_space(p)
         Phi, Gamma = zoh(m.A, m.B_u, self.dt)
-        A_z, B_g, B_u, c_z, c_g, _, _ = self._linear
+        lin = self.linear
         Cm = np.zeros((3, 4))
         Cm[0, 0] = Cm[1, 1] = 1.0                      # g = [theta_M, theta_L, 0]
-        u_x = c_g @ Cm                                 # u = u_x x + c_z z
-        top = np.hstack([Phi + Gamma @ u_x[None, :], Gamma @ c_z[None, :]])
-        bottom = np.hstack([B_g @ Cm + B_u @ u_x[None, :], A_z + B_u @ c_z[None, :]])
+        u_x = lin.c_g @ Cm                             # u = u_x x + c_z z
+        top = np.hstack([Phi + Gamma @ u_x[None, :], Gamma @ lin.c_z[None, :]])
+        bottom = np.hstack([lin.B_g @ Cm + lin.B_u @ u_x[None, :],
+                            lin.A_z + lin.B_u @ lin.c_z[None, :]])
         radius = float(np.max(np.abs(np.linalg.eigvals(np.vstack([top, bottom])))))
         self.nominal_spectral_radius = radius
         if not radius < 1.0:
@@ -564,15 +610,15 @@ class SeaController:
         est = np.concatenate([b.estimate(s, g) for b, s in zip(blocks, states)])
         u = float(d.K_est @ est + d.K_g @ g)
         new_states = []
-        if d.reference is not None:
-            A_r, B_r, C_r, D_r, Q_g = d.reference
+        ref = d.reference
+        if ref is not None:
             p = states[len(blocks)]
-            q = float(Q_g @ g)
-            u += d.k_r * float((C_r @ p + D_r[:, 0] * q)[0])
+            q = float(ref.Q_g @ g)
+            u += d.k_r * float((ref.C @ p + ref.D[:, 0] * q)[0])
         for b, s in zip(blocks, states):
             new_states.append(b.update(s, g, u))
-        if d.reference is not None:
-            new_states.append(A_r @ p + B_r[:, 0] * q)
+        if ref is not None:
+            new_states.append(ref.A @ p + ref.B[:, 0] * q)
         return u, est, new_states
 
 
