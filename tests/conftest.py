@@ -10,7 +10,9 @@ on this host when first taken:
 
 * each id is locked for the whole session with ``fcntl.flock`` on
   ``/tmp/sea_adrc_ros_test_domains/<id>.lock`` (released by the kernel when the process
-  ends, even on a crash), so concurrent pytest runs never share a domain;
+  ends, even on a crash), so concurrent pytest runs never share a domain. Its companion
+  ``id + 1`` is locked with it (``benchmarks/bench_latency.py`` runs its second process on
+  ``BENCH_DOMAIN + 1``), so 232 is never handed out;
 * an id is only taken if no DDS participant of any other program is on it: Fast DDS binds
   the well-known UDP ports ``7400 + 250 * domain + {0, 1}`` (multicast) and
   ``7400 + 250 * domain + {10, 11} + 2 * participant`` (unicast), so an id with any bound UDP
@@ -198,14 +200,20 @@ def acquire_domain_id(base=None, bound_ports=None):
     """
     ports = bound_udp_ports() if bound_ports is None else bound_ports
     for domain_id in candidate_ids(base):
-        if domain_id in _lock_fds:
+        companion = domain_id + 1   # reserved too: programs the tests start may use id + 1
+        if companion > MAX_DOMAIN_ID or {domain_id, companion} & set(_lock_fds):
             continue
-        if domain_in_use(domain_id, ports):
+        if domain_in_use(domain_id, ports) or domain_in_use(companion, ports):
             continue   # a participant (a robot, a demo, a run without our locks) is there
         fd = _try_lock(domain_id)
         if fd is None:
             continue
+        fd_companion = _try_lock(companion)
+        if fd_companion is None:
+            os.close(fd)
+            continue
         _lock_fds[domain_id] = fd
+        _lock_fds[companion] = fd_companion
         return domain_id
     where = f'{base}..{MAX_DOMAIN_ID}' if base is not None else \
         f'{ROBOT_IDS.stop}..{MAX_DOMAIN_ID}'
@@ -218,6 +226,7 @@ def release_domain_id(domain_id):
     if domain_id in _pool:
         raise ValueError(f'domain {domain_id} belongs to the session pool')
     os.close(_lock_fds.pop(domain_id))
+    os.close(_lock_fds.pop(domain_id + 1))
 
 
 def next_domain_id():

@@ -59,7 +59,8 @@ def test_the_default_ids_avoid_robots_and_ephemeral_ports_first():
 def test_this_sessions_ids_are_locked_against_other_sessions(domain_id):
     assert domain_id in conftest._pool and domain_id in conftest._lock_fds
     for held in conftest._pool:
-        assert conftest._try_lock(held) is None, held   # a second open file cannot lock it
+        for locked in (held, held + 1):   # the id and its companion
+            assert conftest._try_lock(locked) is None, locked  # a second open file cannot
 
 
 def test_stray_ros_use_has_a_locked_domain_of_its_own():
@@ -79,7 +80,9 @@ def test_concurrent_sessions_never_share_a_domain():
             child.communicate('', timeout=30)
     assert all(len(ids) == POOL_SIZE for ids in taken), [c.returncode for c in children]
     ours = set(conftest._lock_fds)
-    assert not taken[0] & taken[1] and not (taken[0] | taken[1]) & ours, (taken, ours)
+    pairs = [ids | {d + 1 for d in ids} for ids in taken]   # ids and their companions
+    assert not pairs[0] & pairs[1] and not (pairs[0] | pairs[1]) & ours, (taken, ours)
+    assert MAX_DOMAIN_ID not in taken[0] | taken[1]   # 232 + 1 would abort Fast DDS
 
 
 def test_a_domain_with_a_dds_participant_is_not_chosen():
