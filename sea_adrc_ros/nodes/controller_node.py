@@ -18,6 +18,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock as RclpyClock, ClockType
 from rclpy.node import Node
 from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VARIANTS
+from sea_adrc_ros.core.health import Counters, HealthWindow
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.safety import SafetyMonitor, Sample, watchdog_period
 from sea_adrc_ros.core.settings import (CONTROLLER_SETTINGS, MODEL_PREFIX, NODE_SETTINGS,
@@ -72,8 +73,7 @@ class ControllerNode(Node):
         self.rejected = {topic: dict.fromkeys(REJECT_REASONS + ('old_stamp',), 0)
                          for topic in ('motor', 'load', 'setpoint')}
         self.received = {'motor': 0, 'load': 0, 'setpoint': 0}
-        self._window = {'steps': 0, 'saturated': 0, 'wall': time.monotonic(),
-                        'received': dict(self.received), 'rejected': 0}
+        self._health = HealthWindow(time.monotonic(), self._counters())
         self._throttle = {topic: Throttle(2.0) for topic in ('motor', 'load', 'setpoint',
                                                              'stale', 'fault')}
 
@@ -296,41 +296,25 @@ class ControllerNode(Node):
         self._publish_command(self.get_clock().now().nanoseconds, 0.0)
 
     # -- diagnostics -----------------------------------------------------------------------
+    def _counters(self) -> Counters:
+        return Counters(self.steps, self.saturated_steps, self.rejected_total,
+                        dict(self.received))
+
     def diagnostic_status(self) -> DiagnosticStatus:
         """Return the current health report (also published on /diagnostics)."""
-        now = time.monotonic()
-        w = self._window
-        span = max(now - w['wall'], 1e-9)
-        steps = self.steps - w['steps']
-        rejected_total = sum(sum(c.values()) for c in self.rejected.values())
-        rejected_new = rejected_total - w['rejected']
-        saturated = self.saturated_steps - w['saturated']
-        rates = {t: (self.received[t] - w['received'][t]) / span for t in self.received}
-        self._window = {'steps': self.steps, 'saturated': self.saturated_steps, 'wall': now,
-                        'received': dict(self.received), 'rejected': rejected_total}
-        level, message = DiagnosticStatus.OK, 'running'
-        if self.stale:
-            level, message = DiagnosticStatus.ERROR, (
-                f'measurements stale (> {self.safety.timeout} s): commanding zero torque')
-        elif self.safety.last_step is None:
-            level, message = DiagnosticStatus.WARN, 'waiting for motor and load measurements'
-        elif self.output_faults and steps == 0:
-            level, message = DiagnosticStatus.ERROR, 'controller output not finite'
-        elif rejected_new:
-            level, message = DiagnosticStatus.WARN, f'{rejected_new} input message(s) rejected'
-        elif not self.has_setpoint:
-            level, message = DiagnosticStatus.WARN, 'no setpoint received (using 0)'
-        elif saturated:
-            level, message = DiagnosticStatus.WARN, f'torque saturated in {saturated} step(s)'
+        r = self._health.report(time.monotonic(), self._counters(), stale=self.stale,
+                                started=self.safety.last_step is not None,
+                                output_faults=self.output_faults,
+                                has_setpoint=self.has_setpoint, timeout=self.safety.timeout)
         cfg = self.controller.config
         values = {
             'mode': self.mode, 'controller': cfg.variant, 'trigger': self.trigger,
-            'command_rate_hz': f'{steps / span:.1f}',
-            'motor_rate_hz': f'{rates["motor"]:.1f}', 'load_rate_hz': f'{rates["load"]:.1f}',
-            'setpoint_rate_hz': f'{rates["setpoint"]:.1f}',
+            'command_rate_hz': f'{r.command_rate:.1f}',
+            'motor_rate_hz': f'{r.rates["motor"]:.1f}', 'load_rate_hz': f'{r.rates["load"]:.1f}',
+            'setpoint_rate_hz': f'{r.rates["setpoint"]:.1f}',
             'steps': str(self.steps), 'stale': str(self.stale),
             'stale_zero_commands': str(self.stale_commands),
-            'saturated_fraction': f'{saturated / steps:.4f}' if steps else '0',
+            'saturated_fraction': f'{r.saturated_fraction:.4f}' if r.steps else '0',
             'output_faults': str(self.output_faults),
             'last_torque_nm': repr(self.controller.last_torque),
             'setpoint': repr(self._setpoint),
@@ -340,8 +324,8 @@ class ControllerNode(Node):
             for reason, n in counts.items():
                 values[f'rejected.{topic}.{reason}'] = str(n)
         return DiagnosticStatus(
-            level=level, name=f'{self.get_name()}: SEA {self.mode} controller',
-            message=message, hardware_id=f'{self.motor_joint}+{self.load_joint}',
+            level=bytes([r.level]), name=f'{self.get_name()}: SEA {self.mode} controller',
+            message=r.message, hardware_id=f'{self.motor_joint}+{self.load_joint}',
             values=[KeyValue(key=k, value=v) for k, v in values.items()])
 
     def _publish_diagnostics(self):
