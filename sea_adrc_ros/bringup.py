@@ -164,7 +164,7 @@ class Composition:
         :class:`~sea_adrc_ros.nodes.plant_node.LockstepTimeout` if the loop stalls.
         """
         ready = spin_until(self.executor, lambda: self.controller.has_setpoint
-                           and self.plant._controller_connected()
+                           and self.plant.controller_connected()
                            and (self.logger is None or self._logger_connected()), timeout=10.0)
         if not ready:
             raise RuntimeError('bringup: the controller did not connect to the plant and the '
@@ -250,18 +250,20 @@ def compose(scenario, variant: str, context, *, duration: Optional[float] = None
 def run_ros_scenario(scenario, variant: str, *, duration: Optional[float] = None,
                      record: Optional[str] = None, executor: str = 'events',
                      sim_time: bool = True, domain_id: Optional[int] = None,
-                     context=None) -> RunRecord:
+                     context=None, log_level: Optional[str] = None) -> RunRecord:
     """
     Run one controller of ``scenario`` through the ROS nodes (lockstep, one executor).
 
     Returns the run's :class:`~sea_adrc_ros.core.record.RunRecord` (``source='ros'``, with
     metrics; the plant's counters under ``configuration['plant_counters']``). A private
-    context is created (and shut down) unless one is given.
+    context is created (and shut down) unless one is given; ``log_level`` (``'warn'`` ...)
+    is rcl's ``--log-level`` for it (process wide, as rcl's default severity is).
     """
     own = context is None
     if own:
         context = Context()
-        rclpy.init(context=context, domain_id=domain_id)
+        args = ['sea_bringup'] + (['--ros-args', '--log-level', log_level] if log_level else [])
+        rclpy.init(args=args, context=context, domain_id=domain_id)
     try:
         comp = compose(scenario, variant, context, duration=duration, record=record,
                        executor=executor, sim_time=sim_time)

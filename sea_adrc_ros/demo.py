@@ -37,15 +37,10 @@ def main(argv=None):
                         help="simulated time per run [s] (default: the scenario's)")
     args = parser.parse_args(argv)
 
-    import rclpy.logging
-
     from sea_adrc_ros.bringup import run_ros_scenario
     from sea_adrc_ros.core.scenario import load_scenario
     from sea_adrc_ros.report import make_report
 
-    # The nodes' start-up INFO lines would bury the one progress line per scenario. rclpy has
-    # no public setter for the default severity (get_logger('') is refused), hence the root.
-    rclpy.logging._root_logger.set_level(rclpy.logging.LoggingSeverity.WARN)
     out = Path(args.out)
     bags_dir = out / 'bags'
     if bags_dir.exists():
@@ -67,8 +62,9 @@ def main(argv=None):
         for variant in scenario.controllers:
             bag = bags_dir / scenario.name / f'{variant}.mcap'
             try:
+                # WARN: the nodes' start-up INFO lines would bury the progress lines
                 result = run_ros_scenario(scenario, variant, duration=args.duration,
-                                          record=str(bag))
+                                          record=str(bag), log_level='warn')
             except Exception as error:   # report which run failed, keep the exit code
                 print(f'sea_demo: {scenario.name}/{variant} failed: {error}', file=sys.stderr)
                 return 1

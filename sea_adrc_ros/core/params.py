@@ -3,7 +3,10 @@ from dataclasses import asdict, dataclass, fields, replace
 import math
 from typing import Mapping
 
-__all__ = ['SeaParameters', 'TABLE_1', 'SEA_FIELDS', 'SEA_UNITS']
+__all__ = ['SeaParameters', 'TABLE_1', 'SEA_FIELDS', 'SEA_UNITS', 'POSITIVE_FIELDS']
+
+POSITIVE_FIELDS = ('I_M', 'I_L', 'k', 'N')
+"""The fields that must be > 0 (the others >= 0)."""
 
 
 @dataclass(frozen=True)
@@ -46,8 +49,6 @@ class SeaParameters:
     k: float = 0.48
     N: float = 20.0
 
-    _POSITIVE = ('I_M', 'I_L', 'k', 'N')
-
     def __post_init__(self):
         for f in fields(self):
             value = getattr(self, f.name)
@@ -55,7 +56,7 @@ class SeaParameters:
                 raise ValueError(f'SEA parameter {f.name} must be a number, got {value!r}')
             if not math.isfinite(value):
                 raise ValueError(f'SEA parameter {f.name} must be finite, got {value!r}')
-            if f.name in self._POSITIVE and value <= 0.0:
+            if f.name in POSITIVE_FIELDS and value <= 0.0:
                 raise ValueError(f'SEA parameter {f.name} must be > 0, got {value!r}')
             if value < 0.0:
                 raise ValueError(f'SEA parameter {f.name} must be >= 0, got {value!r}')

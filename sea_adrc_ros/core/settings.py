@@ -22,7 +22,7 @@ import sys
 from typing import Callable, Optional, Tuple, Union
 
 from .observers import FORMS
-from .params import SEA_FIELDS, SEA_UNITS, SeaParameters
+from .params import POSITIVE_FIELDS, SEA_FIELDS, SEA_UNITS, SeaParameters
 
 __all__ = ['Setting', 'CONTROLLER_SETTINGS', 'NODE_SETTINGS', 'MODEL_PREFIX', 'setting',
            'markdown_table', 'SettingError', 'POSITIVE_MINIMUM', 'VARIANTS', 'PAPER_BANDWIDTHS']
@@ -174,7 +174,7 @@ class Setting:
 
 
 def _model_setting(name):
-    positive = name in SeaParameters._POSITIVE
+    positive = name in POSITIVE_FIELDS
     return Setting(MODEL_PREFIX + name, 'float', getattr(SeaParameters(), name), SEA_UNITS[name],
                    f"Controller's model: {name} (default Table 1; independent of the plant's)",
                    minimum=0.0, exclusive=positive, field=MODEL_PREFIX + name)

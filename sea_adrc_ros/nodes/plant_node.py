@@ -200,7 +200,7 @@ class PlantNode(Node):
             self._published_at = time.monotonic()
             self._sample_and_publish()
 
-    def _controller_connected(self) -> bool:
+    def controller_connected(self) -> bool:
         return (self._pub_motor.get_subscription_count() > 0
                 and self._pub_load.get_subscription_count() > 0
                 and self.count_publishers(self.resolve_topic_name('motor/torque_command')) > 0)
@@ -274,7 +274,7 @@ class PlantNode(Node):
             return
         now = time.monotonic()
         if not self.started:
-            if self._autostart and self._controller_connected():
+            if self._autostart and self.controller_connected():
                 self.start()
             elif now - self._created_at > self.startup_timeout:
                 raise LockstepTimeout(
