@@ -276,6 +276,7 @@ def test_scenario_record_carries_the_run_configuration():
     assert record.estimates.shape == (10, 3) and np.all(np.isfinite(record.estimates))
     assert tuple(record.events) == (0.01, 0.015)             # load and motor events
     assert record.configuration['controller'].rate == 500.0
+    assert record.configuration['controller'].variant == 'ladrc'
     assert record.configuration['plant'] == sc.plant
     assert sc.disturbance_events() == (0.01, 0.015)
 
