@@ -17,6 +17,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 
 __all__ = ['MessageRejected', 'REJECT_REASONS', 'stamp_to_ns', 'ns_to_stamp', 'ns_to_sec',
+           'set_stamp',
            'sec_to_ns', 'pick_joint', 'joint_state', 'named_values', 'named_values_to_dict',
            'torque_command', 'torque_from_command', 'forward_command', 'setpoint_value',
            'configuration_message', 'configuration_from_message']
@@ -56,6 +57,12 @@ def ns_to_stamp(ns: int) -> Time:
     if ns < 0:
         raise ValueError(f'a ROS time stamp cannot be negative, got {ns} ns')
     return Time(sec=ns // _NS, nanosec=ns % _NS)
+
+
+def set_stamp(stamp: Time, ns: int) -> Time:
+    """Write ``ns`` [ns] into an existing ``builtin_interfaces/Time`` (reused messages)."""
+    stamp.sec, stamp.nanosec = divmod(int(ns), _NS)
+    return stamp
 
 
 def ns_to_sec(ns: int) -> float:

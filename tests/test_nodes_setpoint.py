@@ -77,3 +77,20 @@ def test_invalid_profile_is_rejected_with_reason_and_old_kept(ros_context):
     assert node.value_at(1.5) == 0.5 and node.value_at(2.0) == -0.5
     # read-only
     assert not node.set_parameters([Parameter('rate', value=5.0)])[0].successful
+
+
+def test_a_rejected_parameter_set_leaves_the_profile_unchanged(ros_context):
+    """Validation only validates: a set refused by a later callback commits nothing."""
+    from rcl_interfaces.msg import SetParametersResult
+    node, _, _ = _setup(ros_context, profile=1.5, rate=10.0)
+    veto = {'on': True}
+    # rclpy runs the last-registered callback first; a veto that runs AFTER the node's own
+    # validation is one registered before it, e.g. by a composed component: appended here
+    node._on_set_parameters_callbacks.append(
+        lambda params: SetParametersResult(successful=not veto['on'], reason='vetoed'))
+    result = node.set_parameters([Parameter('profile', value=2.5)])[0]
+    assert not result.successful and result.reason == 'vetoed'
+    assert node.value_at(0.0) == 1.5 and node.get_parameter('profile').value == 1.5
+    veto['on'] = False
+    assert node.set_parameters([Parameter('profile', value=2.5)])[0].successful
+    assert node.value_at(0.0) == 2.5

@@ -25,7 +25,7 @@ from sea_adrc_ros.core.settings import (CONTROLLER_SETTINGS, MODEL_PREFIX, NODE_
                                         setting, SettingError)
 from sea_adrc_ros.msgs import (configuration_message, forward_command, MessageRejected,
                                named_values, pick_joint, REJECT_REASONS, sec_to_ns,
-                               setpoint_value, stamp_to_ns, torque_command)
+                               set_stamp, setpoint_value, stamp_to_ns, torque_command)
 from sea_adrc_ros.nodes.common import declare_settings, run_main, Throttle
 from sea_adrc_ros.qos import (ANALYSIS_QOS, COMMAND_QOS, CONFIGURATION_QOS, DIAGNOSTICS_QOS,
                               SENSOR_QOS, SETPOINT_QOS)
@@ -272,14 +272,14 @@ class ControllerNode(Node):
                     stamp_ns, names=ctrl.estimate_names + EXTRA_ESTIMATES, data=est)
                 self._est_for = ctrl
             else:
-                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+                set_stamp(msg.header.stamp, stamp_ns)
                 msg.position = est
             self._pub_est.publish(msg)
 
     def _publish_command(self, stamp_ns: int, tau: float):
         # one message reused (rosidl message construction costs more than publishing)
         msg = self._cmd_msg
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        set_stamp(msg.header.stamp, stamp_ns)
         msg.effort = [tau]
         self._pub_cmd.publish(msg)
         if self._pub_fwd is not None:

@@ -27,7 +27,7 @@ from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.core.settings import MODEL_PREFIX, setting
 from sea_adrc_ros.msgs import (configuration_message, joint_state, MessageRejected,
-                               named_values, sec_to_ns, torque_from_command)
+                               named_values, sec_to_ns, set_stamp, torque_from_command)
 from sea_adrc_ros.nodes.common import (float_descriptor, int_descriptor, parse_spec,
                                        plain_descriptor, run_main, Throttle)
 from sea_adrc_ros.qos import (ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, CONFIGURATION_QOS,
@@ -217,8 +217,7 @@ class PlantNode(Node):
         stamp_ns, theta_m, theta_l, truth = self._sample
         x = self.plant.x
         if self._pub_clock is not None:
-            stamp = self._clock_msg.clock
-            stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+            set_stamp(self._clock_msg.clock, stamp_ns)
             self._pub_clock.publish(self._clock_msg)
         self._publish_joints(stamp_ns, theta_m, theta_l, x)
         self._last_publish = time.monotonic()
@@ -228,17 +227,15 @@ class PlantNode(Node):
     def _publish_truth(self, stamp_ns, truth):
         """Publish ``plant/true_state`` (``SeaPlant.truth()``), reusing one message."""
         msg = self._truth_msg
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        set_stamp(msg.header.stamp, stamp_ns)
         msg.position = [truth[n] for n in TRUTH_NAMES[:-1]] + [self.tau]
         self._pub_truth.publish(msg)
 
     def _publish_joints(self, stamp_ns, theta_m, theta_l, x):
         # messages are reused: building rosidl messages costs more than publishing them
-        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
         for pub, msg, theta, omega in ((self._pub_motor, self._msg_motor, theta_m, x[2]),
                                        (self._pub_load, self._msg_load, theta_l, x[3])):
-            msg.header.stamp.sec = sec
-            msg.header.stamp.nanosec = nanosec
+            set_stamp(msg.header.stamp, stamp_ns)
             msg.position = [theta]
             msg.velocity = [float(omega)]
             pub.publish(msg)

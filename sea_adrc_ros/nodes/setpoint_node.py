@@ -61,7 +61,9 @@ class SetpointNode(Node):
         self._profile = self._build(self.get_parameter('profile').value)
         self._lookahead = int(self.get_parameter('lookahead_steps').value)
         self._rate = float(self.get_parameter('rate').value)
+        self._candidate = {}
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
 
         self._pub = self.create_publisher(Float64, 'setpoint', SETPOINT_QOS)
         self._last_value = None
@@ -84,7 +86,9 @@ class SetpointNode(Node):
         return profile_from_spec(parse_spec(value))
 
     def _on_set_parameters(self, params):
+        """Validate only: build the candidate profile; it is committed once rclpy accepted."""
         candidate = {}
+        self._candidate = {}
         for p in params:
             if p.name == 'profile':
                 try:
@@ -94,10 +98,16 @@ class SetpointNode(Node):
                                                reason=f'invalid profile: {exc}')
             elif p.name == 'lookahead_steps':
                 candidate['lookahead'] = int(p.value)
+        self._candidate = candidate
+        return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, params):
+        candidate, self._candidate = self._candidate, {}
+        if not candidate:
+            return
         self._profile = candidate.get('profile', self._profile)
         self._lookahead = candidate.get('lookahead', self._lookahead)
         self._last_value = None  # publish the new value at the next opportunity
-        return SetParametersResult(successful=True)
 
     # -- publishing ------------------------------------------------------------------------
     def _publish(self, value: float):
