@@ -25,29 +25,18 @@ is the same thing with plain rclpy arguments. Parameters (all read-only after st
 ``drain_period`` [s], ``discovery_period`` [s], ``flush_period`` [s], ``max_batch``
 [messages].
 
-How it records
---------------
-- Every topic is subscribed with ``raw=True``: the CDR bytes from DDS go to the file as they
-  are (no deserialize/serialize round trip; see DESIGN.md section 7).
-- The subscription QoS follows rosbag2: reliable only if all publishers offer reliable,
-  transient-local only if all offer it; keep-last ``qos_depth`` (deep: a lockstep sim can
-  publish many steps between two executor turns of the recorder).
-- A topic that has no publisher yet is subscribed when one appears (graph poll every
-  ``discovery_period`` on the steady clock, and at construction).
-- The subscriptions belong to a helper node (``<name>_rx``) that is *not* added to the
-  executor: a steady timer of the recorder (``drain_period``, 5 ms) takes everything waiting
-  (``take_message`` with its ``MessageInfo``) and writes the batch in DDS reception order. The
-  executor pays one timer callback per period instead of one callback per message (rclpy costs
-  ~140 us per callback here), and it works the same under ``SingleThreadedExecutor`` and
-  rclpy 7.1.6's ``EventsExecutor`` (which fails with ``SystemError`` on any subscription
-  callback that asks for ``MessageInfo``). Reception order and times come from the DDS
-  reception timestamps, so the polling adds no timing error.
-- ``log_time`` is the reception time on the node's clock: with ``use_sim_time`` it is the last
-  ``/clock`` value received before the message (the recorder keeps a raw ``/clock``
-  subscription of its own for this); otherwise the DDS reception timestamp (system time).
-  ``publish_time`` is the DDS source timestamp; ``sequence`` the publication sequence number.
-- The open chunk is finished at least every ``flush_period`` seconds, so a SIGKILL loses at
-  most that much; SIGINT/SIGTERM in :func:`main` close the file properly.
+How it records (details and measured figures: docs/recording.md)
+----------------------------------------------------------------
+- Raw subscriptions: the CDR bytes from DDS go to the file as they are.
+- The subscription QoS follows rosbag2's rule (reliable / transient local only if every
+  publisher offers it), keep-last ``qos_depth``.
+- Topics without a publisher yet are subscribed when one appears (graph poll every
+  ``discovery_period``).
+- A steady timer (``drain_period``) takes everything waiting on a helper node's subscriptions
+  and writes it in DDS reception order: one executor callback per period, not per message.
+- ``log_time`` is the reception time on the node's clock (the last ``/clock`` with
+  ``use_sim_time``), ``publish_time`` the DDS source timestamp.
+- The open chunk is finished at least every ``flush_period``; SIGINT/SIGTERM close the file.
 """
 import datetime
 import importlib
