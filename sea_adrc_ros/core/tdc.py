@@ -25,7 +25,11 @@ Derivatives, from the measured motor angle only (no observer, no model):
   the triangular average of the acceleration over ``[t - 2L, t]``, i.e. for a pure inertia
   ``I`` it equals ``(tau[k-1] + tau[k-2]) / (2 I)``: TDC's discrete loop then has the pair
   of fast poles ``z^2 - (1 - m/2) z + m/2 = 0`` with ``m = Mbar/I``, stable for
-  ``0 < m < 2`` (the classic TDC condition ``|1 - Mbar/M| < 1``).
+  ``0 < m < 2`` (the classic TDC condition ``|1 - Mbar/M| < 1``). The PD narrows it to
+  ``m < 2 - 4 omega_c dt`` (to first order), and on the SEA ``I`` is the motor's ``I_M``
+  alone (the spring decouples the load within a period): a ``Mbar`` sized as the rigid-body
+  inertia ``I_M + I_L/N^2`` (11.71 ``I_M`` for Table 1) makes the loop unstable, which is
+  the paper's "does not converge" (docs/controllers.md, time-delay control).
 * velocity at ``t``: the backward difference ``(theta_M[k] - theta_M[k-1]) / dt`` (a
   half-sample lag, 0.29 deg of phase at omega_c = 10 rad/s and 1 kHz, against a 1.8x larger
   noise gain for the second-order backward difference).
