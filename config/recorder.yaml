@@ -2,7 +2,7 @@
 #   recorder_node --ros-args --params-file config/recorder.yaml -p output:=run.mcap
 /**:
   ros__parameters:
-    # The package's topics (DESIGN.md section 5); relative names resolve in the recorder's
+    # The package's topics (docs/ros.md, Topics); relative names resolve in the recorder's
     # namespace. ['all'] records every non-hidden topic seen on the graph.
     topics:
       - motor/joint_state

@@ -4,7 +4,7 @@ Pure conversions between ROS messages and plain numbers, with input validation.
 No node, no clock, no publisher here: every function takes a message or numbers and returns
 numbers or a message, so the nodes stay thin and this layer is tested without DDS.
 
-Conventions (DESIGN.md section 5): angles [rad], velocities [rad/s], torques [N m]; a time
+Conventions (docs/ros.md, Topics): angles [rad], velocities [rad/s], torques [N m]; a time
 stamp is handled as an integer number of nanoseconds, so matching a command to the measurement
 it answers is an exact integer comparison.
 """

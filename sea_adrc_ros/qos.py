@@ -1,5 +1,5 @@
 """
-Named QoS profiles of the topic contract (DESIGN.md section 5), each with its reason.
+Named QoS profiles of the topic contract (docs/ros.md, Topics), each with its reason.
 
 A publisher and a subscription connect only if the publisher offers at least what the
 subscription requests: a best-effort publisher never reaches a reliable subscription. Nodes

@@ -83,7 +83,7 @@ def test_steps_round_to_the_nearest_period_and_configs_follow_the_rate():
     ({**BASE, 'rate': math.inf}, 'scenario rate must be > 0 Hz'),
     ({**BASE, 'controllers': ['ladrc', 'gpio']},
      r"controller 'gpio' is not a force controller; choose from \['ladrc', 'model_eso', "
-     r"'split_eso', 'dob'\]"),
+     r"'split_eso', 'dob', 'tdc'\]"),
     ({**BASE, 'noise_std_deg': [1.0]}, 'noise_std_deg needs 2 values, initial_state 4'),
     ({**BASE, 'initial_state': [0, 0, 0]}, 'noise_std_deg needs 2 values, initial_state 4'),
     ({**BASE, 'setpoint': {'type': 'ramp'}}, 'profile type must be one of'),

@@ -56,6 +56,9 @@ class ControllerConfig:
         Butterworth cutoff of ``P_F`` (eq 46), force mode.
     q_filter_cutoff : float > 0
         DOB Q-filter cutoff (force ``dob``).
+    tdc_inertia : float > 0
+        Time-delay control's inertia ``Mbar`` [kg m^2] (force ``tdc``; default Table 1's
+        ``I_M``, independent of ``model``: TDC uses no model of the motor).
     torque_limit : float > 0
         Motor torque saturation [N m] (``inf`` for none).
     torque_rate_limit : float > 0
@@ -75,6 +78,7 @@ class ControllerConfig:
     control_bandwidth: float = 10.0
     feedforward_cutoff: float = 200.0
     q_filter_cutoff: float = 40.0
+    tdc_inertia: float = SeaParameters().I_M
     torque_limit: float = math.inf
     torque_rate_limit: float = math.inf
     eso_form: str = 'current'
@@ -267,7 +271,7 @@ def _sea_eso_model(p, orders):
                   ('theta_m', 'theta_l'), ('f1', 'f2'), (0, 1, 0, 1))
 
 
-def _force_reference(cfg, k1, k2):
+def force_reference(cfg, k1, k2):
     """``r = N P_F(theta_L + tau_d/k)``: the filtered motor reference of eqs 4 and 46."""
     p = cfg.model
     num, den = feedforward_filter(k1, k2, cfg.feedforward_cutoff)
@@ -295,7 +299,7 @@ def _design_force_ladrc(cfg):
                    ('theta_m', 'omega_m'), ('tau_m',), ('theta_m',), ('f',))
     eso = design_eso(model, cfg.observer_bandwidth, cfg.dt, cfg.eso_form)   # eqs 6-8
     k1, k2 = chain_gains(2, cfg.control_bandwidth)                         # eq 12
-    reference, k1, k2 = _force_reference(cfg, k1, k2)
+    reference, k1, k2 = force_reference(cfg, k1, k2)
     # eq 9 with eq 12: u = (-f + k1 (r - x1) - k2 x2)/b
     K_est = np.array([-k1, -k2, -1.0]) / b
     return Design(observers=[eso_block(eso, 'eso')], K_est=K_est, K_g=np.zeros(3), k_r=k1 / b,
@@ -306,7 +310,7 @@ def _design_force_model_eso(cfg):
     p = cfg.model
     eso = design_eso(_sea_eso_model(p, (1, 1)), cfg.observer_bandwidth, cfg.dt, cfg.eso_form)
     k1, k2 = chain_gains(2, cfg.control_bandwidth)
-    reference, k1, k2 = _force_reference(cfg, k1, k2)
+    reference, k1, k2 = force_reference(cfg, k1, k2)
     K_est, k_r = _model_force_law(p, k1, k2, list(eso.model.state_names))
     return Design(observers=[eso_block(eso, 'eso')], K_est=K_est, K_g=np.zeros(3), k_r=k_r,
                   reference=reference, info={'k1': k1, 'k2': k2, 'L': eso.L_pred})
@@ -321,7 +325,7 @@ def _design_force_split_eso(cfg):
         blocks.append(eso_block(eso, name))
     est = [n for b in blocks for n in b.estimate_names]
     k1, k2 = chain_gains(2, cfg.control_bandwidth)
-    reference, k1, k2 = _force_reference(cfg, k1, k2)
+    reference, k1, k2 = force_reference(cfg, k1, k2)
     K_est, k_r = _model_force_law(p, k1, k2, est)
     return Design(observers=blocks, K_est=K_est, K_g=np.zeros(3), k_r=k_r, reference=reference,
                   info={'k1': k1, 'k2': k2, 'L_motor': blocks[0].eso.L_pred,
@@ -334,7 +338,7 @@ def _design_force_dob(cfg):
     block = ObserverBlock('dob', dob.state_names, dob.estimate_names, dob.E_s, dob.E_g,
                           dob.P_s, dob.P_g, dob.P_u, dob)
     k1, k2 = chain_gains(2, cfg.control_bandwidth)
-    reference, k1, k2 = _force_reference(cfg, k1, k2)
+    reference, k1, k2 = force_reference(cfg, k1, k2)
     # u = I_M (k1 (r - th_M) - k2 w) + C_M w + k/N^2 th_M - k/N th_L - d_hat
     K_est = np.array([-1.0, p.C_M - p.I_M * k2])
     K_g = np.array([p.k / p.N ** 2 - p.I_M * k1, -p.k / p.N, 0.0])
@@ -401,6 +405,11 @@ DESIGNS: Dict[Tuple[str, str], Callable] = {
     ('position', 'gpio_steady'): lambda cfg: _design_position_generalized(cfg, (1, 3), True),
     ('position', 'model_eso'): lambda cfg: _design_position_generalized(cfg, (1, 1), True),
 }
+
+
+from .tdc import design_force_tdc  # noqa: E402 (tdc builds on this module's Design)
+
+DESIGNS[('force', 'tdc')] = design_force_tdc
 
 
 class SeaController:

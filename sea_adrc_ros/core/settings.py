@@ -34,7 +34,7 @@ POSITIVE_MINIMUM = sys.float_info.min
 """The descriptor's lower bound for a setting that must be ``> 0`` (2.2e-308)."""
 
 VARIANTS = {
-    'force': ('ladrc', 'model_eso', 'split_eso', 'dob'),
+    'force': ('ladrc', 'model_eso', 'split_eso', 'dob', 'tdc'),
     'position': ('eladrc', 'gpio', 'gpio_steady', 'model_eso'),
 }
 """The core's variant table: controller names per mode (their designs: ``controllers``)."""
@@ -48,7 +48,8 @@ PAPER_BANDWIDTHS = {
 _VARIANTS, _PAPER = VARIANTS, PAPER_BANDWIDTHS
 _APPLIES = {'': lambda mode, variant: True,
             'force mode': lambda mode, variant: mode == 'force',
-            'force dob': lambda mode, variant: mode == 'force' and variant == 'dob'}
+            'force dob': lambda mode, variant: mode == 'force' and variant == 'dob',
+            'force tdc': lambda mode, variant: mode == 'force' and variant == 'tdc'}
 
 
 class SettingError(ValueError):
@@ -205,6 +206,11 @@ CONTROLLER_SETTINGS = (
     Setting('q_filter_cutoff', 'float', 40.0, 'rad/s',
             'Q-filter cutoff of the disturbance observer', minimum=0.0, exclusive=True,
             below_nyquist=True, field='q_filter_cutoff', used_by='force dob'),
+    Setting('tdc_inertia', 'float', SeaParameters().I_M, 'kg m^2',
+            "Time-delay control's inertia Mbar: tau = tau(t-L) - Mbar theta_M''(t-L) + Mbar u0, "
+            "L = 1/rate; stable only below about (2 - 4 omega_c/rate) times the plant's I_M "
+            "(default: Table 1's I_M)", minimum=0.0, exclusive=True, field='tdc_inertia',
+            used_by='force tdc'),
     Setting('torque_limit', 'float', math.inf, 'N m',
             'Motor torque saturation |tau_m| <= limit', minimum=0.0, exclusive=True,
             allow_inf=True, field='torque_limit'),

@@ -26,6 +26,9 @@ def design_summary(controller: SeaController) -> str:
             z = np.exp(-cfg.observer_bandwidth * cfg.dt)
             lines.append(f'    eig(Phi - L C) within {np.max(np.abs(eso.eigenvalues - z)):.2g} '
                          f'of exp(-omega_o dt) = {z:.6f}')
+        elif cfg.variant == 'tdc':
+            lines.append(f'  {block.name}: time-delay control, Mbar {cfg.tdc_inertia:.6g} '
+                         f'kg m^2, L = {cfg.dt:g} s')
         else:
             lines.append(f'  {block.name}: DOB, Q-filter {cfg.q_filter_cutoff:g} rad/s')
     info = d.info

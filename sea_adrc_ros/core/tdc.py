@@ -66,7 +66,7 @@ import math
 
 import numpy as np
 
-from .controllers import _force_reference, Design, ObserverBlock
+from .controllers import Design, force_reference, ObserverBlock
 from .design import DesignError
 from .laws import chain_gains
 
@@ -113,7 +113,7 @@ def design_force_tdc(cfg) -> Design:
     mbar = float(mbar)
     dt = cfg.dt
     k1, k2 = chain_gains(2, cfg.control_bandwidth)                   # eq 12
-    reference, k1, k2 = _force_reference(cfg, k1, k2)                # eqs 4, 46
+    reference, k1, k2 = force_reference(cfg, k1, k2)                # eqs 4, 46
     # s = [theta_m, omega_m, tau[k-1]] (module docstring); g = [theta_M[k], theta_L[k], tau_d]
     # e = theta_M[k] - theta_m = theta_M[k] - 2 theta_M[k-1] + theta_M[k-2]
     # alpha = e / dt^2                         acceleration at t - L (central difference)

@@ -55,7 +55,7 @@ from sea_adrc_ros.bag.writer import BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE
 
 __all__ = ['DEFAULT_TOPICS', 'RecorderNode', 'install_sigterm_handler', 'main', 'make_recorder']
 
-#: The package's topics (DESIGN.md section 5), relative to the recorder's namespace.
+#: The package's topics (docs/ros.md, Topics), relative to the recorder's namespace.
 DEFAULT_TOPICS = ['motor/joint_state', 'load/joint_state', 'setpoint', 'motor/torque_command',
                   'controller/estimates', 'plant/true_state', '/clock', '/diagnostics',
                   'controller/configuration', 'plant/configuration']
