@@ -17,7 +17,7 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m sea_adrc_ros.demo
+	$(PY) -m sea_adrc_ros.tools.demo
 
 test: $(STAMP)
 	$(PY) -m pytest -q -p no:cacheprovider tests

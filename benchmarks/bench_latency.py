@@ -17,9 +17,9 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sea_adrc_ros.msgs import joint_state, stamp_to_ns, torque_command
 from sea_adrc_ros.nodes.common import make_executor, spin_until
-from sea_adrc_ros.qos import COMMAND_QOS, SENSOR_QOS
+from sea_adrc_ros.ros.msgs import joint_state, stamp_to_ns, torque_command
+from sea_adrc_ros.ros.qos import COMMAND_QOS, SENSOR_QOS
 from sensor_msgs.msg import JointState
 
 REPEATS = int(os.environ.get('BENCH_REPEATS', 3))

@@ -50,7 +50,7 @@ def run_ros_scenario_nolog(scenario, variant, executor, sim_time, log):
     """Wall time [s] of one lockstep run (without the logger if ``log`` is False)."""
     import rclpy
     from rclpy.context import Context
-    from sea_adrc_ros.bringup import compose
+    from sea_adrc_ros.tools.bringup import compose
     ctx = Context()
     rclpy.init(context=ctx, domain_id=DOMAIN)
     try:

@@ -18,7 +18,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sea_adrc_ros.nodes.common import make_executor, spin_until
-from sea_adrc_ros.qos import COMMAND_QOS
+from sea_adrc_ros.ros.qos import COMMAND_QOS
 from sensor_msgs.msg import JointState
 
 REPEATS = int(os.environ.get('BENCH_REPEATS', 3))

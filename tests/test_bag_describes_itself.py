@@ -13,10 +13,10 @@ from pathlib import Path
 from conftest import next_domain_id
 import numpy as np
 import pytest
-from sea_adrc_ros.analysis import load_recorded_run, reevaluate
-from sea_adrc_ros.bringup import run_ros_scenario
 from sea_adrc_ros.core.scenario import load_scenario
-from sea_adrc_ros.report import make_report
+from sea_adrc_ros.tools.analysis import load_recorded_run, reevaluate
+from sea_adrc_ros.tools.bringup import run_ros_scenario
+from sea_adrc_ros.tools.report import make_report
 
 SCENARIOS = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'
 
@@ -76,7 +76,7 @@ def test_a_bag_without_configuration_falls_back_as_documented(tmp_path):
     path = tmp_path / 'force_dob.mcap'
     topics = ['motor/joint_state', 'load/joint_state', 'setpoint', 'motor/torque_command',
               'controller/estimates', 'plant/true_state', '/clock']
-    from sea_adrc_ros.bringup import compose
+    from sea_adrc_ros.tools.bringup import compose
     import rclpy
     from rclpy.context import Context
     from sea_adrc_ros.nodes.recorder_node import make_recorder

@@ -120,7 +120,7 @@ def test_the_docs_tables_are_generated_from_the_table():
 
 
 def test_reeval_flags_are_generated_from_the_table(capsys):
-    from sea_adrc_ros.reeval import main
+    from sea_adrc_ros.tools.reeval import main
     with pytest.raises(SystemExit):
         main(['--help'])
     help_text = capsys.readouterr().out

@@ -9,7 +9,7 @@ import pytest
 
 from sea_adrc_ros.core.runner import CSV_COLUMNS
 from sea_adrc_ros.core.scenario import load_scenario, scenario_from_dict
-from sea_adrc_ros.sim import main
+from sea_adrc_ros.tools.sim import main
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / 'config' / 'scenarios'
@@ -72,7 +72,7 @@ def test_scenario_keys_are_validated():
 
 def test_console_script_and_module_entry_run(tmp_path):
     script = Path(sys.executable).with_name('sea_sim')
-    for command in ([str(script)], [sys.executable, '-m', 'sea_adrc_ros.sim']):
+    for command in ([str(script)], [sys.executable, '-m', 'sea_adrc_ros.tools.sim']):
         done = subprocess.run(command + [str(SCENARIOS / 'position_noise.yaml'), '--controller',
                                          'model_eso', '--rate', '250'],
                               capture_output=True, text=True, timeout=120)
@@ -91,7 +91,7 @@ def test_the_core_imports_and_runs_with_rclpy_unavailable():
         'from sea_adrc_ros.core.controllers import make_controller, ControllerConfig\n'
         'from sea_adrc_ros.core.runner import run_scenario\n'
         'from sea_adrc_ros.core.scenario import load_scenario\n'
-        'import sea_adrc_ros.sim\n'
+        'import sea_adrc_ros.tools.sim\n'
         f'r = run_scenario(load_scenario({str(SCENARIOS / "force_nominal.yaml")!r}), "ladrc")\n'
         'assert not r.metrics["diverged"]\n'
         'assert not [m for m in sys.modules if m.startswith("rclpy")]\n'

@@ -13,12 +13,12 @@ import os
 import numpy as np
 import pytest
 
-from sea_adrc_ros.bringup import CSV_COLUMNS, main as bringup_main, run_ros_scenario
 from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.core.record import CSV_HEADER
 from sea_adrc_ros.core.runner import run_scenario
 from sea_adrc_ros.core.scenario import load_scenario
-from sea_adrc_ros.sim import main as sim_main
+from sea_adrc_ros.tools.bringup import CSV_COLUMNS, main as bringup_main, run_ros_scenario
+from sea_adrc_ros.tools.sim import main as sim_main
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SCENARIOS = sorted(glob.glob(os.path.join(HERE, '..', 'config', 'scenarios', '*.yaml')))

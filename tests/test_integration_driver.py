@@ -15,7 +15,7 @@ from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.runner import run_scenario
 from sea_adrc_ros.core.scenario import load_scenario
 from sea_adrc_ros.nodes.controller_node import ControllerNode
-from sea_adrc_ros.qos import COMMAND_QOS, SENSOR_QOS, SETPOINT_QOS
+from sea_adrc_ros.ros.qos import COMMAND_QOS, SENSOR_QOS, SETPOINT_QOS
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 

@@ -1,8 +1,8 @@
-"""Pure message conversion and validation (sea_adrc_ros.msgs): no DDS involved."""
+"""Pure message conversion and validation (sea_adrc_ros.ros.msgs): no DDS involved."""
 import math
 
 import pytest
-from sea_adrc_ros import msgs
+from sea_adrc_ros.ros import msgs
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 

@@ -8,10 +8,10 @@ from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from sea_adrc_ros.core.controllers import ControllerConfig, make_controller
-from sea_adrc_ros.msgs import joint_state, named_values_to_dict, stamp_to_ns
 from sea_adrc_ros.nodes.controller_node import ControllerNode, EXTRA_ESTIMATES
-from sea_adrc_ros.qos import (ANALYSIS_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS,
-                              SETPOINT_QOS)
+from sea_adrc_ros.ros.msgs import joint_state, named_values_to_dict, stamp_to_ns
+from sea_adrc_ros.ros.qos import (ANALYSIS_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS,
+                                  SETPOINT_QOS)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 

@@ -6,9 +6,9 @@ from rclpy.qos import ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
-from sea_adrc_ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns, torque_command
 from sea_adrc_ros.nodes.plant_node import LockstepTimeout, PlantNode, TRUTH_NAMES
-from sea_adrc_ros.qos import ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
+from sea_adrc_ros.ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns, torque_command
+from sea_adrc_ros.ros.qos import ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
 from sensor_msgs.msg import JointState
 
 LOAD = '[{type: sine, amplitude: 0.5, frequency: 3.0}, {type: step, time: 0.01, final: 0.1}]'

@@ -4,9 +4,9 @@ import math
 from node_helpers import make_executor, Probe, spin_for, spin_until
 import pytest
 from rclpy.parameter import Parameter
-from sea_adrc_ros.msgs import joint_state, stamp_to_ns
 from sea_adrc_ros.nodes.controller_node import ControllerNode
-from sea_adrc_ros.qos import COMMAND_QOS, SENSOR_QOS, SETPOINT_QOS
+from sea_adrc_ros.ros.msgs import joint_state, stamp_to_ns
+from sea_adrc_ros.ros.qos import COMMAND_QOS, SENSOR_QOS, SETPOINT_QOS
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 

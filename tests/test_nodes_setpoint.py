@@ -3,9 +3,9 @@ from node_helpers import make_executor, Probe, spin_for, spin_until
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from sea_adrc_ros.msgs import ns_to_stamp
 from sea_adrc_ros.nodes.setpoint_node import SetpointNode
-from sea_adrc_ros.qos import CLOCK_QOS, SETPOINT_QOS
+from sea_adrc_ros.ros.msgs import ns_to_stamp
+from sea_adrc_ros.ros.qos import CLOCK_QOS, SETPOINT_QOS
 from std_msgs.msg import Float64
 
 STEP = '{type: step, time: 0.5, initial: 0.0, final: 2.0}'

@@ -15,8 +15,8 @@ from node_helpers import make_executor, Probe, spin_until
 import numpy as np
 import pytest
 from rclpy.qos import QoSProfile
-from sea_adrc_ros.msgs import stamp_to_ns
-from sea_adrc_ros.qos import COMMAND_QOS, SETPOINT_QOS
+from sea_adrc_ros.ros.msgs import stamp_to_ns
+from sea_adrc_ros.ros.qos import COMMAND_QOS, SETPOINT_QOS
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 

@@ -12,15 +12,15 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
-from sea_adrc_ros.analysis import load_recorded_run, reevaluate
 from sea_adrc_ros.bag.reader import BagReader
-from sea_adrc_ros.bringup import controller_parameters, run_ros_scenario
 from sea_adrc_ros.core.runner import run_scenario
 from sea_adrc_ros.core.scenario import scenario_from_dict
 from sea_adrc_ros.nodes.controller_node import ControllerNode
 from sea_adrc_ros.nodes.replay_node import make_replay
-from sea_adrc_ros.qos import COMMAND_QOS
-from sea_adrc_ros.report import make_report
+from sea_adrc_ros.ros.qos import COMMAND_QOS
+from sea_adrc_ros.tools.analysis import load_recorded_run, reevaluate
+from sea_adrc_ros.tools.bringup import controller_parameters, run_ros_scenario
+from sea_adrc_ros.tools.report import make_report
 from sensor_msgs.msg import JointState
 
 SCENARIO = {
@@ -180,7 +180,7 @@ def test_report_and_reeval_command_lines(recorded, tmp_path, ros_env):
 def test_demo_runs_scenarios_through_ros_and_prints_the_report_path(tmp_path, ros_env):
     import subprocess
     import sys
-    done = subprocess.run([sys.executable, '-m', 'sea_adrc_ros.demo', '--out', str(tmp_path),
+    done = subprocess.run([sys.executable, '-m', 'sea_adrc_ros.tools.demo', '--out', str(tmp_path),
                            '--scenario', 'position_noise', '--duration', '0.3'],
                           capture_output=True, text=True, timeout=300, env=ros_env)
     assert done.returncode == 0, done.stderr

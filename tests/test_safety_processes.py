@@ -43,8 +43,8 @@ from node_helpers import make_executor, spin_until
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from sea_adrc_ros.msgs import joint_state, stamp_to_ns
-from sea_adrc_ros.qos import COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS, SETPOINT_QOS
+from sea_adrc_ros.ros.msgs import joint_state, stamp_to_ns
+from sea_adrc_ros.ros.qos import COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS, SETPOINT_QOS
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 

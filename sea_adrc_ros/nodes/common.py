@@ -1,5 +1,7 @@
 """Small helpers shared by the nodes: parameter descriptors, spec parsing, spinning, main()."""
 import math
+import signal
+import sys
 import time
 from typing import Callable, Optional
 
@@ -11,7 +13,7 @@ import yaml
 
 __all__ = ['float_descriptor', 'int_descriptor', 'plain_descriptor', 'parse_spec',
            'make_executor', 'spin_until', 'run_main', 'Throttle', 'EXECUTORS',
-           'setting_descriptor', 'declare_settings']
+           'setting_descriptor', 'declare_settings', 'install_sigterm_handler']
 
 INF = math.inf
 EXECUTORS = ('events', 'single_threaded')
@@ -134,13 +136,49 @@ def spin_until(executor, done: Callable[[], bool], timeout: Optional[float] = No
     return done()
 
 
-def run_main(make_node: Callable, args=None, executor_kind: str = 'events') -> int:
-    """
-    Run the standard ``main()``: init, create, spin until shutdown or finished, clean up.
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
 
-    The node may have a ``finished`` attribute (True ends spinning with exit code 0) and a
-    ``failure`` attribute (an error message: exit code 1).
+
+def install_sigterm_handler():
     """
+    Make SIGTERM behave like SIGINT (call before ``rclpy.init``).
+
+    rclpy's own handler shuts the context down and then chains to the handler that was
+    installed before it; for SIGTERM that is the default action (terminate at once, a bag left
+    without its summary). With this handler installed first, SIGTERM raises
+    KeyboardInterrupt in the main thread after rclpy's shutdown, and ``run_main`` cleans up.
+    """
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+
+
+def run_main(make_node: Callable, args=None, executor_kind: str = 'events',
+             body: Optional[Callable] = None, sigterm: bool = True) -> int:
+    """
+    Run the one standard ``main()`` of every node: init, create, work, clean up.
+
+    Parameters
+    ----------
+    make_node : callable
+        Returns the node (created after ``rclpy.init``).
+    args : list of str, optional
+        Command line for ``rclpy.init`` (``--ros-args ...``).
+    executor_kind : str
+        See :func:`make_executor`.
+    body : callable(node, executor), optional
+        The work (default: spin until the node's ``finished`` attribute is true, or until
+        shutdown).
+    sigterm : bool
+        SIGTERM ends the work like SIGINT (:func:`install_sigterm_handler`).
+
+    Returns
+    -------
+    int
+        0, or 1 after a one-line error naming the node (no traceback).
+
+    """
+    if sigterm:
+        install_sigterm_handler()
     rclpy.init(args=args)
     node = None
     code = 0
@@ -148,12 +186,15 @@ def run_main(make_node: Callable, args=None, executor_kind: str = 'events') -> i
         node = make_node()
         executor = make_executor(kind=executor_kind)
         executor.add_node(node)
-        spin_until(executor, lambda: bool(getattr(node, 'finished', False)))
+        if body is None:
+            spin_until(executor, lambda: bool(getattr(node, 'finished', False)))
+        else:
+            body(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # a clear error and exit code 1, no traceback spam
         name = node.get_name() if node is not None else 'node'
-        print(f'[{name}] error: {exc}', flush=True)
+        print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
         code = 1
     finally:
         if node is not None:

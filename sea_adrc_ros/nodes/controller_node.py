@@ -21,14 +21,15 @@ from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VAR
 from sea_adrc_ros.core.health import Counters, HealthWindow
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.safety import SafetyMonitor, Sample, watchdog_period
-from sea_adrc_ros.core.settings import (CONTROLLER_SETTINGS, MODEL_PREFIX, NODE_SETTINGS,
-                                        setting, SettingError)
-from sea_adrc_ros.msgs import (configuration_message, forward_command, MessageRejected,
-                               named_values, pick_joint, REJECT_REASONS, sec_to_ns,
-                               set_stamp, setpoint_value, stamp_to_ns, torque_command)
+from sea_adrc_ros.core.settings import (CONTROLLER_SETTINGS, MODEL_PREFIX, NODE_SETTINGS, setting,
+                                        SettingError)
 from sea_adrc_ros.nodes.common import declare_settings, run_main, Throttle
-from sea_adrc_ros.qos import (ANALYSIS_QOS, COMMAND_QOS, CONFIGURATION_QOS, DIAGNOSTICS_QOS,
-                              SENSOR_QOS, SETPOINT_QOS)
+from sea_adrc_ros.ros import contract as topics
+from sea_adrc_ros.ros.msgs import (configuration_message, forward_command, MessageRejected,
+                                   named_values, pick_joint, REJECT_REASONS, sec_to_ns, set_stamp,
+                                   setpoint_value, stamp_to_ns, torque_command)
+from sea_adrc_ros.ros.qos import (ANALYSIS_QOS, COMMAND_QOS, CONFIGURATION_QOS, DIAGNOSTICS_QOS,
+                                  SENSOR_QOS, SETPOINT_QOS)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
@@ -77,21 +78,21 @@ class ControllerNode(Node):
         self._throttle = {topic: Throttle(2.0) for topic in ('motor', 'load', 'setpoint',
                                                              'stale', 'fault')}
 
-        self._pub_cmd = self.create_publisher(JointState, 'motor/torque_command', COMMAND_QOS)
+        self._pub_cmd = self.create_publisher(JointState, topics.TORQUE_COMMAND, COMMAND_QOS)
         self._cmd_msg = torque_command(0, self.motor_joint, 0.0)
         self._est_msg = None   # reused named-value message of controller self._est_for
         self._est_for = None
         self._pub_fwd = (self.create_publisher(Float64MultiArray, 'forward_command',
                                                COMMAND_QOS)
                          if gp('forward_command').value else None)
-        self._pub_est = (self.create_publisher(JointState, 'controller/estimates', ANALYSIS_QOS)
+        self._pub_est = (self.create_publisher(JointState, topics.ESTIMATES, ANALYSIS_QOS)
                          if gp('publish_estimates').value else None)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
-        self._pub_config = self.create_publisher(String, 'controller/configuration',
+        self._pub_config = self.create_publisher(String, topics.CONTROLLER_CONFIGURATION,
                                                  CONFIGURATION_QOS)
         self.create_subscription(Float64, 'setpoint', self._on_setpoint, SETPOINT_QOS)
-        self.create_subscription(JointState, 'motor/joint_state', self._on_motor, SENSOR_QOS)
-        self.create_subscription(JointState, 'load/joint_state', self._on_load, SENSOR_QOS)
+        self.create_subscription(JointState, topics.MOTOR_STATE, self._on_motor, SENSOR_QOS)
+        self.create_subscription(JointState, topics.LOAD_STATE, self._on_load, SENSOR_QOS)
 
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         if self.trigger == 'timer':

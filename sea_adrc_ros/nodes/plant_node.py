@@ -26,12 +26,13 @@ from sea_adrc_ros.core.params import SEA_FIELDS, SEA_UNITS, SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.core.settings import MODEL_PREFIX, setting
-from sea_adrc_ros.msgs import (configuration_message, joint_state, MessageRejected,
-                               named_values, sec_to_ns, set_stamp, torque_from_command)
 from sea_adrc_ros.nodes.common import (float_descriptor, int_descriptor, parse_spec,
                                        plain_descriptor, run_main, Throttle)
-from sea_adrc_ros.qos import (ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, CONFIGURATION_QOS,
-                              SENSOR_QOS)
+from sea_adrc_ros.ros import contract as topics
+from sea_adrc_ros.ros.msgs import (configuration_message, joint_state, MessageRejected,
+                                   named_values, sec_to_ns, set_stamp, torque_from_command)
+from sea_adrc_ros.ros.qos import (ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, CONFIGURATION_QOS,
+                                  SENSOR_QOS)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -78,16 +79,16 @@ class PlantNode(Node):
         # (their descriptor ranges validate them; everything else is read-only)
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
-        self._pub_motor = self.create_publisher(JointState, 'motor/joint_state', SENSOR_QOS)
-        self._pub_load = self.create_publisher(JointState, 'load/joint_state', SENSOR_QOS)
-        self._pub_truth = self.create_publisher(JointState, 'plant/true_state', ANALYSIS_QOS)
+        self._pub_motor = self.create_publisher(JointState, topics.MOTOR_STATE, SENSOR_QOS)
+        self._pub_load = self.create_publisher(JointState, topics.LOAD_STATE, SENSOR_QOS)
+        self._pub_truth = self.create_publisher(JointState, topics.TRUE_STATE, ANALYSIS_QOS)
         # what is simulated, latched: a bag of this run says which plant and torques ran
-        self._pub_config = self.create_publisher(String, 'plant/configuration',
+        self._pub_config = self.create_publisher(String, topics.PLANT_CONFIGURATION,
                                                  CONFIGURATION_QOS)
         self._pub_config.publish(configuration_message(self.configuration()))
         self._pub_clock = (self.create_publisher(Clock, '/clock', CLOCK_QOS)
                            if self.timing == 'lockstep' and gp('publish_clock').value else None)
-        self.create_subscription(JointState, 'motor/torque_command', self._on_command,
+        self.create_subscription(JointState, topics.TORQUE_COMMAND, self._on_command,
                                  COMMAND_QOS)
         self._msg_motor = joint_state(0, self.motor_joint, 0.0, 0.0)
         self._msg_load = joint_state(0, self.load_joint, 0.0, 0.0)
@@ -203,7 +204,7 @@ class PlantNode(Node):
     def controller_connected(self) -> bool:
         return (self._pub_motor.get_subscription_count() > 0
                 and self._pub_load.get_subscription_count() > 0
-                and self.count_publishers(self.resolve_topic_name('motor/torque_command')) > 0)
+                and self.count_publishers(self.resolve_topic_name(topics.TORQUE_COMMAND)) > 0)
 
     def _sample_and_publish(self):
         stamp_ns = sec_to_ns(self.plant.t)

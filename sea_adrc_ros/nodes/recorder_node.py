@@ -39,26 +39,22 @@ How it records (details and measured figures: docs/recording.md)
 - The open chunk is finished at least every ``flush_period``; SIGINT/SIGTERM close the file.
 """
 import datetime
-import importlib
-import signal
 import sys
 
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sea_adrc_ros.bag.qos_yaml import adapt_request_to_offers, profile_from_rclpy, \
-    profile_to_rclpy
+from sea_adrc_ros.bag.qos_yaml import adapt_request_to_offers, profile_from_rclpy, profile_to_rclpy
 from sea_adrc_ros.bag.writer import BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE
+from sea_adrc_ros.nodes.common import run_main
+from sea_adrc_ros.ros import contract as topics
+from sea_adrc_ros.ros.contract import message_class
 
-__all__ = ['DEFAULT_TOPICS', 'RecorderNode', 'install_sigterm_handler', 'main', 'make_recorder']
+__all__ = ['DEFAULT_TOPICS', 'RecorderNode', 'main', 'make_recorder']
 
 #: The package's topics (docs/ros.md, Topics), relative to the recorder's namespace.
-DEFAULT_TOPICS = ['motor/joint_state', 'load/joint_state', 'setpoint', 'motor/torque_command',
-                  'controller/estimates', 'plant/true_state', '/clock', '/diagnostics',
-                  'controller/configuration', 'plant/configuration']
+DEFAULT_TOPICS = list(topics.PACKAGE_TOPICS)
 CLOCK_TOPIC = '/clock'
 # Keep-last depth of every recorder subscription: a lockstep sim may publish hundreds of steps
 # between two turns of the recorder in a busy executor; 1000 keeps a burst of 1 s at 1 kHz.
@@ -67,22 +63,6 @@ DEFAULT_DISCOVERY_PERIOD = 0.1  # [s] graph poll for late topics (steady clock)
 DEFAULT_FLUSH_PERIOD = 1.0      # [s] max age of an unfinished chunk (bounds SIGKILL loss)
 DEFAULT_DRAIN_PERIOD = 0.005    # [s] take-and-write period (steady clock); 5 at 1 kHz queued
 DEFAULT_MAX_BATCH = 100000      # [messages] taken per drain before yielding the executor
-
-
-def message_class(type_name):
-    """
-    Import the Python class of ``pkg/msg/Type``.
-
-    Raises
-    ------
-    ValueError
-        For a name that is not ``pkg/msg/Type``; ImportError/AttributeError if not installed.
-
-    """
-    parts = type_name.split('/')
-    if len(parts) != 3 or not all(parts):
-        raise ValueError(f'not a pkg/msg/Type name: {type_name!r}')
-    return getattr(importlib.import_module(f'{parts[0]}.{parts[1]}'), parts[2])
 
 
 def _is_hidden(topic):
@@ -424,39 +404,9 @@ def make_recorder(context, output, topics=None, namespace=None, use_sim_time=Fal
     return RecorderNode(context=context, namespace=namespace, parameter_overrides=overrides)
 
 
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt(f'signal {signum}')
-
-
-def install_sigterm_handler():
-    """
-    Make SIGTERM behave like SIGINT (call before ``rclpy.init``).
-
-    rclpy's own handler shuts the context down and then chains to the handler that was
-    installed before it; for SIGTERM that is the default action (terminate at once, file left
-    without its summary). With this Python handler installed first, SIGTERM raises
-    KeyboardInterrupt in the main thread after rclpy's shutdown, and ``main`` closes the bag.
-    """
-    signal.signal(signal.SIGTERM, _raise_interrupt)
-
-
 def main(args=None):
-    """Run the recorder until SIGINT/SIGTERM, then close the bag."""
-    install_sigterm_handler()
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = RecorderNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """Run the recorder until SIGINT/SIGTERM, then close the bag (``destroy_node`` closes)."""
+    return run_main(RecorderNode, args, executor_kind='single_threaded')
 
 
 if __name__ == '__main__':

@@ -33,21 +33,19 @@ CDR bytes (``Publisher.publish(bytes)`` -> ``publish_raw``), with the QoS record
 bag's ``offered_qos_profiles`` (rosbag2's rule: the common profile if all publishers agreed,
 else reliable/volatile; keep-last ``qos_depth``).
 """
-import sys
 import time
 
 from rcl_interfaces.msg import ParameterDescriptor
-import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.bag.qos_yaml import adapt_offer_to_recorded, profile_to_rclpy
 from sea_adrc_ros.bag.reader import BagReader
 from sea_adrc_ros.bag.schedule import Pacer, parse_remaps, play_passes, ReplaySchedule
-from sea_adrc_ros.nodes.recorder_node import install_sigterm_handler, message_class
-from sea_adrc_ros.qos import CLOCK_QOS   # as rclpy's TimeSource subscribes to /clock
+from sea_adrc_ros.nodes.common import run_main
+from sea_adrc_ros.ros.contract import message_class
+from sea_adrc_ros.ros.qos import CLOCK_QOS   # as rclpy's TimeSource subscribes to /clock
 
 __all__ = ['CLOCK_QOS', 'ReplayNode', 'main', 'make_replay', 'play_main']
 
@@ -342,28 +340,15 @@ def play_main(args=None, parameter_overrides=None, report=None) -> int:
         Called with the replay statistics (default: the node's logger).
 
     """
-    install_sigterm_handler()
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ReplayNode(parameter_overrides=parameter_overrides or [])
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
+    def play(node, executor):
         stats = node.play(executor)
         if not node.wait_for_acks():
             node.get_logger().warning(
                 f'not every replayed message was acknowledged within {_ACK_TIMEOUT_S} s')
         (report or (lambda s: node.get_logger().info(f'replay done: {s}')))(stats)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        print(f'replay: error: {exc}', file=sys.stderr)
-        return 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+
+    return run_main(lambda: ReplayNode(parameter_overrides=parameter_overrides or []), args,
+                    executor_kind='single_threaded', body=play)
 
 
 def main(args=None):

@@ -11,10 +11,10 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.core.profiles import profile_from_spec
-from sea_adrc_ros.msgs import stamp_to_ns
 from sea_adrc_ros.nodes.common import (float_descriptor, int_descriptor, parse_spec,
                                        plain_descriptor, run_main)
-from sea_adrc_ros.qos import CLOCK_QOS, SETPOINT_QOS
+from sea_adrc_ros.ros.msgs import stamp_to_ns
+from sea_adrc_ros.ros.qos import CLOCK_QOS, SETPOINT_QOS
 from std_msgs.msg import Float64
 
 __all__ = ['SetpointNode', 'main']

@@ -28,9 +28,10 @@ from sea_adrc_ros.core.record import COLUMN_NAMES, empty_columns, RunRecord, TRU
 from sea_adrc_ros.core.record import write_csv
 from sea_adrc_ros.core.runner import scenario_record
 from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX
-from sea_adrc_ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns
 from sea_adrc_ros.nodes.common import make_executor, spin_until
-from sea_adrc_ros.qos import ANALYSIS_QOS, COMMAND_QOS, SENSOR_QOS
+from sea_adrc_ros.ros import contract as topics
+from sea_adrc_ros.ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns
+from sea_adrc_ros.ros.qos import ANALYSIS_QOS, COMMAND_QOS, SENSOR_QOS
 from sensor_msgs.msg import JointState
 
 __all__ = ['Composition', 'compose', 'run_ros_scenario', 'CSV_COLUMNS', 'main']
@@ -96,14 +97,14 @@ class RunLogger(Node):
         self.rows: Dict[int, dict] = {}
         self.estimates: Dict[int, list] = {}
         self.estimate_names = ()
-        self.create_subscription(JointState, 'plant/true_state', self._on_truth, ANALYSIS_QOS)
-        self.create_subscription(JointState, 'controller/estimates', self._on_est,
+        self.create_subscription(JointState, topics.TRUE_STATE, self._on_truth, ANALYSIS_QOS)
+        self.create_subscription(JointState, topics.ESTIMATES, self._on_est,
                                  ANALYSIS_QOS)
-        self.create_subscription(JointState, 'motor/joint_state',
+        self.create_subscription(JointState, topics.MOTOR_STATE,
                                  lambda m: self._on_meas('theta_m_meas', 'motor', m), SENSOR_QOS)
-        self.create_subscription(JointState, 'load/joint_state',
+        self.create_subscription(JointState, topics.LOAD_STATE,
                                  lambda m: self._on_meas('theta_l_meas', 'load', m), SENSOR_QOS)
-        self.create_subscription(JointState, 'motor/torque_command', self._on_cmd, COMMAND_QOS)
+        self.create_subscription(JointState, topics.TORQUE_COMMAND, self._on_cmd, COMMAND_QOS)
 
     def _row(self, msg):
         return self.rows.setdefault(stamp_to_ns(msg.header.stamp), {})

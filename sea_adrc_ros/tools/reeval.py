@@ -13,10 +13,10 @@ import sys
 
 import numpy as np
 
-from sea_adrc_ros.analysis import load_recorded_run, reevaluate
 from sea_adrc_ros.core.controllers import ControllerConfig, DesignError
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX
+from sea_adrc_ros.tools.analysis import load_recorded_run, reevaluate
 
 __all__ = ['main', 'compare']
 

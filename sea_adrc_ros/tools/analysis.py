@@ -22,16 +22,17 @@ from sea_adrc_ros.core.metrics import step_time
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.record import empty_columns, RunRecord, TRUTH_COLUMNS
 from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS
-from sea_adrc_ros.msgs import configuration_from_message, stamp_to_ns
+from sea_adrc_ros.ros import contract as topics
+from sea_adrc_ros.ros.msgs import configuration_from_message, stamp_to_ns
 
 __all__ = ['RecordedRun', 'load_recorded_run', 'reevaluate', 'run_metrics', 'guess_mode',
            'load_step_events', 'describe_run']
 
 TOPICS = {
-    'motor': 'motor/joint_state', 'load': 'load/joint_state', 'command': 'motor/torque_command',
-    'setpoint': 'setpoint', 'estimates': 'controller/estimates', 'truth': 'plant/true_state',
-    'diagnostics': '/diagnostics', 'controller_configuration': 'controller/configuration',
-    'plant_configuration': 'plant/configuration',
+    'motor': topics.MOTOR_STATE, 'load': topics.LOAD_STATE, 'command': topics.TORQUE_COMMAND,
+    'setpoint': topics.SETPOINT, 'estimates': topics.ESTIMATES, 'truth': topics.TRUE_STATE,
+    'diagnostics': topics.DIAGNOSTICS, 'controller_configuration': topics.CONTROLLER_CONFIGURATION,
+    'plant_configuration': topics.PLANT_CONFIGURATION,
 }
 
 
@@ -58,7 +59,7 @@ def load_step_events(t, tau_load):
 def _deserializer(type_name):
     from rclpy.serialization import deserialize_message
 
-    from sea_adrc_ros.nodes.recorder_node import message_class
+    from sea_adrc_ros.ros.contract import message_class
     cls = message_class(type_name)
     return lambda data: deserialize_message(data, cls)
 

@@ -2,12 +2,13 @@
 The closed-loop demo (``make demo``): every paper scenario through the ROS nodes, recorded.
 
 For each scenario in ``config/scenarios/`` and each controller it lists, the plant, controller,
-setpoint and recorder nodes run in one executor in lockstep (``sea_adrc_ros.bringup``) and the
-run is recorded to ``OUT/bags/<scenario>/<controller>.mcap``. Then ``sea_report`` turns the
+setpoint and recorder nodes run in one executor in lockstep (``sea_adrc_ros.tools.bringup``)
+and the run is recorded to ``OUT/bags/<scenario>/<controller>.mcap``. Then ``sea_report`` turns the
 bags into ``OUT/report/report.md`` with one paper-style figure per scenario, whose path is
 printed last.
 
-Usage: ``python -m sea_adrc_ros.demo [--out out/demo] [--scenario NAME]... [--duration S]``
+Usage: ``python -m sea_adrc_ros.tools.demo [--out out/demo] [--scenario NAME]...
+[--duration S]``
 """
 import argparse
 from pathlib import Path
@@ -20,7 +21,7 @@ __all__ = ['main', 'scenario_dir']
 
 def scenario_dir() -> Path:
     """``config/scenarios`` of the source tree, else of the installed package (ament index)."""
-    here = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'
+    here = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
     if here.is_dir():
         return here
     from ament_index_python.packages import get_package_share_directory
@@ -37,9 +38,9 @@ def main(argv=None):
                         help="simulated time per run [s] (default: the scenario's)")
     args = parser.parse_args(argv)
 
-    from sea_adrc_ros.bringup import run_ros_scenario
+    from sea_adrc_ros.tools.bringup import run_ros_scenario
     from sea_adrc_ros.core.scenario import load_scenario
-    from sea_adrc_ros.report import make_report
+    from sea_adrc_ros.tools.report import make_report
 
     out = Path(args.out)
     bags_dir = out / 'bags'

@@ -15,9 +15,9 @@ import sys
 
 import numpy as np
 
-from sea_adrc_ros.analysis import load_recorded_run
 from sea_adrc_ros.core.metrics import format_metric, METRIC_LABELS
-from sea_adrc_ros.plotting import plot_runs
+from sea_adrc_ros.tools.analysis import load_recorded_run
+from sea_adrc_ros.tools.plotting import plot_runs
 
 __all__ = ['make_report', 'main']
 

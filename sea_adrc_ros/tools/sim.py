@@ -11,10 +11,10 @@ The CSV has one row per control step and controller; the ``controller`` column n
 import argparse
 import sys
 
-from .core.metrics import format_metric, METRIC_LABELS
-from .core.record import write_csv
-from .core.runner import run_scenario
-from .core.scenario import load_scenario
+from ..core.metrics import format_metric, METRIC_LABELS
+from ..core.record import write_csv
+from ..core.runner import run_scenario
+from ..core.scenario import load_scenario
 
 __all__ = ['main', 'format_metrics_table']
 
@@ -57,8 +57,8 @@ def main(argv=None):
         return 2
     print(format_metrics_table(scenario.name, [(r.controller, r.metrics) for r in results]))
     if args.design:
-        from .core.controllers import SeaController
-        from .core.summary import design_summary
+        from ..core.controllers import SeaController
+        from ..core.summary import design_summary
         for variant in variants:
             print(design_summary(SeaController(scenario.controller_config(variant))))
     for r in results:

@@ -1,0 +1,1 @@
+"""The ROS contract: topic names, QoS, message <-> number conversions, stamps."""

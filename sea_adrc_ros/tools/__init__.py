@@ -1,0 +1,1 @@
+"""Tools: compose nodes, run scenarios, read bags; they consume RunRecords only."""
