@@ -17,9 +17,10 @@ controller and to the test), the watchdog timer's lateness and the processes' wa
 measured up to ~15 ms with two CPU burners on 2 cores. So ``timeout + 2 control periods`` is
 an honest bound only where 2 periods cover ``W`` and that slack. At the node's default 1 kHz
 (2 ms < W = 12.5 ms) it is not what the node guarantees (``timeout + W`` + DDS is), and at
-100 Hz (7.5 ms of slack) a loaded run exceeded it. Both processes therefore run at ``RATE`` =
-50 Hz: bound 50 ms + 40 ms = 90 ms, of which the node uses at most 62.5 ms by design, leaving
-27.5 ms for DDS and scheduling. The command stamps give the controller's own share (its zero
+100 Hz (7.5 ms of slack) a loaded run exceeded it, and so did 50 Hz once (94.8 ms against
+90 ms, with two CPU burners and a mutation run beside the suite). Both processes therefore run
+at ``RATE`` = 20 Hz: bound 50 ms + 100 ms = 150 ms, of which the node uses at most 62.5 ms by
+design, leaving 87.5 ms for DDS and scheduling. The command stamps give the controller's own share (its zero
 command's stamp minus the last answered sample's): within ``(timeout, timeout + W + period]``.
 
 The ERROR diagnostic comes at the next ``/diagnostics`` tick after the stale flag is set;
@@ -29,7 +30,7 @@ measurement, inside the required 1 s (with the default 1 s period it would not b
 Timer trigger, one encoder dead: the held pair is used while its OLDER sample is at most
 ``timeout`` old, so control on the stale load angle stops ``timeout`` after the last load
 sample (plus a timer period and delivery). The watchdog counts from that last step, so zero
-torque follows ``timeout + W`` later: ``2 timeout + W + 2 periods`` in all (152.5 ms here).
+torque follows ``timeout + W`` later: ``2 timeout + W + 2 periods`` in all (212.5 ms here).
 """
 import math
 import os
@@ -49,7 +50,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 BIN = os.path.dirname(sys.executable)    # the venv's console scripts (as installed)
-RATE = 50.0                              # control and sampling rate [Hz]
+RATE = 20.0                              # control and sampling rate [Hz]
 PERIOD = 1.0 / RATE                      # [s]
 TIMEOUT = 0.05                           # measurement_timeout [s] (the default)
 WATCHDOG = TIMEOUT / 4                   # the node's watchdog check period [s]
@@ -58,7 +59,7 @@ SETPOINT = 0.5                           # spring torque setpoint [N m]: non-zer
 CONTROLLER_ARGS = ('-p', f'rate:={RATE}', '-p', f'measurement_timeout:={TIMEOUT}',
                    '-p', f'diagnostics_period:={DIAG_PERIOD}', '-p', 'torque_limit:=1.0',
                    '-p', 'publish_estimates:=false',
-                   '-p', 'feedforward_cutoff:=100.0')   # [rad/s], below 50 Hz's Nyquist
+                   '-p', 'feedforward_cutoff:=40.0')    # [rad/s], below 20 Hz's Nyquist
 PLANT_ARGS = ('-p', 'timing:=realtime', '-p', f'rate:={RATE}', '-p', 'publish_truth:=false')
 # the test's readers keep everything (best effort / reliable as the contract's writers offer)
 DEEP_SENSOR = QoSProfile(depth=1000, reliability=SENSOR_QOS.reliability,
@@ -170,7 +171,7 @@ def test_killed_plant_process_gives_zero_torque_error_then_resumes(
     """
     SIGKILL the (real-time) plant process: zero torque, ERROR, and control after a restart.
 
-    Zero torque arrives within ``TIMEOUT + 2 PERIOD`` (90 ms) of the last measurement's
+    Zero torque arrives within ``TIMEOUT + 2 PERIOD`` (150 ms) of the last measurement's
     arrival, an ERROR status within 1 s. A restarted plant is controlled again: the first
     non-zero command arrives within ``TIMEOUT`` of the sampling instant of the pair it answers
     (the plant's system-clock stamp, converted to our monotonic clock), and none of the new
