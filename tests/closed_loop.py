@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 from scipy.signal import cont2discrete
+from sea_adrc_ros.core.controllers import LinearMaps
 
 SPRING, LOAD_ANGLE, TORQUE, MOTOR_ANGLE = range(4)
 """Rows of :attr:`Loop.C`: spring torque [N m], theta_L [rad], tau_M [N m], theta_M [rad]."""
@@ -58,21 +59,12 @@ def sine_input_phasor(p, dt, omega, column):
     return np.linalg.solve(1j * omega * np.eye(4) - A, rhs)
 
 
-@dataclass
-class ControllerMaps:
-    """
-    A controller's linear maps, found by probing: ``g = [th_M, th_L, setpoint]``.
+ControllerMaps = LinearMaps
+"""A controller's linear maps, found by probing (the core's container, filled from ``step``).
 
-    ``u = c_z z + c_g g``; ``xhat = E_z z + E_g g``; ``z+ = A_z z + B_g g + B_u u``.
-    """
-
-    A_z: np.ndarray
-    B_g: np.ndarray
-    B_u: np.ndarray
-    c_z: np.ndarray
-    c_g: np.ndarray
-    E_z: np.ndarray
-    E_g: np.ndarray
+``u = c_z z + c_g g``; ``xhat = E_z z + E_g g``; ``z+ = A_z z + B_g g + B_u u`` with
+``g = [th_M, th_L, setpoint]``.
+"""
 
 
 def probe(controller):

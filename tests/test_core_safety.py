@@ -4,15 +4,11 @@ Core (no ROS): the controller's safety decisions, with hand-computed expectation
 Times are chosen exactly representable in binary (multiples of 1/64 s) where a boundary is
 tested, so ``now - t == timeout`` holds exactly and a ``>`` / ``>=`` swap is visible.
 """
-import os
-import subprocess
-import sys
 
 import pytest
 from sea_adrc_ros.core.safety import (pair_is_stale, pair_stamp, SafetyMonitor, Sample,
                                       stamp_is_new, watchdog_expired, watchdog_period)
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MS = 1_000_000
 
 
@@ -187,20 +183,3 @@ def test_monitor_defaults_and_accepted_settings():
     with pytest.raises(ValueError, match='timeout'):
         mon.timeout = 0.0
     assert mon.timeout == 1e-3                               # unchanged after a refusal
-
-
-def test_safety_imports_with_rclpy_unavailable():
-    code = (
-        'import sys\n'
-        'class Block:\n'
-        '    def find_spec(self, name, path=None, target=None):\n'
-        '        if name.split(".")[0] == "rclpy":\n'
-        '            raise ImportError("rclpy blocked by the test")\n'
-        'sys.meta_path.insert(0, Block())\n'
-        'import sea_adrc_ros.core.safety\n'
-        'assert not [m for m in sys.modules if m.startswith("rclpy")]\n'
-        'print("ok")\n')
-    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                          timeout=60, env={**os.environ, 'PYTHONPATH': ROOT})
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == 'ok'

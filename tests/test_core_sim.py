@@ -92,6 +92,7 @@ def test_the_core_imports_and_runs_with_rclpy_unavailable():
         'from sea_adrc_ros.core.runner import run_scenario\n'
         'from sea_adrc_ros.core.scenario import load_scenario\n'
         'import sea_adrc_ros.tools.sim\n'
+        'import sea_adrc_ros.core.safety, sea_adrc_ros.core.health, sea_adrc_ros.core.tdc\n'
         f'r = run_scenario(load_scenario({str(SCENARIOS / "force_nominal.yaml")!r}), "ladrc")\n'
         'assert not r.metrics["diverged"]\n'
         'assert not [m for m in sys.modules if m.startswith("rclpy")]\n'

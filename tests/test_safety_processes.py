@@ -20,8 +20,9 @@ an honest bound only where 2 periods cover ``W`` and that slack. At the node's d
 100 Hz (7.5 ms of slack) a loaded run exceeded it, and so did 50 Hz once (94.8 ms against
 90 ms, with two CPU burners and a mutation run beside the suite). Both processes therefore run
 at ``RATE`` = 20 Hz: bound 50 ms + 100 ms = 150 ms, of which the node uses at most 62.5 ms by
-design, leaving 87.5 ms for DDS and scheduling. The command stamps give the controller's own share (its zero
-command's stamp minus the last answered sample's): within ``(timeout, timeout + W + period]``.
+design, leaving 87.5 ms for DDS and scheduling. The command stamps give the controller's own
+share (its zero command's stamp minus the last answered sample's): within
+``(timeout, timeout + W + period]``.
 
 The ERROR diagnostic comes at the next ``/diagnostics`` tick after the stale flag is set;
 with ``diagnostics_period`` 0.5 s that is at most ``timeout + W + 0.5 s`` after the last

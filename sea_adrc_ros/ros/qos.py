@@ -51,6 +51,4 @@ DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 # Configuration (controller/configuration, plant/configuration): reliable, transient local,
 # keep last 1, like the setpoint: a recorder or monitor started later still receives the
 # configuration in force, so every bag says which controller, rate and model produced it.
-CONFIGURATION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                               reliability=ReliabilityPolicy.RELIABLE,
-                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
+CONFIGURATION_QOS = SETPOINT_QOS
