@@ -61,12 +61,12 @@ def test_the_load_torque_estimate_uses_the_recorded_model(bags):
 def test_report_labels_and_reeval_come_from_the_bag(bags, tmp_path):
     _, path, _ = bags
     results = make_report([path], tmp_path, progress=None)
-    assert list(results['position_gpio']) == ['eladrc']     # the file name is the label...
+    assert list(results['position_gpio']) == ['split_eso']  # recorded, not the file name
     report = (tmp_path / 'report.md').read_text()
-    assert '| eladrc |' in report
+    assert '| split_eso |' in report and 'eladrc' not in report
     run = load_recorded_run(path)
     config = run.configuration['controller_config']
-    same = reevaluate(run, config)                          # ... the recorded config runs
+    same = reevaluate(run, config)                          # the recorded config runs
     assert same['config'].rate == 1000.0
     np.testing.assert_allclose(same['tau_new'], run.columns['tau_m'], rtol=1e-9, atol=1e-12)
 

@@ -123,7 +123,8 @@ def spin_until(executor, done: Callable[[], bool], timeout: Optional[float] = No
     """
     Spin ``executor`` until ``done()`` is true or ``timeout`` [s, wall] passes.
 
-    Returns ``done()``. Exceptions raised in callbacks propagate.
+    The one wait-until-ready loop of the package. Without an executor (``None``) it sleeps
+    ``period`` between checks. Returns ``done()``. Exceptions raised in callbacks propagate.
     """
     deadline = None if timeout is None else time.monotonic() + timeout
     context = executor.context if hasattr(executor, 'context') else None
@@ -132,7 +133,10 @@ def spin_until(executor, done: Callable[[], bool], timeout: Optional[float] = No
             break
         if context is not None and not context.ok():
             break
-        executor.spin_once(timeout_sec=period)
+        if executor is None:
+            time.sleep(period)
+        else:
+            executor.spin_once(timeout_sec=period)
     return done()
 
 

@@ -47,7 +47,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sea_adrc_ros.bag.qos_yaml import adapt_request_to_offers, profile_from_rclpy, profile_to_rclpy
 from sea_adrc_ros.bag.writer import BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE
-from sea_adrc_ros.nodes.common import run_main
+from sea_adrc_ros.nodes.common import run_main, spin_until
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.contract import message_class
 
@@ -249,27 +249,19 @@ class RecorderNode(Node):
             True if all are subscribed and matched in time.
 
         """
-        import time
         names = self._wanted if topics is None else [self.resolve_topic_name(t)
                                                      for t in topics]
-        deadline = time.monotonic() + timeout_sec
-        while True:
+
+        def ready():
             self.refresh()
-            ready = True
             for name in names:
                 entry = self._entries.get(name)
                 if entry is None or entry.sub.get_publisher_count() < \
                         len(self.get_publishers_info_by_topic(name)):
-                    ready = False
-                    break
-            if ready:
-                return True
-            if time.monotonic() >= deadline:
-                return False
-            if executor is not None:
-                executor.spin_once(timeout_sec=0.01)
-            else:
-                time.sleep(0.01)
+                    return False
+            return True
+
+        return spin_until(executor, ready, timeout=timeout_sec, period=0.01)
 
     def _check_matched(self, entry):
         """Warn once if a publisher stays unmatched (incompatible QoS) for 3 polls."""

@@ -43,7 +43,7 @@ from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.bag.qos_yaml import adapt_offer_to_recorded, profile_to_rclpy
 from sea_adrc_ros.bag.reader import BagReader
 from sea_adrc_ros.bag.schedule import Pacer, parse_remaps, play_passes, ReplaySchedule
-from sea_adrc_ros.nodes.common import run_main
+from sea_adrc_ros.nodes.common import run_main, spin_until
 from sea_adrc_ros.ros.contract import message_class
 from sea_adrc_ros.ros.qos import CLOCK_QOS   # as rclpy's TimeSource subscribes to /clock
 
@@ -140,16 +140,10 @@ class ReplayNode(Node):
     def wait_for_subscribers(self, executor=None, timeout_sec=None):
         """Wait until every replay publisher has a subscriber; return True if they all do."""
         timeout = self._wait_subs if timeout_sec is None else timeout_sec
-        deadline = time.monotonic() + timeout
-        while True:
-            if all(p.get_subscription_count() > 0 for p in self._replay_pubs.values()):
-                return True
-            if time.monotonic() >= deadline or self._stop:
-                return False
-            if executor is not None:
-                executor.spin_once(timeout_sec=0.01)
-            else:
-                time.sleep(0.01)
+        spin_until(executor, lambda: self._stop or all(
+            p.get_subscription_count() > 0 for p in self._replay_pubs.values()),
+            timeout=timeout, period=0.01)
+        return all(p.get_subscription_count() > 0 for p in self._replay_pubs.values())
 
     def _reset_stats(self):
         self._stop = False

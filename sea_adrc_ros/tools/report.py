@@ -64,7 +64,14 @@ def make_report(bags, out_dir, mode=None, progress=print):
              'at the next load step; "dist peak" is the largest error after that load step.', '']
     for group, runs in groups.items():
         rows = []
-        for label, run in runs:
+        # the label is the recorded controller's (its configuration); the file name only
+        # where the bag does not say, or to tell apart two bags of one variant
+        recorded = [r.variant if r.configuration.get('described_by') == 'recorded' else ''
+                    for _, r in runs]
+        for i, (label, run) in enumerate(runs):
+            variant = recorded[i]
+            if variant:
+                label = variant if recorded.count(variant) == 1 else f'{variant} ({label})'
             run.label = label
             metrics = dict(run.compute_metrics())
             metrics['steps'] = run.steps
