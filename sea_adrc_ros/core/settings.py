@@ -24,7 +24,8 @@ from typing import Callable, Optional, Tuple, Union
 from .observers import FORMS
 from .params import POSITIVE_FIELDS, SEA_FIELDS, SEA_UNITS, SeaParameters
 
-__all__ = ['Setting', 'CONTROLLER_SETTINGS', 'NODE_SETTINGS', 'MODEL_PREFIX', 'setting',
+__all__ = ['Setting', 'CONTROLLER_SETTINGS', 'NODE_SETTINGS', 'RECORDER_SETTINGS',
+           'REPLAY_SETTINGS', 'check_values', 'MODEL_PREFIX', 'setting',
            'markdown_table', 'SettingError', 'POSITIVE_MINIMUM', 'VARIANTS', 'PAPER_BANDWIDTHS']
 
 MODEL_PREFIX = 'model.'
@@ -65,7 +66,7 @@ class Setting:
     ----------
     name : str
         Parameter name (ROS parameter, YAML key, CLI flag ``--name-with-dashes``).
-    kind : {'float', 'str', 'bool'}
+    kind : {'float', 'int', 'str', 'bool', 'strings'}
     default : value or callable(mode) -> value
     unit : str
     description : str
@@ -128,7 +129,15 @@ class Setting:
         Numbers: a real number (not a bool), not NaN, finite unless ``allow_inf``, within
         the range. Strings: one of the choices.
         """
-        if self.kind == 'float':
+        if self.kind == 'strings':
+            if not isinstance(value, (list, tuple)) or \
+                    not all(isinstance(v, str) for v in value):
+                raise SettingError(f'{self.name} must be a list of strings, got {value!r}')
+            return
+        if self.kind == 'int' and (isinstance(value, bool) or not isinstance(value, int)):
+            raise SettingError(f'{self.name} must be a whole number{self._range_text()}, '
+                               f'got {value!r}')
+        if self.kind in ('float', 'int'):
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
                     or math.isnan(value):
                 raise SettingError(f'{self.name} must be a number{self._range_text()}, '
@@ -164,7 +173,7 @@ class Setting:
         choices = self.choices_for(mode)
         if choices is not None:
             return ' \\| '.join(choices)
-        if self.kind != 'float':
+        if self.kind not in ('float', 'int'):
             return ''
         text = self._range_text().strip() or 'any'
         if self.allow_inf:
@@ -250,6 +259,61 @@ NODE_SETTINGS = (
 )
 """The controller node's own settings (not part of a controller's design)."""
 
+RECORDER_SETTINGS = (
+    Setting('topics', 'strings', [], '',
+            "Topics to record (relative names resolve in the node's namespace); ['all'] "
+            'records every non-hidden topic (default: the package topics)', read_only=True),
+    Setting('output', 'str', '', '',
+            "Output *.mcap file or bag folder; '' = sea_<date>.mcap", read_only=True),
+    Setting('compression', 'str', 'zstd', '', 'Chunk compression',
+            choices=('lz4', 'none', 'zstd'), read_only=True),
+    Setting('chunk_size', 'int', 1 << 20, 'bytes', 'Uncompressed chunk size',
+            minimum=1024, maximum=1 << 30, read_only=True),
+    Setting('qos_depth', 'int', 1000, 'messages', 'Keep-last depth of each subscription',
+            minimum=1, maximum=100000, read_only=True),
+    Setting('drain_period', 'float', 0.005, 's',
+            'Period of taking and writing the received messages (steady clock)', minimum=0.0,
+            exclusive=True, maximum=10.0, read_only=True),
+    Setting('discovery_period', 'float', 0.1, 's',
+            'Graph poll period for topics appearing later (steady clock)', minimum=0.0,
+            exclusive=True, maximum=60.0, read_only=True),
+    Setting('flush_period', 'float', 1.0, 's',
+            'Finish an open chunk older than this (bounds the loss on SIGKILL)', minimum=0.0,
+            exclusive=True, maximum=3600.0, read_only=True),
+    Setting('max_batch', 'int', 100000, 'messages', 'Most messages taken per drain',
+            minimum=1, maximum=10 ** 7, read_only=True),
+)
+"""The recorder node's settings."""
+
+REPLAY_SETTINGS = (
+    Setting('bag', 'str', '', '', 'Bag to play: *.mcap file or bag folder (required)',
+            read_only=True),
+    Setting('rate', 'float', 1.0, '', 'Playback speed factor (2.0 = twice as fast)',
+            minimum=0.0, exclusive=True, maximum=1000.0, read_only=True),
+    Setting('topics', 'strings', [''], '', 'Recorded topics to play; empty = all',
+            read_only=True),
+    Setting('remap', 'strings', [''], '', 'old:=new topic remappings', read_only=True),
+    Setting('start_offset', 'float', 0.0, 's', 'Skip this much of the bag from its start',
+            minimum=0.0, read_only=True),
+    Setting('loop', 'bool', False, '', 'Play the bag again and again', read_only=True),
+    Setting('publish_clock', 'bool', False, '',
+            'Publish /clock with the log time of each message', read_only=True),
+    Setting('qos_depth', 'int', 100, 'messages', 'Keep-last depth of the replay publishers',
+            minimum=1, maximum=100000, read_only=True),
+    Setting('wait_for_subscribers', 'float', 0.0, 's',
+            'Wait up to this long for a subscriber on every topic', minimum=0.0,
+            maximum=3600.0, read_only=True),
+)
+"""The replay node's settings."""
+
+
+def check_values(settings, values: dict, mode: str = 'force'):
+    """Check ``values`` (``{name: value}``) against ``settings``; the first bad one raises."""
+    for s in settings:
+        if s.name in values:
+            s.check(values[s.name], mode)
+
+
 _BY_NAME = {s.name: s for s in CONTROLLER_SETTINGS + NODE_SETTINGS}
 _BY_FIELD = {s.field: s for s in CONTROLLER_SETTINGS}
 
@@ -284,7 +348,8 @@ def markdown_table(settings, mode: str = 'force') -> str:
     return '\n'.join(rows)
 
 
-_DOC_TABLES = {'controller': CONTROLLER_SETTINGS, 'node': NODE_SETTINGS}
+_DOC_TABLES = {'controller': CONTROLLER_SETTINGS, 'node': NODE_SETTINGS,
+               'recorder': RECORDER_SETTINGS, 'replay': REPLAY_SETTINGS}
 
 
 def render_docs(text: str) -> str:

@@ -59,16 +59,32 @@ def setting_descriptor(setting, mode: str = 'force') -> ParameterDescriptor:
     if setting.kind == 'float':
         lo, hi = setting.descriptor_range
         return float_descriptor(description, lo, hi, read_only=setting.read_only)
+    if setting.kind == 'int':
+        return int_descriptor(description, int(setting.minimum), int(setting.maximum),
+                              read_only=setting.read_only)
     return plain_descriptor(description, read_only=setting.read_only,
                             additional_constraints=text if setting.choices else '')
 
 
-def declare_settings(node, settings, mode: str = 'force', defaults=None):
-    """Declare every setting on ``node`` with its descriptor and default (or ``defaults``)."""
+def declare_settings(node, settings, mode: str = 'force', defaults=None) -> dict:
+    """
+    Declare every setting on ``node`` with its descriptor and default (or ``defaults``).
+
+    Returns ``{name: value}`` as given (parameter overrides, ``--params-file``), checked
+    against the table: a bad value raises ``SettingError`` naming it.
+    """
+    from rclpy.exceptions import InvalidParameterValueException
+    from sea_adrc_ros.core.settings import check_values, SettingError
     defaults = defaults or {}
     for s in settings:
-        node.declare_parameter(s.name, defaults.get(s.name, s.default_for(mode)),
-                               setting_descriptor(s, mode))
+        try:
+            node.declare_parameter(s.name, defaults.get(s.name, s.default_for(mode)),
+                                   setting_descriptor(s, mode))
+        except InvalidParameterValueException as exc:   # out of the descriptor's range
+            raise SettingError(f'{s.name}: {exc}') from None
+    values = {s.name: node.get_parameter(s.name).value for s in settings}
+    check_values(settings, values, mode)
+    return values
 
 
 def parse_spec(value):

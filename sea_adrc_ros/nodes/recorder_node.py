@@ -41,13 +41,13 @@ How it records (details and measured figures: docs/recording.md)
 import datetime
 import sys
 
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sea_adrc_ros.bag.qos_yaml import adapt_request_to_offers, profile_from_rclpy, profile_to_rclpy
-from sea_adrc_ros.bag.writer import BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE
-from sea_adrc_ros.nodes.common import run_main, spin_until
+from sea_adrc_ros.bag.writer import BagWriter, DEFAULT_CHUNK_SIZE
+from sea_adrc_ros.core.settings import RECORDER_SETTINGS
+from sea_adrc_ros.nodes.common import declare_settings, run_main, spin_until
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.contract import message_class
 
@@ -109,44 +109,18 @@ class RecorderNode(Node):
 
     def __init__(self, node_name='recorder', **kwargs):
         super().__init__(node_name, **kwargs)
-        ro = {'read_only': True}
-        self.declare_parameter('topics', list(DEFAULT_TOPICS), ParameterDescriptor(
-            description="topics to record (relative names resolve in this node's namespace); "
-                        "['all'] records every non-hidden topic", **ro))
-        self.declare_parameter('output', '', ParameterDescriptor(
-            description="output *.mcap file or bag folder; '' = sea_<date>.mcap", **ro))
-        self.declare_parameter('compression', 'zstd', ParameterDescriptor(
-            description='chunk compression: zstd | lz4 | none', **ro))
-        self.declare_parameter('chunk_size', DEFAULT_CHUNK_SIZE, ParameterDescriptor(
-            description='uncompressed chunk size [bytes]',
-            integer_range=[IntegerRange(from_value=1024, to_value=1 << 30, step=1)], **ro))
-        self.declare_parameter('qos_depth', DEFAULT_QOS_DEPTH, ParameterDescriptor(
-            description='keep-last depth of each recorder subscription [messages]',
-            integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)], **ro))
-        self.declare_parameter('drain_period', DEFAULT_DRAIN_PERIOD, ParameterDescriptor(
-            description='period of taking and writing the received messages [s] (steady)',
-            **ro))
-        self.declare_parameter('discovery_period', DEFAULT_DISCOVERY_PERIOD, ParameterDescriptor(
-            description='graph poll period for topics appearing later [s] (steady clock)', **ro))
-        self.declare_parameter('flush_period', DEFAULT_FLUSH_PERIOD, ParameterDescriptor(
-            description='finish an open chunk older than this [s] (bounds loss on SIGKILL)',
-            **ro))
-        self.declare_parameter('max_batch', DEFAULT_MAX_BATCH, ParameterDescriptor(
-            description='max messages taken per drain [messages]',
-            integer_range=[IntegerRange(from_value=1, to_value=10 ** 7, step=1)], **ro))
-
-        topics = list(self.get_parameter('topics').value or [])
-        compression = self.get_parameter('compression').value
-        if compression not in COMPRESSIONS:
-            raise ValueError(f'compression must be one of {sorted(COMPRESSIONS)}, '
-                             f'got {compression!r}')
-        self._depth = int(self.get_parameter('qos_depth').value)
-        self._max_batch = int(self.get_parameter('max_batch').value)
-        self._flush_period = float(self.get_parameter('flush_period').value)
-        discovery = float(self.get_parameter('discovery_period').value)
-        drain = float(self.get_parameter('drain_period').value)
-        if discovery <= 0 or self._flush_period <= 0 or drain <= 0:
-            raise ValueError('drain_period, discovery_period and flush_period must be > 0 s')
+        # every parameter from the one table (core.settings), checked there
+        values = declare_settings(self, RECORDER_SETTINGS,
+                                  defaults={'topics': list(DEFAULT_TOPICS),
+                                            'chunk_size': DEFAULT_CHUNK_SIZE,
+                                            'qos_depth': DEFAULT_QOS_DEPTH})
+        topics = list(values['topics'] or [])
+        compression = values['compression']
+        self._depth = int(values['qos_depth'])
+        self._max_batch = int(values['max_batch'])
+        self._flush_period = float(values['flush_period'])
+        discovery = float(values['discovery_period'])
+        drain = float(values['drain_period'])
         self._record_all = topics == ['all']
         self._wanted = [] if self._record_all else \
             list(dict.fromkeys(self.resolve_topic_name(t) for t in topics))

@@ -35,7 +35,6 @@ else reliable/volatile; keep-last ``qos_depth``).
 """
 import time
 
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -43,7 +42,8 @@ from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.bag.qos_yaml import adapt_offer_to_recorded, profile_to_rclpy
 from sea_adrc_ros.bag.reader import BagReader
 from sea_adrc_ros.bag.schedule import Pacer, parse_remaps, play_passes, ReplaySchedule
-from sea_adrc_ros.nodes.common import run_main, spin_until
+from sea_adrc_ros.core.settings import REPLAY_SETTINGS
+from sea_adrc_ros.nodes.common import declare_settings, run_main, spin_until
 from sea_adrc_ros.ros.contract import message_class
 from sea_adrc_ros.ros.qos import CLOCK_QOS   # as rclpy's TimeSource subscribes to /clock
 
@@ -70,34 +70,14 @@ class ReplayNode(Node):
 
     def __init__(self, node_name='replay', **kwargs):
         super().__init__(node_name, **kwargs)
-        ro = {'read_only': True}
-        self.declare_parameter('bag', '', ParameterDescriptor(
-            description='bag to play: *.mcap file or bag folder', **ro))
-        self.declare_parameter('rate', 1.0, ParameterDescriptor(
-            description='playback speed factor (> 0; 2.0 = twice as fast)', **ro))
-        self.declare_parameter('topics', [''], ParameterDescriptor(
-            description='recorded topics to play; empty = all', **ro))
-        self.declare_parameter('remap', [''], ParameterDescriptor(
-            description='old:=new topic remappings', **ro))
-        self.declare_parameter('start_offset', 0.0, ParameterDescriptor(
-            description='skip this much of the bag from its start [s]', **ro))
-        self.declare_parameter('loop', False, ParameterDescriptor(
-            description='play the bag again and again', **ro))
-        self.declare_parameter('publish_clock', False, ParameterDescriptor(
-            description='publish /clock with the log time of each message', **ro))
-        self.declare_parameter('qos_depth', DEFAULT_QOS_DEPTH, ParameterDescriptor(
-            description='keep-last depth of the replay publishers [messages]', **ro))
-        self.declare_parameter('wait_for_subscribers', 0.0, ParameterDescriptor(
-            description='wait up to this long for a subscriber on every topic [s]', **ro))
-
+        # every parameter from the one table (core.settings), checked there
+        declare_settings(self, REPLAY_SETTINGS, defaults={'qos_depth': DEFAULT_QOS_DEPTH})
         bag = self.get_parameter('bag').value
         if not bag:
             raise ValueError("parameter 'bag' is required")
         self.rate = float(self.get_parameter('rate').value)
         self._schedule_check = ReplaySchedule(0, self.rate)  # validates rate
         offset = float(self.get_parameter('start_offset').value)
-        if offset < 0:
-            raise ValueError(f'start_offset must be >= 0 s, got {offset}')
         self.loop = bool(self.get_parameter('loop').value)
         self.publish_clock = bool(self.get_parameter('publish_clock').value)
         depth = int(self.get_parameter('qos_depth').value)
