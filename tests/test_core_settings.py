@@ -7,8 +7,9 @@ import pytest
 from sea_adrc_ros.core.controllers import ControllerConfig, DesignError
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.settings import (CONTROLLER_SETTINGS, MODEL_PREFIX, NODE_SETTINGS,
-                                        POSITIVE_MINIMUM, RECORDER_SETTINGS, render_docs,
-                                        REPLAY_SETTINGS, setting, SettingError, VARIANTS)
+                                        PLANT_SETTINGS, POSITIVE_MINIMUM, RECORDER_SETTINGS,
+                                        render_docs, REPLAY_SETTINGS, SETPOINT_SETTINGS,
+                                        setting, SettingError, VARIANTS)
 
 ROOT = Path(__file__).resolve().parents[1]
 DESIGN = [s for s in CONTROLLER_SETTINGS if not s.field.startswith(MODEL_PREFIX)]
@@ -112,14 +113,16 @@ def test_choices_and_types_are_checked_with_the_setting_named():
 
 
 @pytest.mark.parametrize('doc,tables', [
-    ('ros.md', ('controller', 'node')), ('recording.md', ('recorder', 'replay'))])
+    ('ros.md', ('controller', 'node', 'plant', 'setpoint')),
+    ('recording.md', ('recorder', 'replay'))])
 def test_the_docs_tables_are_generated_from_the_table(doc, tables):
     text = (ROOT / 'docs' / doc).read_text()
     for name in tables:
         assert f'<!-- settings: {name} -->' in text
     assert render_docs(text) == text, f'stale: run python -m sea_adrc_ros.core.settings docs/{doc}'
     settings = {'controller': CONTROLLER_SETTINGS, 'node': NODE_SETTINGS,
-                'recorder': RECORDER_SETTINGS, 'replay': REPLAY_SETTINGS}
+                'recorder': RECORDER_SETTINGS, 'replay': REPLAY_SETTINGS,
+                'plant': PLANT_SETTINGS, 'setpoint': SETPOINT_SETTINGS}
     for name in tables:
         for s in settings[name]:
             assert f'| `{s.name}` |' in text

@@ -25,7 +25,8 @@ from .observers import FORMS
 from .params import POSITIVE_FIELDS, SEA_FIELDS, SEA_UNITS, SeaParameters
 
 __all__ = ['Setting', 'CONTROLLER_SETTINGS', 'NODE_SETTINGS', 'RECORDER_SETTINGS',
-           'REPLAY_SETTINGS', 'check_values', 'MODEL_PREFIX', 'setting',
+           'REPLAY_SETTINGS', 'PLANT_SETTINGS', 'SETPOINT_SETTINGS', 'check_values',
+           'MODEL_PREFIX', 'setting',
            'markdown_table', 'SettingError', 'POSITIVE_MINIMUM', 'VARIANTS', 'PAPER_BANDWIDTHS']
 
 MODEL_PREFIX = 'model.'
@@ -66,7 +67,8 @@ class Setting:
     ----------
     name : str
         Parameter name (ROS parameter, YAML key, CLI flag ``--name-with-dashes``).
-    kind : {'float', 'int', 'str', 'bool', 'strings'}
+    kind : {'float', 'int', 'str', 'bool', 'strings', 'floats', 'spec'}
+        (``spec``: a number or a YAML/JSON profile string, dynamically typed)
     default : value or callable(mode) -> value
     unit : str
     description : str
@@ -129,10 +131,14 @@ class Setting:
         Numbers: a real number (not a bool), not NaN, finite unless ``allow_inf``, within
         the range. Strings: one of the choices.
         """
-        if self.kind == 'strings':
+        if self.kind == 'spec':
+            return                      # parsed and checked by core.profiles
+        if self.kind in ('strings', 'floats'):
+            item = str if self.kind == 'strings' else (int, float)
             if not isinstance(value, (list, tuple)) or \
-                    not all(isinstance(v, str) for v in value):
-                raise SettingError(f'{self.name} must be a list of strings, got {value!r}')
+                    not all(isinstance(v, item) and not isinstance(v, bool) for v in value):
+                raise SettingError(f'{self.name} must be a list of '
+                                   f'{"strings" if item is str else "numbers"}, got {value!r}')
             return
         if self.kind == 'int' and (isinstance(value, bool) or not isinstance(value, int)):
             raise SettingError(f'{self.name} must be a whole number{self._range_text()}, '
@@ -307,6 +313,70 @@ REPLAY_SETTINGS = (
 """The replay node's settings."""
 
 
+PLANT_SETTINGS = (
+    Setting('timing', 'str', 'lockstep', '',
+            "'lockstep' (plant owns time, waits for each command) or 'realtime' (steady-clock "
+            'timer, zero-order hold)', choices=('lockstep', 'realtime'), read_only=True),
+    Setting('rate', 'float', 1000.0, 'Hz', 'Simulation / sampling rate', minimum=1.0,
+            maximum=100000.0, read_only=True),
+    Setting('duration', 'float', 0.0, 's',
+            'Lockstep: stop after this simulated time (0: run until shut down)', minimum=0.0,
+            maximum=1.0e6, read_only=True),
+    Setting('motor_joint', 'str', 'motor_joint', '',
+            'Joint name of the motor (motor side of the gearbox)', read_only=True),
+    Setting('load_joint', 'str', 'load_joint', '', 'Joint name of the load', read_only=True),
+    Setting('load_torque', 'spec', '', 'N m',
+            'External load torque tau_L(t): a number or a YAML/JSON profile such as '
+            '"{type: step, time: 1.0, final: 0.1}"; types constant|step|sine|piecewise, a list '
+            'is a sum; empty = none', read_only=True),
+    Setting('motor_torque', 'spec', '', 'N m',
+            'External disturbance torque on the motor shaft; same format as load_torque',
+            read_only=True),
+    Setting('noise_std_deg', 'floats', [0.0, 0.0], 'deg',
+            'Measurement noise standard deviation on [motor, load] angles', read_only=True),
+    Setting('seed', 'int', 0, '', 'Noise seed (-1: nondeterministic)', minimum=-1,
+            maximum=2 ** 31 - 1, read_only=True),
+    Setting('initial_state', 'floats', [0.0, 0.0, 0.0, 0.0], '',
+            'Initial state [theta_m rad, theta_l rad, omega_m rad/s, omega_l rad/s]',
+            read_only=True),
+    Setting('lockstep_timeout', 'float', 5.0, 's',
+            'Lockstep: error if no command answers a sample within this wall time',
+            minimum=0.01, maximum=3600.0),
+    Setting('republish_after', 'float', 0.5, 's',
+            'Lockstep: publish an unanswered sample once more after this wall time',
+            minimum=0.001, maximum=3600.0),
+    Setting('startup_timeout', 'float', 30.0, 's',
+            'Lockstep: wall time to wait for the first command (sample 0 is re-published every '
+            'republish_after meanwhile)', minimum=0.1, maximum=3600.0),
+    Setting('autostart', 'bool', True, '',
+            'Lockstep: publish sample 0 as soon as a controller is connected (else wait for '
+            'start())', read_only=True),
+    Setting('publish_clock', 'bool', True, '', 'Lockstep: publish /clock', read_only=True),
+    Setting('publish_truth', 'bool', True, '',
+            'Publish plant/true_state (true state and disturbances, named values)',
+            read_only=True),
+) + tuple(Setting('sea.' + f, 'float', getattr(SeaParameters(), f), SEA_UNITS[f],
+                  f'True plant parameter {f} (default: paper Table 1)', minimum=0.0,
+                  exclusive=f in POSITIVE_FIELDS, read_only=True) for f in SEA_FIELDS)
+"""The simulated plant node's settings (its SEA fields range like the controller's model)."""
+
+SETPOINT_SETTINGS = (
+    Setting('profile', 'spec', '0.0', 'N m | rad',
+            'Setpoint profile: a number, or YAML/JSON such as "{type: step, time: 1.0, final: '
+            '0.1}"; types constant|step|sine|piecewise, a list is a sum; tau_d in force mode, '
+            'the load angle in position mode'),
+    Setting('rate', 'float', 100.0, 'Hz',
+            'Publication rate on the node clock; with sync_to_clock the sample rate',
+            minimum=0.1, maximum=10000.0, read_only=True),
+    Setting('sync_to_clock', 'bool', False, '',
+            'Publish on each /clock message (only on change) instead of a timer', read_only=True),
+    Setting('lookahead_steps', 'int', 0, '',
+            'With sync_to_clock: publish the value of sample k + lookahead_steps on /clock = '
+            't_k (samples of 1/rate s)', minimum=0, maximum=1000),
+)
+"""The setpoint node's settings."""
+
+
 def check_values(settings, values: dict, mode: str = 'force'):
     """Check ``values`` (``{name: value}``) against ``settings``; the first bad one raises."""
     for s in settings:
@@ -349,7 +419,8 @@ def markdown_table(settings, mode: str = 'force') -> str:
 
 
 _DOC_TABLES = {'controller': CONTROLLER_SETTINGS, 'node': NODE_SETTINGS,
-               'recorder': RECORDER_SETTINGS, 'replay': REPLAY_SETTINGS}
+               'recorder': RECORDER_SETTINGS, 'replay': REPLAY_SETTINGS,
+               'plant': PLANT_SETTINGS, 'setpoint': SETPOINT_SETTINGS}
 
 
 def render_docs(text: str) -> str:

@@ -63,6 +63,7 @@ def setting_descriptor(setting, mode: str = 'force') -> ParameterDescriptor:
         return int_descriptor(description, int(setting.minimum), int(setting.maximum),
                               read_only=setting.read_only)
     return plain_descriptor(description, read_only=setting.read_only,
+                            dynamic_typing=setting.kind == 'spec',
                             additional_constraints=text if setting.choices else '')
 
 

@@ -22,12 +22,11 @@ import time
 from rclpy.clock import Clock as RclpyClock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from sea_adrc_ros.core.params import SEA_FIELDS, SEA_UNITS, SeaParameters
+from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import profile_from_spec
-from sea_adrc_ros.core.settings import MODEL_PREFIX, setting
-from sea_adrc_ros.nodes.common import (float_descriptor, int_descriptor, parse_spec,
-                                       plain_descriptor, run_main, Throttle)
+from sea_adrc_ros.core.settings import PLANT_SETTINGS
+from sea_adrc_ros.nodes.common import declare_settings, parse_spec, run_main, Throttle
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import (configuration_message, joint_state, MessageRejected,
                                    named_values, sec_to_ns, set_stamp, torque_from_command)
@@ -133,56 +132,8 @@ class PlantNode(Node):
         return values
 
     def _declare(self):
-        d = self.declare_parameter
-        d('timing', 'lockstep', plain_descriptor(
-            "'lockstep' (plant owns time, waits for each command) or 'realtime' "
-            '(steady-clock timer, zero-order hold)', read_only=True,
-            additional_constraints='lockstep | realtime'))
-        d('rate', 1000.0, float_descriptor('Simulation / sampling rate [Hz]', 1.0, 100000.0,
-                                           read_only=True))
-        d('duration', 0.0, float_descriptor(
-            'Lockstep: stop after this simulated time [s] (0: run until shut down)', 0.0,
-            1.0e6, read_only=True))
-        d('motor_joint', 'motor_joint', plain_descriptor(
-            'Joint name of the motor (motor side of the gearbox)', read_only=True))
-        d('load_joint', 'load_joint', plain_descriptor('Joint name of the load', read_only=True))
-        table1 = SeaParameters()
-        for f in SEA_FIELDS:    # the model fields' ranges of the one table (core.settings)
-            lo, hi = setting(MODEL_PREFIX + f).descriptor_range
-            d('sea.' + f, getattr(table1, f), float_descriptor(
-                f'True plant parameter {f} [{SEA_UNITS[f]}] (default: paper Table 1)', lo,
-                hi, read_only=True))
-        d('load_torque', '', plain_descriptor(
-            'External load torque tau_L(t) [N m]: a number or a YAML/JSON profile such as '
-            '"{type: step, time: 1.0, final: 0.1}"; types constant|step|sine|piecewise, a list '
-            'is a sum; empty = none', read_only=True, dynamic_typing=True))
-        d('motor_torque', '', plain_descriptor(
-            'External disturbance torque on the motor shaft [N m]; same format as load_torque',
-            read_only=True, dynamic_typing=True))
-        d('noise_std_deg', [0.0, 0.0], plain_descriptor(
-            'Measurement noise standard deviation [deg] on [motor, load] angles',
-            read_only=True))
-        d('seed', 0, int_descriptor('Noise seed (-1: nondeterministic)', -1, 2 ** 31 - 1,
-                                    read_only=True))
-        d('initial_state', [0.0, 0.0, 0.0, 0.0], plain_descriptor(
-            'Initial state [theta_m rad, theta_l rad, omega_m rad/s, omega_l rad/s]',
-            read_only=True))
-        d('lockstep_timeout', 5.0, float_descriptor(
-            'Lockstep: error if no command answers a sample within this wall time [s]',
-            0.01, 3600.0))
-        d('republish_after', 0.5, float_descriptor(
-            'Lockstep: publish an unanswered sample once more after this wall time [s]',
-            0.001, 3600.0))
-        d('startup_timeout', 30.0, float_descriptor(
-            'Lockstep: wall time [s] to wait for the first command (sample 0 is re-published '
-            'every republish_after meanwhile)', 0.1, 3600.0))
-        d('autostart', True, plain_descriptor(
-            'Lockstep: publish sample 0 as soon as a controller is connected (else wait for '
-            'start())', read_only=True))
-        d('publish_clock', True, plain_descriptor('Lockstep: publish /clock', read_only=True))
-        d('publish_truth', True, plain_descriptor(
-            'Publish plant/true_state (true state and disturbances, named values)',
-            read_only=True))
+        """Declare every parameter from the one table (core.settings.PLANT_SETTINGS)."""
+        declare_settings(self, PLANT_SETTINGS)
 
     # -- lockstep ----------------------------------------------------------------------------
     def _on_parameters_set(self, params):

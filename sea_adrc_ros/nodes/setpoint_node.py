@@ -11,8 +11,8 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.core.profiles import profile_from_spec
-from sea_adrc_ros.nodes.common import (float_descriptor, int_descriptor, parse_spec,
-                                       plain_descriptor, run_main)
+from sea_adrc_ros.core.settings import SETPOINT_SETTINGS
+from sea_adrc_ros.nodes.common import declare_settings, parse_spec, run_main
 from sea_adrc_ros.ros.msgs import stamp_to_ns
 from sea_adrc_ros.ros.qos import CLOCK_QOS, SETPOINT_QOS
 from std_msgs.msg import Float64
@@ -45,19 +45,7 @@ class SetpointNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('setpoint_node', **kwargs)
-        self.declare_parameter('profile', '0.0', plain_descriptor(
-            'Setpoint profile: a number, or YAML/JSON such as "{type: step, time: 1.0, '
-            'final: 0.1}"; types constant|step|sine|piecewise, a list is a sum. [N m] in '
-            'force mode, [rad] in position mode', dynamic_typing=True))
-        self.declare_parameter('rate', 100.0, float_descriptor(
-            'Publication rate [Hz] on the node clock; with sync_to_clock the sample rate',
-            0.1, 10000.0, read_only=True))
-        self.declare_parameter('sync_to_clock', False, plain_descriptor(
-            'Publish on each /clock message (only on change) instead of a timer',
-            read_only=True))
-        self.declare_parameter('lookahead_steps', 0, int_descriptor(
-            'With sync_to_clock: publish the value of sample k + lookahead_steps on /clock '
-            '= t_k (samples of 1/rate s)', 0, 1000))
+        declare_settings(self, SETPOINT_SETTINGS)   # the one table (core.settings)
         self._profile = self._build(self.get_parameter('profile').value)
         self._lookahead = int(self.get_parameter('lookahead_steps').value)
         self._rate = float(self.get_parameter('rate').value)
