@@ -214,9 +214,12 @@ def run_main(make_node: Callable, args=None, executor_kind: str = 'events',
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # a clear error and exit code 1, no traceback spam
-        name = node.get_name() if node is not None else 'node'
-        print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
-        code = 1
+        if node is not None and not node.context.ok():
+            pass   # SIGINT/SIGTERM shut the context down under a running call: a clean stop
+        else:
+            name = node.get_name() if node is not None else 'node'
+            print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
+            code = 1
     finally:
         if node is not None:
             node.destroy_node()
