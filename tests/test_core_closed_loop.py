@@ -245,12 +245,10 @@ def lti_loop_response(controller_at, p, dt, z):
 
 
 @pytest.mark.parametrize('rate', RATES)
-@pytest.mark.parametrize('form', FORMS)
-@pytest.mark.parametrize('variant', ['ladrc', 'dob'])
+@pytest.mark.parametrize('variant,form', [('ladrc', 'current'), ('ladrc', 'predictor'),
+                                          ('dob', 'current')])   # the DOB has no ESO form
 def test_ladrc_and_dob_loops_equal_their_loops_assembled_from_the_equations(
         variant, form, rate):
-    if variant == 'dob' and form == 'predictor':
-        pytest.skip('the DOB has no ESO form')
     cfg = config('force', variant, eso_form=form, rate=rate,
                  **({'feedforward_cutoff': 40.0} if variant == 'dob' else {}))
     loop = closed_loop(make_controller(cfg), TABLE_1)

@@ -14,15 +14,9 @@ Oracles the controller did not compute:
   ``z (z-1)^3 + m/2 (z+1) ((z-1)^2 + k2 dt z (z-1) + k1 dt^2 z^2)`` (``m = Mbar/I``) times
   P_F's, which for ``k1 = k2 = 0`` is the classic TDC pair ``z^2 - (1 - m/2) z + m/2``.
 
-Registration: the variant is registered by the owner of ``core/controllers.py`` and
-``core/settings.py`` (``VARIANTS['force']``, ``DESIGNS[('force', 'tdc')]``, the
-``tdc_inertia`` setting and ``ControllerConfig`` field). Until then the autouse fixture
-``registered`` adds it for each test of this module only (monkeypatch) and ``Config`` is a
-local subclass carrying ``tdc_inertia``; once registered the same tests run through
-``ControllerConfig.default('force', variant='tdc', ...)`` and ``make_controller`` untouched,
-and ``test_tdc_is_registered_in_the_table`` (strict xfail until then) checks the registration.
+``test_tdc_is_registered_in_the_table`` checks the variant table, the ``tdc_inertia`` setting
+and the ``ControllerConfig`` field.
 """
-from dataclasses import dataclass, fields
 import math
 from pathlib import Path
 
@@ -44,30 +38,10 @@ TABLE_1 = SeaParameters()
 I_M = TABLE_1.I_M
 RIGID = 1.0 + TABLE_1.I_L / (TABLE_1.N ** 2 * TABLE_1.I_M)     # (I_M + I_L/N^2)/I_M = 11.71
 
-REGISTERED = ('force', 'tdc') in DESIGNS and 'tdc' in VARIANTS['force'] \
-    and 'tdc_inertia' in {f.name for f in fields(ControllerConfig)}
-
-if REGISTERED:
-    Config = ControllerConfig
-else:
-    @dataclass(frozen=True)
-    class Config(ControllerConfig):
-        """Until registered: ``ControllerConfig`` with the ``tdc_inertia`` field [kg m^2]."""
-
-        tdc_inertia: float = I_M
-
-
-@pytest.fixture(autouse=True)
-def registered(monkeypatch):
-    """Register ``tdc`` for one test if the core does not yet (see the module docstring)."""
-    if not REGISTERED:
-        monkeypatch.setitem(VARIANTS, 'force', VARIANTS['force'] + ('tdc',))
-        monkeypatch.setitem(DESIGNS, ('force', 'tdc'), design_force_tdc)
-
 
 def tdc_config(m=1.0, **changes):
     """Return the paper's force settings for ``tdc`` with ``Mbar = m I_M`` and ``changes``."""
-    return Config.default('force', variant='tdc', tdc_inertia=m * I_M, **changes)
+    return ControllerConfig.default('force', variant='tdc', tdc_inertia=m * I_M, **changes)
 
 
 # -- the TDC assembled from its equations -------------------------------------------------------
@@ -403,11 +377,9 @@ def test_the_price_is_noise_the_second_difference_amplifies_it_by_mbar_over_dt_s
     assert noise['tdc'] > 60.0 * noise['model_eso']
 
 
-@pytest.mark.xfail(not REGISTERED, strict=True,
-                   reason='tdc awaits registration in core.settings and core.controllers')
 def test_tdc_is_registered_in_the_table():
     from sea_adrc_ros.core.settings import setting
-    assert DESIGNS[('force', 'tdc')] is design_force_tdc
+    assert DESIGNS[('force', 'tdc')] is design_force_tdc and 'tdc' in VARIANTS['force']
     entry = setting('tdc_inertia')
     assert (entry.unit, entry.default_for('force'), entry.field) == ('kg m^2', I_M, 'tdc_inertia')
     assert entry.applies('force', 'tdc') and not entry.applies('force', 'ladrc')
