@@ -1,5 +1,6 @@
 """Small helpers shared by the nodes: parameter descriptors, spec parsing, spinning, main()."""
 import math
+import os
 import signal
 import sys
 import time
@@ -217,7 +218,9 @@ def run_main(make_node: Callable, args=None, executor_kind: str = 'events',
         if node is not None and not node.context.ok():
             pass   # SIGINT/SIGTERM shut the context down under a running call: a clean stop
         else:
-            name = node.get_name() if node is not None else 'node'
+            # the node's name, or the executable's when the node could not be built
+            name = node.get_name() if node is not None else \
+                os.path.basename(sys.argv[0] or 'node')
             print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
             code = 1
     finally:
