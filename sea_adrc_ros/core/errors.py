@@ -1,0 +1,79 @@
+"""
+Errors a user can cause, and the one-line way every command reports them (docs/errors.md).
+
+Every command-line tool and node ends on bad input with one line on stderr,
+``PROG: error: WHAT``, where WHAT names the file or argument and what is wrong, and a non-zero
+exit code. :class:`InputError` is the project's error for such input; the other documented
+types (:data:`USER_ERRORS`) are the standard ones a reader or parser raises on a bad file.
+:func:`run_cli` turns any of them into that line; anything else is a bug and keeps its
+traceback.
+
+This module imports only the standard library, so every layer may use it.
+"""
+import argparse
+import sys
+from typing import Callable, Optional, Sequence
+
+__all__ = ['EXIT_BAD_INPUT', 'InputError', 'USER_ERRORS', 'add_version_argument',
+           'one_line', 'package_version', 'run_cli']
+
+EXIT_BAD_INPUT = 1
+"""Exit code of a command that stopped on bad input (argparse's own usage errors exit 2)."""
+
+
+class InputError(ValueError):
+    """Bad user input (a file, an argument, a setting); ``str()`` is one line naming it."""
+
+
+USER_ERRORS = (InputError, ValueError, OSError, EOFError, UnicodeDecodeError)
+"""The documented error types a reader, loader or parser may raise on bad input."""
+
+
+def one_line(error: BaseException) -> str:
+    """``error`` as one line: its message with newlines folded, or its type if it has none."""
+    text = ' '.join(str(error).split())
+    return text or type(error).__name__
+
+
+def package_version() -> str:
+    """The installed package version (``sea_adrc_ros.__version__``)."""
+    from sea_adrc_ros import __version__
+    return __version__
+
+
+def add_version_argument(parser: argparse.ArgumentParser) -> None:
+    """Add ``--version`` printing ``PROG VERSION`` (the package version)."""
+    parser.add_argument('--version', action='version',
+                        version=f'{parser.prog} {package_version()}',
+                        help='print the package version and exit')
+
+
+def run_cli(prog: str, body: Callable[[], Optional[int]],
+            errors: Sequence[type] = USER_ERRORS) -> int:
+    """
+    Run ``body()`` and turn a documented error into one line and exit code 1.
+
+    Parameters
+    ----------
+    prog : str
+        The command's name, the first word of the error line.
+    body : callable
+        Does the work; returns an exit code or None (0).
+    errors : sequence of exception types
+        The types reported as bad input; anything else propagates (a bug).
+
+    Returns
+    -------
+    int
+        ``body``'s exit code, 0 for None, :data:`EXIT_BAD_INPUT` on bad input.
+    """
+    try:
+        code = body()
+    except tuple(errors) as error:
+        print(f'{prog}: error: {one_line(error)}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except MemoryError:
+        print(f'{prog}: error: out of memory (the run is larger than this machine)',
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return 0 if code is None else int(code)
