@@ -36,7 +36,7 @@ def one_line(error: BaseException) -> str:
 
 
 def package_version() -> str:
-    """The installed package version (``sea_adrc_ros.__version__``)."""
+    """Return the installed package version (``sea_adrc_ros.__version__``)."""
     from sea_adrc_ros import __version__
     return __version__
 
@@ -66,6 +66,7 @@ def run_cli(prog: str, body: Callable[[], Optional[int]],
     -------
     int
         ``body``'s exit code, 0 for None, :data:`EXIT_BAD_INPUT` on bad input.
+
     """
     try:
         code = body()
