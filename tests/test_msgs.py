@@ -104,3 +104,29 @@ def test_setpoint_value_rejects_non_finite():
     for bad in (math.nan, math.inf, -math.inf):
         with pytest.raises(msgs.MessageRejected):
             msgs.setpoint_value(Float64(data=bad))
+
+
+# -- malformed stamps (issue 8, item 4) ----------------------------------------------------
+@pytest.mark.parametrize('sec, nanosec', [(0, 1_000_000_000), (5, 4_294_967_295), (-1, 0)])
+def test_a_malformed_stamp_is_rejected_wherever_a_stamp_is_read(sec, nanosec):
+    m = _js(['a'], [0.25])
+    m.header.stamp.sec, m.header.stamp.nanosec = sec, nanosec
+    assert 'malformed_stamp' in msgs.REJECT_REASONS
+    for read in (lambda: msgs.checked_stamp_ns(m.header.stamp),
+                 lambda: msgs.pick_joint(m, 'a')):
+        with pytest.raises(msgs.MessageRejected) as info:
+            read()
+        assert info.value.category == 'malformed_stamp'
+    command = msgs.torque_command(0, 'a', 0.5)
+    command.header.stamp.sec, command.header.stamp.nanosec = sec, nanosec
+    with pytest.raises(msgs.MessageRejected, match='stamp'):
+        msgs.torque_from_command(command, 'a')
+    # the bag tools read stamps they wrote: stamp_to_ns stays unchecked
+    assert msgs.stamp_to_ns(m.header.stamp) == sec * 1_000_000_000 + nanosec
+
+
+def test_the_largest_normalised_stamp_is_accepted():
+    m = _js(['a'], [0.25])
+    m.header.stamp.sec, m.header.stamp.nanosec = 2_147_483_647, 999_999_999
+    assert msgs.checked_stamp_ns(m.header.stamp) == 2_147_483_647 * 1_000_000_000 + 999_999_999
+    assert msgs.pick_joint(m, 'a') == (0.25, None)

@@ -17,13 +17,20 @@ The rules (docs/ros.md, "Safety"):
   OLDER of its two samples arrived at most ``timeout`` ago; one dead encoder stops control.
 * **Watchdog**: no answered pair for more than ``timeout`` -> stale: zero torque (every
   :func:`watchdog_period`) until the next answered pair.
+* **Time reset**: a stamp more than ``jump_threshold`` below the last answered pair (or, with
+  the timer trigger, below the newest held sample) is not an old sample but a clock that
+  restarted (a driver restart, a looping replay, or the return to normal time after one pair
+  stamped in the future). :meth:`SafetyMonitor.classify` then drops the held samples and the
+  high-water mark, counts the reset and stores the sample; the node logs a WARN and
+  re-engages the controller (soft engage). Smaller backward steps are still old samples.
 """
 import math
 from typing import NamedTuple, Optional, Tuple
 
 __all__ = ['Sample', 'TRIGGERS', 'WATCHDOG_CHECKS_PER_TIMEOUT', 'WATCHDOG_MIN_PERIOD',
-           'stamp_is_new', 'pair_stamp', 'pair_is_stale', 'watchdog_expired',
-           'watchdog_period', 'SafetyMonitor']
+           'DEFAULT_JUMP_THRESHOLD', 'STAMP_CLASSES', 'stamp_is_new', 'stamp_is_time_reset',
+           'pair_stamp', 'pair_is_stale', 'watchdog_expired', 'watchdog_period',
+           'SafetyMonitor']
 
 #: Trigger modes of the controller node.
 TRIGGERS = ('measurement', 'timer')
@@ -31,6 +38,12 @@ TRIGGERS = ('measurement', 'timer')
 WATCHDOG_CHECKS_PER_TIMEOUT = 4
 #: ... but not more often than every 2 ms [s] (500 Hz).
 WATCHDOG_MIN_PERIOD = 0.002
+#: A stamp this far [s] below the last answered one is a time reset, not an old sample:
+#: 100 control periods at 1 kHz, twice the default measurement timeout, far beyond any
+#: transport reordering, and below the 0.5 s within which control must resume.
+DEFAULT_JUMP_THRESHOLD = 0.1
+#: What :meth:`SafetyMonitor.classify` says about a stamp.
+STAMP_CLASSES = ('new', 'old', 'reset')
 
 
 class Sample(NamedTuple):
@@ -59,6 +72,29 @@ def stamp_is_new(stamp_ns: int, last_answered_ns: int) -> bool:
 
     """
     return stamp_ns > last_answered_ns
+
+
+def stamp_is_time_reset(stamp_ns: int, reference_ns: int, threshold_ns: int) -> bool:
+    """
+    Whether a stamp lies so far behind the reference that the clock must have restarted.
+
+    Parameters
+    ----------
+    stamp_ns : int
+        Stamp of the sample [ns].
+    reference_ns : int
+        The newest stamp the monitor holds or answered [ns] (-1 before the first: never a
+        reset then).
+    threshold_ns : int >= 0
+        Largest backward step that is still an old sample [ns].
+
+    Returns
+    -------
+    bool
+        ``reference_ns - stamp_ns > threshold_ns`` (and ``reference_ns >= 0``).
+
+    """
+    return reference_ns >= 0 and reference_ns - stamp_ns > threshold_ns
 
 
 def pair_stamp(motor_stamp_ns: int, load_stamp_ns: int, tolerance_ns: int,
@@ -181,6 +217,9 @@ class SafetyMonitor:
         Measurement timeout [s].
     tolerance_ns : int >= 0
         Stamp tolerance of a motor/load pair [ns].
+    jump_threshold : float >= 0
+        Largest backward stamp step [s] that is still an old sample; a larger one is a time
+        reset (:meth:`classify`). Default :data:`DEFAULT_JUMP_THRESHOLD` (0.1 s).
 
     Attributes
     ----------
@@ -192,27 +231,35 @@ class SafetyMonitor:
         Time [s] of the last answered pair (None before the first).
     stale : bool
         True from the watchdog's firing until the next answered pair.
+    time_resets : int
+        Number of time resets detected by :meth:`classify`.
+    last_reset : tuple of (int, int) or None
+        ``(from_ns, to_ns)`` of the last time reset: the reference stamp it jumped back from
+        and the stamp that caused it [ns] (for the node's WARN).
 
     Raises
     ------
     ValueError
-        For an unknown trigger, a timeout that is not finite and > 0, or a negative or
-        fractional tolerance.
+        For an unknown trigger, a timeout that is not finite and > 0, a negative or
+        fractional tolerance, or a jump threshold that is not finite and >= 0.
 
     """
 
     def __init__(self, trigger: str = 'measurement', timeout: float = 0.05,
-                 tolerance_ns: int = 0):
+                 tolerance_ns: int = 0, jump_threshold: float = DEFAULT_JUMP_THRESHOLD):
         if trigger not in TRIGGERS:
             raise ValueError(f"trigger must be 'measurement' or 'timer', got {trigger!r}")
         self.trigger = trigger
         self.timeout = timeout
         self.tolerance_ns = tolerance_ns
+        self.jump_threshold = jump_threshold
         self.motor: Optional[Sample] = None
         self.load: Optional[Sample] = None
         self.last_stamp_ns = -1
         self.last_step: Optional[float] = None
         self.stale = False
+        self.time_resets = 0
+        self.last_reset: Optional[Tuple[int, int]] = None
 
     @property
     def timeout(self) -> float:
@@ -232,9 +279,68 @@ class SafetyMonitor:
     def tolerance_ns(self, value: int):
         self._tolerance_ns = _check_tolerance(value)
 
+    @property
+    def jump_threshold(self) -> float:
+        """Largest backward stamp step [s] that is still an old sample (finite, >= 0)."""
+        return self._jump_threshold
+
+    @jump_threshold.setter
+    def jump_threshold(self, value: float):
+        value = float(value)
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ValueError(f'jump threshold must be finite and >= 0 s, got {value!r}')
+        self._jump_threshold = value
+        self._jump_threshold_ns = int(round(value * 1e9))
+
     def accepts(self, stamp_ns: int) -> bool:
-        """Whether a sample stamped ``stamp_ns`` [ns] may be stored (timer: always)."""
+        """
+        Whether a sample stamped ``stamp_ns`` [ns] is newer than the last answered pair.
+
+        A pure query (timer: always True); it does not detect time resets, so a node uses
+        :meth:`classify` instead.
+        """
         return self.trigger != 'measurement' or stamp_is_new(stamp_ns, self.last_stamp_ns)
+
+    def reference_stamp_ns(self) -> int:
+        """
+        Return the stamp [ns] a time reset is measured from (-1 before the first sample).
+
+        The last answered pair's; with the timer trigger also the newest held sample's (it
+        answers held samples whatever their stamps).
+        """
+        if self.trigger == 'measurement':
+            return self.last_stamp_ns
+        held = [s.stamp_ns for s in (self.motor, self.load) if s is not None]
+        return max([self.last_stamp_ns] + held)
+
+    def classify(self, stamp_ns: int) -> str:
+        """
+        Classify a sample's stamp before storing it; on a time reset, reset the monitor.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            Stamp of the arriving sample [ns].
+
+        Returns
+        -------
+        str
+            ``'reset'`` if the stamp is more than ``jump_threshold`` below
+            :meth:`reference_stamp_ns` (:func:`stamp_is_time_reset`): the held samples and
+            the last answered stamp are dropped, ``time_resets`` counts it and
+            ``last_reset`` says from where to where; store the sample and re-engage.
+            Otherwise ``'new'`` (store it) or, with the measurement trigger only, ``'old'``
+            (not newer than the last answered pair: reject it as ``old_stamp``).
+
+        """
+        reference = self.reference_stamp_ns()
+        if stamp_is_time_reset(stamp_ns, reference, self._jump_threshold_ns):
+            self.motor = self.load = None
+            self.last_stamp_ns = -1
+            self.time_resets += 1
+            self.last_reset = (reference, int(stamp_ns))
+            return 'reset'
+        return 'new' if self.accepts(stamp_ns) else 'old'
 
     def measurement_pair(self) -> Optional[Tuple[int, float, float]]:
         """

@@ -16,14 +16,15 @@ from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 
-__all__ = ['MessageRejected', 'REJECT_REASONS', 'stamp_to_ns', 'ns_to_stamp', 'ns_to_sec',
-           'set_stamp',
+__all__ = ['MessageRejected', 'REJECT_REASONS', 'stamp_to_ns', 'checked_stamp_ns',
+           'ns_to_stamp', 'ns_to_sec', 'set_stamp',
            'sec_to_ns', 'pick_joint', 'joint_state', 'named_values', 'named_values_to_dict',
            'torque_command', 'torque_from_command', 'forward_command', 'setpoint_value',
            'configuration_message', 'configuration_from_message']
 
 #: Rejection categories, used as counter keys in diagnostics.
-REJECT_REASONS = ('empty', 'size_mismatch', 'unknown_joint', 'duplicate_joint', 'non_finite')
+REJECT_REASONS = ('empty', 'size_mismatch', 'unknown_joint', 'duplicate_joint', 'non_finite',
+                  'malformed_stamp')
 
 _NS = 1_000_000_000
 
@@ -47,8 +48,35 @@ class MessageRejected(ValueError):
 
 # -- time stamps ---------------------------------------------------------------------------
 def stamp_to_ns(stamp: Time) -> int:
-    """``builtin_interfaces/Time`` -> integer nanoseconds."""
+    """
+    ``builtin_interfaces/Time`` -> integer nanoseconds, unchecked.
+
+    For stamps this package wrote (bags, its own commands). A stamp from another publisher
+    goes through :func:`checked_stamp_ns`: an unnormalised ``nanosec`` would be read here as
+    up to 4.29 s more.
+    """
     return int(stamp.sec) * _NS + int(stamp.nanosec)
+
+
+def checked_stamp_ns(stamp: Time) -> int:
+    """
+    ``builtin_interfaces/Time`` -> integer nanoseconds, rejecting a malformed stamp.
+
+    Raises
+    ------
+    MessageRejected
+        Category ``'malformed_stamp'`` if ``nanosec`` is not in ``[0, 10**9)`` (a stamp is
+        normalised: ``nanosec = 4294967295`` is not 4.29 s) or ``sec`` is negative (a ROS
+        time is >= 0).
+
+    """
+    sec, nanosec = int(stamp.sec), int(stamp.nanosec)
+    if not 0 <= nanosec < _NS:
+        raise MessageRejected('malformed_stamp', f'stamp nanosec {nanosec} is not in '
+                                                 '[0, 10**9)')
+    if sec < 0:
+        raise MessageRejected('malformed_stamp', f'stamp sec {sec} is negative')
+    return sec * _NS + nanosec
 
 
 def ns_to_stamp(ns: int) -> Time:
@@ -86,7 +114,8 @@ def pick_joint(msg: JointState, joint: str) -> Tuple[float, Optional[float]]:
     Parameters
     ----------
     msg : sensor_msgs.msg.JointState
-        A joint state with ``len(position) == len(name)``; ``velocity`` may be empty.
+        A joint state with ``len(position) == len(name)``; ``velocity`` may be empty; its
+        header stamp must be well formed (:func:`checked_stamp_ns`).
     joint : str
         The joint's name.
 
@@ -101,9 +130,11 @@ def pick_joint(msg: JointState, joint: str) -> Tuple[float, Optional[float]]:
     ------
     MessageRejected
         Empty names or positions, arrays whose lengths differ from ``name``, a joint name
-        missing or given twice, or a non-finite position; ``category`` says which.
+        missing or given twice, a non-finite position, or a malformed header stamp;
+        ``category`` says which.
 
     """
+    checked_stamp_ns(msg.header.stamp)
     names = list(msg.name)
     n_pos = len(msg.position)
     if not names or n_pos == 0:
@@ -197,7 +228,8 @@ def torque_from_command(msg: JointState, joint: str) -> Tuple[int, float]:
     Raises
     ------
     MessageRejected
-        If the joint is absent, the arrays are inconsistent, or the effort is not finite.
+        If the joint is absent, the arrays are inconsistent, the effort is not finite, or
+        the stamp is malformed (:func:`checked_stamp_ns`).
 
     """
     names = list(msg.name)
@@ -211,7 +243,7 @@ def torque_from_command(msg: JointState, joint: str) -> Tuple[int, float]:
     torque = float(msg.effort[names.index(joint)])
     if not math.isfinite(torque):
         raise MessageRejected('non_finite', f'commanded torque is {torque!r}')
-    return stamp_to_ns(msg.header.stamp), torque
+    return checked_stamp_ns(msg.header.stamp), torque
 
 
 def forward_command(torques: Sequence[float], label: str = 'joints') -> Float64MultiArray:
