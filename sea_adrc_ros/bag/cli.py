@@ -12,12 +12,12 @@ import argparse
 import datetime
 import json
 import os
-import sys
 
-from sea_adrc_ros.bag.reader import BagReader, recover
+from sea_adrc_ros.bag.reader import BagReader, clock_kind, recover
 from sea_adrc_ros.bag.writer import COMPRESSIONS
+from sea_adrc_ros.core.errors import add_version_argument, run_cli
 
-__all__ = ['format_info', 'info_dict', 'main']
+__all__ = ['build_parser', 'format_info', 'info_dict', 'main']
 
 
 def info_dict(reader):
@@ -28,12 +28,14 @@ def info_dict(reader):
         'complete': reader.complete,
         'profile': reader.header.profile if reader.header else '',
         'library': reader.header.library if reader.header else '',
-        'ros_distro': (reader.metadata or {}).get('ros_distro', ''),
+        'ros_distro': str((reader.metadata or {}).get('ros_distro', '')),
         'messages': reader.message_count,
         'start_ns': reader.start_ns,
         'end_ns': reader.end_ns,
+        'clock': clock_kind(reader.start_ns),
         'duration_s': reader.duration_ns / 1e9,
         'topics': [{'name': t.name, 'type': t.msg_type, 'count': t.count,
+                    'encoding': t.message_encoding,
                     'type_hash': t.type_hash, 'offered_qos_profiles': t.offered_qos_profiles}
                    for t in reader.topics.values()],
     }
@@ -46,9 +48,31 @@ def _qos_short(profiles):
                      for p in profiles)
 
 
+def format_start(start_ns, messages=1, clock=None):
+    """
+    Return the start line's text: sim time in seconds, wall time as a UTC date.
+
+    Parameters
+    ----------
+    start_ns : int
+        First log time [ns].
+    messages : int
+        Message count (no messages: no start).
+    clock : {'sim', 'wall'} or None
+        Which clock stamped the bag (default: :func:`~sea_adrc_ros.bag.reader.clock_kind`).
+
+    """
+    if not messages:
+        return '- (no messages)'
+    seconds = '{}.{:09d}'.format(*divmod(int(start_ns), 10 ** 9))
+    if (clock or clock_kind(start_ns)) == 'sim':
+        return f'{seconds} s sim time'
+    start = datetime.datetime.fromtimestamp(start_ns / 1e9, datetime.timezone.utc)
+    return f'{start.isoformat()} ({seconds})'
+
+
 def format_info(info):
     """Human-readable text of :func:`info_dict` (like ``ros2 bag info``)."""
-    start = datetime.datetime.fromtimestamp(info['start_ns'] / 1e9, datetime.timezone.utc)
     lines = [
         f"Files:             {info['path']}",
         f"Bag size:          {info['size_bytes'] / 1024:.1f} KiB",
@@ -56,46 +80,58 @@ def format_info(info):
                                                           info['ros_distro'] or 'no distro'),
         f"Complete:          {'yes' if info['complete'] else 'NO (truncated: sea_bag recover)'}",
         f"Duration:          {info['duration_s']:.9f} s",
-        'Start:             {} ({}.{:09d})'.format(start.isoformat(),
-                                                   *divmod(info['start_ns'], 10 ** 9)),
+        'Start:             ' + format_start(info['start_ns'], info['messages'],
+                                             info.get('clock')),
         f"Messages:          {info['messages']}",
         'Topic information:',
     ]
     width = max((len(t['name']) for t in info['topics']), default=0)
     for t in info['topics']:
-        lines.append(f"  {t['name']:<{width}}  {t['type']:<30} count {t['count']:>8}  "
+        kind = t['type'] or '(no schema)'
+        if t.get('encoding', 'cdr') != 'cdr':
+            kind += f" [{t['encoding']}]"
+        lines.append(f"  {t['name']:<{width}}  {kind:<30} count {t['count']:>8}  "
                      f"QoS {_qos_short(t['offered_qos_profiles'])}")
     return '\n'.join(lines)
 
 
-def main(argv=None):
-    """Entry point of ``sea_bag``."""
+def build_parser():
+    """Return the argument parser of ``sea_bag``."""
     parser = argparse.ArgumentParser(prog='sea_bag', description=__doc__.strip().split('\n')[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_version_argument(parser)
     sub = parser.add_subparsers(dest='command', required=True)
     p_info = sub.add_parser('info', help='print topics, counts, duration and QoS')
     p_info.add_argument('bag', help='.mcap file or bag folder')
     p_info.add_argument('--json', action='store_true', help='print JSON')
     p_rec = sub.add_parser('recover', help='rewrite a truncated bag as a complete one')
     p_rec.add_argument('input', help='truncated .mcap (or bag folder)')
-    p_rec.add_argument('output', help='output .mcap file or bag folder')
-    p_rec.add_argument('--compression', choices=sorted(COMPRESSIONS), default='zstd')
-    p_rec.add_argument('--force', action='store_true', help='overwrite the output')
-    args = parser.parse_args(argv)
-    try:
+    p_rec.add_argument('output', help='output .mcap file or bag folder (never the input)')
+    p_rec.add_argument('--compression', choices=sorted(COMPRESSIONS), default='zstd',
+                       help='chunk compression of the output (default: zstd)')
+    p_rec.add_argument('--force', action='store_true',
+                       help='replace an existing output (written to a temporary file first, '
+                       'renamed when complete)')
+    return parser
+
+
+def main(argv=None):
+    """Entry point of ``sea_bag``; returns the exit code (1 and one line on bad input)."""
+    args = build_parser().parse_args(argv)
+
+    def body():
         if args.command == 'info':
             info = info_dict(BagReader(args.bag))
             print(json.dumps(info, indent=2) if args.json else format_info(info))
-        else:
-            reader, writer = recover(args.input, args.output, compression=args.compression,
-                                     overwrite=args.force)
-            state = 'complete already' if reader.complete else 'truncated'
-            print(f'{args.input} ({state}): {writer.message_count} messages on '
-                  f'{len(writer.topics)} topics -> {writer.path}')
-    except (OSError, ValueError) as exc:
-        print(f'sea_bag: error: {exc}', file=sys.stderr)
-        return 1
-    return 0
+            return 0
+        reader, writer = recover(args.input, args.output, compression=args.compression,
+                                 overwrite=args.force)
+        state = 'complete already' if reader.complete else 'truncated'
+        print(f'{args.input} ({state}): {writer.message_count} messages on '
+              f'{len(writer.topics)} topics -> {writer.path}')
+        return 0
+
+    return run_cli('sea_bag', body)
 
 
 if __name__ == '__main__':

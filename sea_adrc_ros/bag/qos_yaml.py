@@ -60,6 +60,9 @@ def _normalise(profile):
         value = profile[key]
         if key in _ENUMS:
             value = _ENUMS[key][value] if isinstance(value, int) else str(value).lower()
+            if value not in _ENUMS[key].values():
+                raise ValueError(f'{key} {value!r} is not one of '
+                                 f'{sorted(_ENUMS[key].values())}')
         elif key in _TIME_KEYS:
             value = _time(_time_ns(value))
         elif key == 'depth':
@@ -98,12 +101,16 @@ def load_profiles(serialized):
     """
     if serialized in ('', None):
         return []
-    items = yaml.safe_load(serialized) if isinstance(serialized, str) else serialized
+    try:
+        items = yaml.safe_load(serialized) if isinstance(serialized, str) else serialized
+    except yaml.YAMLError as exc:
+        raise ValueError(f'offered_qos_profiles is not YAML: {" ".join(str(exc).split())}') \
+            from None
     if not isinstance(items, list):
-        raise ValueError(f'offered_qos_profiles is not a list: {serialized!r}')
+        raise ValueError(f'offered_qos_profiles is not a list: {serialized!r:.80}')
     try:
         return [_normalise(item) for item in items]
-    except (KeyError, TypeError) as exc:
+    except (KeyError, TypeError, OverflowError) as exc:
         raise ValueError(f'incomplete QoS profile in offered_qos_profiles: {exc}') from exc
 
 
