@@ -190,6 +190,8 @@ def test_range_texts_as_the_docs_print_them():
     assert Setting('free', 'float', 0.0).range_text() == 'any'
     assert Setting('n', 'int', 0, minimum=-1).range_text() == '>= -1'
     assert Setting('x', 'float', 0.0, maximum=2.5).range_text() == '<= 2.5'
+    assert setting('controller').range_text() == \
+        'ladrc \\| model_eso \\| split_eso \\| dob \\| tdc'      # force by default
     assert setting('controller').range_text('position') == \
         'eladrc \\| gpio \\| gpio_steady \\| model_eso'
 

@@ -1,0 +1,53 @@
+"""
+Core (no ROS): what each design records for inspection (``Design.info``, the observer blocks).
+
+Written against the mutation run's survivors in ``core/controllers.py`` (docs/testing.md):
+``design_summary`` prints only some ``info`` entries; the others (the observer gains ``L``,
+``L_motor``/``L_load``, ``u_d_all``, the DOB's ``omega_q``) are the design's record for a
+reader, and their names are pinned here with what they hold.
+"""
+import numpy as np
+import pytest
+from sea_adrc_ros.core.controllers import ControllerConfig, make_controller
+
+INFO_KEYS = {
+    ('force', 'ladrc'): {'b', 'k1', 'k2', 'L'},
+    ('force', 'model_eso'): {'k1', 'k2', 'L'},
+    ('force', 'split_eso'): {'k1', 'k2', 'L_motor', 'L_load'},
+    ('force', 'dob'): {'k1', 'k2', 'omega_q'},
+    ('force', 'tdc'): {'k1', 'k2', 'tdc_inertia', 'L'},
+    ('position', 'eladrc'): {'b', 'a', 'k', 'L'},
+    ('position', 'gpio'): {'K_x', 'u_d', 'u_d_all', 'N_x', 'N_u', 'L'},
+    ('position', 'gpio_steady'): {'K_x', 'u_d', 'u_d_all', 'N_x', 'N_u', 'L'},
+    ('position', 'model_eso'): {'K_x', 'u_d', 'u_d_all', 'N_x', 'N_u', 'L'},
+}
+"""The ``info`` names of every design (docs/controllers.md's symbols)."""
+
+
+@pytest.mark.parametrize('mode,variant', sorted(INFO_KEYS))
+def test_each_design_records_its_gains_under_their_names(mode, variant):
+    controller = make_controller(ControllerConfig.default(mode, variant=variant))
+    info = controller.design.info
+    assert set(info) == INFO_KEYS[mode, variant]
+    blocks = controller.design.observers
+    if 'L' in info and variant != 'tdc':
+        np.testing.assert_array_equal(info['L'], blocks[0].eso.L_pred)
+    if variant == 'split_eso':
+        assert [b.name for b in blocks] == ['motor_eso', 'load_eso']
+        np.testing.assert_array_equal(info['L_motor'], blocks[0].eso.L_pred)
+        np.testing.assert_array_equal(info['L_load'], blocks[1].eso.L_pred)
+    if 'u_d_all' in info:
+        # u_d keeps the non-zero coefficients of u_d_all's rows (rows: f1, f2 and derivatives)
+        D = np.asarray(info['u_d_all'])
+        assert np.count_nonzero(D) >= len(info['u_d'])
+        for value in info['u_d'].values():
+            assert value in D
+
+
+def test_the_dob_block_carries_its_design_with_the_q_filter_cutoff():
+    controller = make_controller(ControllerConfig.default('force', variant='dob',
+                                                          q_filter_cutoff=30.0))
+    (block,) = controller.design.observers
+    assert block.name == 'dob'
+    assert block.eso is not None and block.eso.omega_q == 30.0
+    assert controller.design.info['omega_q'] == 30.0
