@@ -7,7 +7,7 @@ from .controllers import SeaController
 from .plant import SeaPlant
 from .profiles import profile_from_spec
 from .record import COLUMN_NAMES, RunRecord
-from .scenario import Scenario
+from .scenario import check_run_size, MAX_STEPS, Scenario
 
 __all__ = ['RunResult', 'run_scenario', 'run_closed_loop', 'CSV_COLUMNS', 'scenario_record',
            'metrics_of']
@@ -32,7 +32,15 @@ def run_closed_loop(plant: SeaPlant, controller: SeaController, setpoint, steps,
     -------
     (columns, estimates) : dict of arrays, ndarray (steps, n_estimates)
 
+    Raises
+    ------
+    InputError
+        If ``steps`` exceeds :data:`~sea_adrc_ros.core.scenario.MAX_STEPS` (checked before
+        anything is allocated; the message gives the memory it would take).
+
     """
+    if steps > MAX_STEPS:
+        check_run_size(steps * plant.dt, 1.0 / plant.dt)
     profile = profile_from_spec(setpoint)
     data = np.full((steps, len(CSV_COLUMNS)), np.nan)
     estimates = np.full((steps, len(controller.estimate_names)), np.nan)
@@ -79,6 +87,7 @@ def run_scenario(scenario: Scenario, variant: str, rate=None, seed=None) -> RunR
     """Run one controller of ``scenario`` offline; return its record with metrics."""
     if rate is not None:
         scenario = scenario.with_rate(rate)
+    check_run_size(scenario.duration, scenario.rate)   # before the plant's arrays exist
     config = scenario.controller_config(variant)
     controller = SeaController(config)
     plant = SeaPlant(scenario.plant, config.dt, load_torque=scenario.load_torque,

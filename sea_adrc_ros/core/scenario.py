@@ -1,5 +1,12 @@
-"""Scenario files: one paper case (plant, disturbances, setpoint, controllers) in YAML."""
-from dataclasses import dataclass, field
+"""
+Scenario files: one paper case (plant, disturbances, setpoint, controllers) in YAML.
+
+Every bad file ends in :class:`~sea_adrc_ros.core.errors.InputError` naming the file and the
+key (docs/errors.md): unreadable or malformed YAML, a wrong type, an unknown key (with the
+closest known one), a run larger than :data:`MAX_STEPS`.
+"""
+from dataclasses import dataclass, field, fields, replace
+import difflib
 import math
 from pathlib import Path
 from typing import Optional
@@ -7,10 +14,23 @@ from typing import Optional
 import yaml
 
 from .controllers import ControllerConfig, DesignError, VARIANTS
+from .errors import InputError
 from .params import SeaParameters
 from .profiles import profile_from_spec
 
-__all__ = ['Scenario', 'load_scenario', 'scenario_from_dict', 'SCENARIO_KEYS']
+__all__ = ['BYTES_PER_STEP', 'MAX_STEPS', 'Scenario', 'SCENARIO_KEYS', 'check_run_size',
+           'load_scenario', 'scenario_from_dict']
+
+MAX_STEPS = 10_000_000
+"""Most control steps of one run (e.g. 1000 s at 10 kHz): larger runs are refused up front."""
+
+BYTES_PER_STEP = 8 * (13 + 10) + 8 * 13
+"""Memory [bytes] a run keeps per step, offline: 13 record columns and up to 10 estimates
+(float64) while running, the 13 columns again in the run record (an estimate for the
+size check's message; the ROS run logger holds several times more)."""
+
+_CONTROLLER_FIELDS = {f.name: f for f in fields(ControllerConfig)
+                      if f.name not in ('mode', 'variant', 'rate', 'model')}
 
 SCENARIO_KEYS = {
     'name': 'scenario name',
@@ -71,62 +91,259 @@ class Scenario:
         return tuple(sorted(float(e) for e in events))
 
     def with_rate(self, rate):
-        """Return a copy at another control rate [Hz]."""
-        from dataclasses import replace
-        return replace(self, rate=float(rate))
+        """
+        Return a copy at another control rate [Hz].
+
+        Raises
+        ------
+        InputError
+            If the rate is not a finite number > 0, or the run would exceed
+            :data:`MAX_STEPS`.
+
+        """
+        rate = _positive('rate', rate, 'Hz')
+        check_run_size(self.duration, rate)
+        return replace(self, rate=rate)
+
+    def with_duration(self, duration):
+        """Return a copy with another simulated time [s] (checked like :meth:`with_rate`)."""
+        duration = _positive('duration', duration, 's')
+        check_run_size(duration, self.rate)
+        return replace(self, duration=duration)
+
+
+def _size_text(n_bytes):
+    for unit in ('B', 'KiB', 'MiB', 'GiB', 'TiB', 'PiB'):
+        if n_bytes < 1024 or unit == 'PiB':
+            return f'{n_bytes:.3g} {unit}'
+        n_bytes /= 1024
+    return f'{n_bytes:.3g} EiB'
+
+
+def check_run_size(duration, rate):
+    """
+    Refuse a run of more than :data:`MAX_STEPS` steps before anything is allocated.
+
+    Parameters
+    ----------
+    duration : float
+        Simulated time [s].
+    rate : float
+        Control rate [Hz].
+
+    Returns
+    -------
+    int
+        The number of steps, ``round(duration * rate)``.
+
+    Raises
+    ------
+    InputError
+        If the run has more steps than :data:`MAX_STEPS`; the message gives the memory it
+        would take (:data:`BYTES_PER_STEP` per step).
+
+    """
+    steps = float(duration) * float(rate)
+    if not steps <= MAX_STEPS:
+        raise InputError(
+            f'{duration:g} s at {rate:g} Hz is {steps:.3g} steps, more than the limit of '
+            f'{MAX_STEPS:.0e} steps per run (it would need about '
+            f'{_size_text(steps * BYTES_PER_STEP)} of memory); lower the rate or the duration')
+    return int(round(steps))
+
+
+def _is_number(value):
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _positive(key, value, unit):
+    number = value
+    if isinstance(value, str):   # YAML 1.1 reads 1e12 (no dot) as a string
+        try:
+            number = float(value)
+        except ValueError:
+            pass
+    if not _is_number(number):
+        raise InputError(f'scenario {key} must be a number > 0 {unit}, got {value!r:.80}')
+    if not (math.isfinite(number) and number > 0):
+        raise InputError(f'scenario {key} must be > 0 {unit}, got {float(number)} '
+                         '(a finite number)')
+    return float(number)
+
+
+def _numbers(key, value, count, what):
+    if not value:   # absent, null or []: the default
+        return (0.0,) * count
+    if not isinstance(value, (list, tuple)) or len(value) != count or \
+            not all(_is_number(v) and math.isfinite(v) for v in value):
+        raise InputError(f'noise_std_deg needs 2 values, initial_state 4: {key} must be a list '
+                         f'of {count} finite numbers {what}, got {value!r:.80}')
+    return tuple(float(v) for v in value)
+
+
+def _integer(key, value, low, high):
+    number = value
+    if isinstance(value, str) and value.strip().lstrip('+-').isdigit():
+        number = int(value)
+    if isinstance(number, bool) or not isinstance(number, int) or not low <= number < high:
+        raise InputError(f'scenario {key} must be an integer in [{low}, {high}), '
+                         f'got {value!r:.80}')
+    return number
+
+
+def _mapping(key, value):
+    if value is None:
+        return {}
+    if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+        raise InputError(f'{key} must be a mapping of names to values, got {value!r:.80}')
+    return value
+
+
+def _unknown(what, names, known):
+    hints = []
+    for name in names:
+        close = difflib.get_close_matches(str(name), known, n=1)
+        if close:
+            hints.append(f'{close[0]!r} for {name!r}')
+    hint = f' (did you mean {", ".join(hints)}?)' if hints else ''
+    return f'unknown {what}(s) {sorted(map(str, names))}; known: {sorted(known)}{hint}'
+
+
+def _controller_settings(value):
+    settings = _mapping('controller', value)
+    unknown = [k for k in settings if k not in _CONTROLLER_FIELDS]
+    if unknown:
+        raise InputError(_unknown('controller setting', unknown, list(_CONTROLLER_FIELDS)))
+    for key, item in settings.items():
+        if isinstance(_CONTROLLER_FIELDS[key].default, str):
+            if not isinstance(item, str):
+                raise InputError(f'controller {key} must be a string, got {item!r:.80}')
+        elif not _is_number(item):
+            raise InputError(f'controller {key} must be a number, got {item!r:.80}')
+    return dict(settings)
+
+
+def _sea(key, value, base=None):
+    values = _mapping(key, value)
+    try:
+        return SeaParameters.from_mapping(values, base=base)
+    except (TypeError, ValueError) as error:
+        raise InputError(f'{key}: {error}') from None
+
+
+def _controllers(mode, value):
+    if value is None or value == []:
+        return tuple(VARIANTS[mode])
+    if isinstance(value, str):
+        raise InputError(f'controllers must be a list such as [{value}], got the string '
+                         f'{value!r}')
+    if not isinstance(value, (list, tuple)) or not value or \
+            not all(isinstance(v, str) for v in value):
+        raise InputError(f'controllers must be a non-empty list of controller names, '
+                         f'got {value!r:.80}')
+    for variant in value:
+        if variant not in VARIANTS[mode]:
+            raise InputError(f'controller {variant!r} is not a {mode} controller; '
+                             f'choose from {list(VARIANTS[mode])}')
+    return tuple(value)
 
 
 def scenario_from_dict(data: dict, source=None) -> Scenario:
-    """Validate a scenario mapping; ``ValueError`` names the offending key."""
+    """
+    Validate a scenario mapping and build the :class:`Scenario`.
+
+    Raises
+    ------
+    InputError
+        Naming the offending key (and ``source`` if given) and what is wrong with it.
+
+    """
+    try:
+        return _scenario_from_dict(data, source)
+    except InputError as error:
+        raise InputError(f'{source}: {error}' if source else str(error)) from None
+
+
+def _scenario_from_dict(data, source):
     if not isinstance(data, dict):
-        raise ValueError('a scenario must be a mapping')
-    unknown = sorted(set(data) - set(SCENARIO_KEYS))
+        raise InputError(f'a scenario must be a mapping of keys (name, mode, duration, ...), '
+                         f'got {type(data).__name__}')
+    unknown = [k for k in data if k not in SCENARIO_KEYS]
     if unknown:
-        raise ValueError(f'unknown scenario key(s) {unknown}; known: {sorted(SCENARIO_KEYS)}')
+        raise InputError(_unknown('scenario key', unknown, list(SCENARIO_KEYS)))
     for key in ('name', 'mode', 'duration'):
         if key not in data:
-            raise ValueError(f'scenario needs {key!r} ({SCENARIO_KEYS[key]})')
-    mode = data['mode']
-    if mode not in VARIANTS:
-        raise ValueError(f'scenario mode must be one of {sorted(VARIANTS)}, got {mode!r}')
-    duration = float(data['duration'])
-    rate = float(data.get('rate', 1000.0))
-    if not (math.isfinite(duration) and duration > 0):
-        raise ValueError(f'scenario duration must be > 0 s, got {duration}')
-    if not (math.isfinite(rate) and rate > 0):
-        raise ValueError(f'scenario rate must be > 0 Hz, got {rate}')
-    plant = SeaParameters.from_mapping(data.get('plant') or {})
-    model = SeaParameters.from_mapping(data.get('controller_model') or {}, base=plant)
-    controllers = tuple(data.get('controllers') or VARIANTS[mode])
-    for variant in controllers:
-        if variant not in VARIANTS[mode]:
-            raise ValueError(f'controller {variant!r} is not a {mode} controller; '
-                             f'choose from {list(VARIANTS[mode])}')
-    noise = tuple(float(v) for v in (data.get('noise_std_deg') or (0.0, 0.0)))
-    x0 = tuple(float(v) for v in (data.get('initial_state') or (0.0,) * 4))
-    if len(noise) != 2 or len(x0) != 4:
-        raise ValueError('noise_std_deg needs 2 values, initial_state 4')
+            raise InputError(f'scenario needs {key!r} ({SCENARIO_KEYS[key]})')
+    name, mode = data['name'], data['mode']
+    if not isinstance(name, (str, int)) or isinstance(name, bool) or not str(name).strip():
+        raise InputError(f'name must be a non-empty string, got {name!r:.80}')
+    if not isinstance(mode, str) or mode not in VARIANTS:
+        raise InputError(f'scenario mode must be one of {sorted(VARIANTS)}, got {mode!r:.80}')
+    duration = _positive('duration', data['duration'], 's')
+    rate = _positive('rate', data.get('rate', 1000.0), 'Hz')
+    check_run_size(duration, rate)
+    seed = _integer('seed', data.get('seed', 0), 0, 2 ** 31)
+    description = data.get('description', '')
+    if isinstance(description, (list, dict)):
+        raise InputError(f'scenario description must be text, got {description!r:.80}')
+    plant = _sea('plant', data.get('plant'))
+    model = _sea('controller_model', data.get('controller_model'), base=plant)
+    controller = _controller_settings(data.get('controller'))
+    controllers = _controllers(mode, data.get('controllers'))
+    noise = _numbers('noise_std_deg', data.get('noise_std_deg'), 2, '[motor, load] in deg')
+    if min(noise) < 0:
+        raise InputError(f'noise_std_deg must be >= 0 deg, got {list(noise)}')
+    x0 = _numbers('initial_state', data.get('initial_state'), 4,
+                  '[theta_m rad, theta_l rad, omega_m rad/s, omega_l rad/s]')
     for key in ('setpoint', 'load_torque', 'motor_torque'):
-        profile_from_spec(data.get(key))   # validate early
-    scenario = Scenario(name=str(data['name']), mode=mode, duration=duration, rate=rate,
-                        seed=int(data.get('seed', 0)),
-                        description=str(data.get('description', '')),
-                        plant=plant, controller_model=model,
-                        controller=dict(data.get('controller') or {}),
+        try:
+            profile_from_spec(data.get(key))   # validate early
+        except (TypeError, ValueError, KeyError) as error:
+            raise InputError(f'{key}: {error}') from None
+    scenario = Scenario(name=str(name), mode=mode, duration=duration, rate=rate, seed=seed,
+                        description=str(description or ''),
+                        plant=plant, controller_model=model, controller=controller,
                         setpoint=data.get('setpoint'), load_torque=data.get('load_torque'),
                         motor_torque=data.get('motor_torque'), noise_std_deg=noise,
                         initial_state=x0, controllers=controllers, source=source)
     for variant in controllers:
         try:
             scenario.controller_config(variant).validate()
-        except DesignError as error:
-            raise ValueError(f'scenario {scenario.name}, controller {variant}: {error}') from error
+        except (DesignError, TypeError, ValueError, ArithmeticError) as error:
+            raise InputError(f'scenario {scenario.name}, controller {variant}: {error}') \
+                from None
     return scenario
 
 
 def load_scenario(path) -> Scenario:
-    """Read a scenario YAML file (see ``config/scenarios/``)."""
+    """
+    Read a scenario YAML file (see ``config/scenarios/``).
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read, is not valid YAML, or is not a valid scenario; the
+        message names the file (and the line for a YAML error).
+
+    """
     path = Path(path)
-    with path.open() as stream:
-        data = yaml.safe_load(stream)
+    try:
+        with path.open(encoding='utf-8') as stream:
+            text = stream.read()
+    except FileNotFoundError:
+        raise InputError(f'{path}: no such scenario file') from None
+    except IsADirectoryError:
+        raise InputError(f'{path}: is a folder, not a scenario file') from None
+    except OSError as error:
+        raise InputError(f'{path}: cannot read: {error.strerror or error}') from None
+    except UnicodeDecodeError:
+        raise InputError(f'{path}: not a text file (not UTF-8)') from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        mark = getattr(error, 'problem_mark', None)
+        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
+        problem = getattr(error, 'problem', None) or 'invalid YAML'
+        hint = ' (YAML does not allow tabs for indentation)' if "'\\t'" in str(error) else ''
+        raise InputError(f'{path}: not valid YAML{where}: {problem}{hint}') from None
     return scenario_from_dict(data, source=str(path))
