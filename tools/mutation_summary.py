@@ -4,7 +4,12 @@ Summarise a `make mutate` run (mutmut 3): kill rate per module and overall, and 
 Reads ``mutants/**/*.py.meta`` (mutmut's results). Mutants named in ``docs/testing.md`` (in
 backquotes) are the ones accepted there as equivalent or harmless, each with its reason; the
 score is over the others. Prints a Markdown table for the docs, then every survivor not
-listed there. Exits 1 if the score is below the target (90 %).
+listed there, then the names listed there that are no longer survivors (killed now, or
+renumbered by a change of their function: mutmut numbers the mutants of a function in order).
+Exits 1 if the score is below the target (90 %).
+
+Usage: ``tools/mutation_summary.py [ROOT]`` (the repository root holding ``mutants/`` and
+``docs/testing.md``; default: the working directory).
 """
 import json
 from pathlib import Path
@@ -13,6 +18,7 @@ import sys
 
 TARGET = 90.0
 KILLED = {1, 3, 36, 24, -24, 152, 255}          # killed, or the tests hung (mutmut: timeout)
+# mutmut's other codes: 0 survived, 33 or 5 no test covers it, 34 skipped, None not run
 NAME = re.compile(r'`(sea_adrc_ros\.[^`\s]+__mutmut_\d+)`')
 
 
@@ -20,7 +26,7 @@ def main(root='.'):
     root = Path(root)
     docs = root / 'docs' / 'testing.md'
     accepted = set(NAME.findall(docs.read_text())) if docs.exists() else set()
-    rows, unexplained = [], []
+    rows, unexplained, alive_all = [], [], set()
     totals = [0, 0, 0, 0, 0, 0]
     for meta in sorted((root / 'mutants').rglob('*.py.meta')):
         codes = json.loads(meta.read_text())['exit_code_by_key']
@@ -31,6 +37,7 @@ def main(root='.'):
         killed = sum(1 for c in checked.values() if c in KILLED)
         timeouts = sum(1 for c in checked.values() if c in KILLED - {1, 3})
         alive = sorted(k for k, c in checked.items() if c not in KILLED)
+        alive_all.update(alive)
         equivalent = [k for k in alive if k in accepted]
         unexplained += [(k, checked[k]) for k in alive if k not in accepted]
         scored = len(checked) - len(equivalent)
@@ -54,6 +61,12 @@ def main(root='.'):
               f'(exit code 0: survived, 33: no test covers it):')
         for name, code in unexplained:
             print(f'  {name}  [{code}]')
+    stale = sorted(accepted - alive_all)
+    if stale and rows:
+        print(f'\n{len(stale)} names accepted in docs/testing.md are not survivors of this run '
+              f'(killed now, not run, or renumbered):')
+        for name in stale:
+            print(f'  {name}')
     return 0 if score >= TARGET else 1
 
 
