@@ -11,11 +11,12 @@ traceback.
 This module imports only the standard library, so every layer may use it.
 """
 import argparse
+import os
 import sys
 from typing import Callable, Optional, Sequence
 
 __all__ = ['EXIT_BAD_INPUT', 'InputError', 'USER_ERRORS', 'add_version_argument',
-           'one_line', 'package_version', 'run_cli']
+           'check_output_file', 'one_line', 'package_version', 'run_cli']
 
 EXIT_BAD_INPUT = 1
 """Exit code of a command that stopped on bad input (argparse's own usage errors exit 2)."""
@@ -46,6 +47,50 @@ def add_version_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--version', action='version',
                         version=f'{parser.prog} {package_version()}',
                         help='print the package version and exit')
+
+
+def check_output_file(path, what='output', overwrite=True):
+    """
+    Check, before a run starts, that ``path`` can be written as a file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write (``--csv``, ``--plot``, ...).
+    what : str
+        How the message names it (the flag, e.g. ``'--csv'``).
+    overwrite : bool
+        An existing file may be replaced (else it is an error).
+
+    Returns
+    -------
+    str
+        ``path`` as a string.
+
+    Raises
+    ------
+    InputError
+        If ``path`` is empty or a folder, its folder does not exist or is a file, it
+        exists and may not be replaced, or its folder is not writable.
+
+    """
+    path = os.fspath(path)
+    if not path:
+        raise InputError(f'{what}: empty path')
+    if os.path.isdir(path):
+        raise InputError(f'{what} {path}: is a folder, not a file')
+    if os.path.lexists(path) and not overwrite:
+        raise InputError(f'{what} {path}: exists (choose another name)')
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.exists(folder):
+        raise InputError(f'{what} {path}: folder {os.path.dirname(path) or folder} does not '
+                         'exist')
+    if not os.path.isdir(folder):
+        raise InputError(f'{what} {path}: {os.path.dirname(path)} is a file, not a folder')
+    if not os.access(folder, os.W_OK | os.X_OK) or \
+            (os.path.exists(path) and not os.access(path, os.W_OK)):
+        raise InputError(f'{what} {path}: not writable')
+    return path
 
 
 def run_cli(prog: str, body: Callable[[], Optional[int]],

@@ -14,7 +14,6 @@ step, plant step -- so noise-free runs agree with ``run_scenario`` to rounding.
 """
 import argparse
 import json
-import sys
 import time
 from typing import Dict, List, Optional
 
@@ -23,6 +22,8 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from sea_adrc_ros.core.errors import add_version_argument, check_output_file, InputError
+from sea_adrc_ros.core.errors import one_line, run_cli, USER_ERRORS
 from sea_adrc_ros.core.params import SEA_FIELDS
 from sea_adrc_ros.core.record import COLUMN_NAMES, empty_columns, RunRecord, TRUTH_COLUMNS
 from sea_adrc_ros.core.record import write_csv
@@ -34,7 +35,7 @@ from sea_adrc_ros.ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns
 from sea_adrc_ros.ros.qos import ANALYSIS_QOS, COMMAND_QOS, SENSOR_QOS
 from sensor_msgs.msg import JointState
 
-__all__ = ['Composition', 'compose', 'run_ros_scenario', 'CSV_COLUMNS', 'main']
+__all__ = ['Composition', 'build_parser', 'compose', 'run_ros_scenario', 'CSV_COLUMNS', 'main']
 
 CSV_COLUMNS = COLUMN_NAMES
 
@@ -71,7 +72,9 @@ def controller_parameters(scenario, variant: str, sim_time=True,
     params = [Parameter('use_sim_time', value=bool(sim_time)),
               Parameter('publish_estimates', value=bool(publish_estimates)),
               # lockstep: the plant waits for us, however slow the wall clock is
-              Parameter('measurement_timeout', value=60.0)]
+              Parameter('measurement_timeout', value=60.0),
+              # the offline runner's controller starts from the zero state at full torque
+              Parameter('soft_engage', value=False)]
     for s in CONTROLLER_SETTINGS:            # the one table: every design setting
         if s.field.startswith(MODEL_PREFIX):
             value = getattr(cfg.model, s.field[len(MODEL_PREFIX):])
@@ -286,36 +289,62 @@ def run_ros_scenario(scenario, variant: str, *, duration: Optional[float] = None
     return result
 
 
-def main(argv=None) -> int:
-    """``sea_bringup SCENARIO.yaml [--controller NAME]... [--csv OUT] [--record BAG.mcap]``."""
+def build_parser():
+    """Return the argument parser of ``sea_bringup``."""
     parser = argparse.ArgumentParser(prog='sea_bringup',
                                      description=__doc__.strip().split('\n')[0])
+    add_version_argument(parser)
     parser.add_argument('scenario', help='scenario YAML (config/scenarios/*.yaml)')
     parser.add_argument('--controller', action='append', default=None,
                         help="controller variant (repeatable; default: the scenario's list)")
-    parser.add_argument('--csv', help='write the per-step CSV here')
-    parser.add_argument('--record', help='record every topic to this MCAP file')
-    parser.add_argument('--duration', type=float, help='simulated time [s] (override)')
-    parser.add_argument('--executor', default='events', choices=('events', 'single_threaded'))
-    args = parser.parse_args(argv)
+    parser.add_argument('--csv', help='write the per-step CSV here (replaced if it exists)')
+    parser.add_argument('--record', metavar='BAG',
+                        help='record every topic to this MCAP file or bag folder (must not '
+                        'exist; one --controller)')
+    parser.add_argument('--duration', type=float,
+                        help="simulated time [s], > 0 (default: the scenario's)")
+    parser.add_argument('--executor', default='events', choices=('events', 'single_threaded'),
+                        help='rclpy executor of the composed nodes (default: events, the '
+                        'EventsExecutor; single_threaded: SingleThreadedExecutor)')
+    return parser
+
+
+def main(argv=None) -> int:
+    """``sea_bringup SCENARIO.yaml [--controller NAME]... [--csv OUT] [--record BAG.mcap]``."""
+    args = build_parser().parse_args(argv)
+    return run_cli('sea_bringup', lambda: _run(args))
+
+
+def _run(args):
+    from sea_adrc_ros.bag.writer import check_output
     from sea_adrc_ros.core.scenario import load_scenario
-    try:
-        scenario = load_scenario(args.scenario)
-    except (OSError, ValueError) as exc:
-        print(f'sea_bringup: {exc}', file=sys.stderr)
-        return 2
-    variants = args.controller or list(scenario.controllers)
+    from sea_adrc_ros.tools.sim import check_variants
+    scenario = load_scenario(args.scenario)
+    if args.duration is not None:   # 0 is refused, not read as "the scenario's"
+        try:
+            scenario = scenario.with_duration(args.duration)
+        except InputError as error:
+            raise InputError(f'--duration: {error}') from None
+    variants = check_variants(scenario, args.controller or list(scenario.controllers))
     if args.record and len(variants) > 1:
-        print('sea_bringup: --record takes one --controller', file=sys.stderr)
-        return 2
+        raise InputError(f'--record takes one --controller (the scenario lists {variants})')
+    # outputs are checked before the run, not after it
+    if args.csv:
+        check_output_file(args.csv, '--csv')
+    if args.record:
+        try:
+            check_output(args.record)
+        except InputError as error:
+            raise InputError(f'--record {error}') from None
     runs = []
     for variant in variants:
         try:
-            result = run_ros_scenario(scenario, variant, duration=args.duration,
-                                      record=args.record, executor=args.executor)
-        except Exception as exc:   # a clear one-line error, exit code 1
-            print(f'sea_bringup: {scenario.name}/{variant}: {exc}', file=sys.stderr)
-            return 1
+            result = run_ros_scenario(scenario, variant, record=args.record,
+                                      executor=args.executor)   # scenario has --duration
+        except USER_ERRORS:
+            raise
+        except Exception as exc:   # a run that failed (e.g. a lockstep timeout): one line
+            raise InputError(f'{scenario.name}/{variant}: {one_line(exc)}') from None
         sim = result.steps / scenario.rate
         print(f'{scenario.name} {variant}: {result.steps} steps, {sim:g} s simulated in '
               f'{result.wall_time:.2f} s (real-time factor '

@@ -11,12 +11,14 @@ The CSV has one row per control step and controller; the ``controller`` column n
 import argparse
 import sys
 
+from ..core.controllers import VARIANTS
+from ..core.errors import add_version_argument, check_output_file, InputError, run_cli
 from ..core.metrics import format_metric, METRIC_LABELS
 from ..core.record import write_csv
 from ..core.runner import run_scenario
 from ..core.scenario import load_scenario
 
-__all__ = ['main', 'format_metrics_table']
+__all__ = ['build_parser', 'check_variants', 'main', 'format_metrics_table', 'seed_argument']
 
 
 def format_metrics_table(name, rows):
@@ -29,32 +31,73 @@ def format_metrics_table(name, rows):
     return '\n'.join(lines)
 
 
-def main(argv=None):
-    """Console entry point of ``sea_sim``."""
+def seed_argument(text):
+    """Parse ``--seed``: an integer in [0, 2**31) (argparse type)."""
+    try:
+        seed = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not an integer: {text!r}') from None
+    if not 0 <= seed < 2 ** 31:
+        raise argparse.ArgumentTypeError(f'must be in [0, 2**31), got {seed}')
+    return seed
+
+
+def check_variants(scenario, variants):
+    """
+    Check ``--controller`` names against the scenario's mode before any run.
+
+    Raises
+    ------
+    InputError
+        Naming the first variant that is not a controller of the scenario's mode.
+
+    """
+    for variant in variants:
+        if variant not in VARIANTS[scenario.mode]:
+            raise InputError(f'--controller {variant}: not a {scenario.mode} controller; '
+                             f'choose from {list(VARIANTS[scenario.mode])}')
+    return list(variants)
+
+
+def build_parser():
+    """Return the argument parser of ``sea_sim``."""
     parser = argparse.ArgumentParser(prog='sea_sim', description=__doc__.strip().split('\n')[0])
+    add_version_argument(parser)
     parser.add_argument('scenario', help='scenario YAML (see config/scenarios/)')
     parser.add_argument('--controller', action='append', default=None,
                         help="controller variant (repeatable; default: the scenario's list)")
-    parser.add_argument('--rate', type=float, default=None, help='control rate [Hz]')
-    parser.add_argument('--seed', type=int, default=None, help='noise seed')
-    parser.add_argument('--csv', default=None, help='write per-step CSV here')
+    parser.add_argument('--rate', type=float, default=None,
+                        help="control rate [Hz] (default: the scenario's)")
+    parser.add_argument('--seed', type=seed_argument, default=None,
+                        help="noise seed, 0 <= N < 2**31 (default: the scenario's)")
+    parser.add_argument('--csv', default=None,
+                        help='write the per-step CSV here (replaced if it exists)')
     parser.add_argument('--plot', default=None, help='write the paper-style PNG figure here')
     parser.add_argument('--design', action='store_true',
                         help='also print each design: observer gains, u_d, N_x/N_u')
-    args = parser.parse_args(argv)
-    try:
-        scenario = load_scenario(args.scenario)
-        if args.rate is not None:
-            scenario = scenario.with_rate(args.rate)
-        variants = args.controller or list(scenario.controllers)
-        results = []
-        for variant in variants:
-            print(f'running {scenario.name} / {variant} ({scenario.steps} steps at '
-                  f'{scenario.rate:g} Hz)', file=sys.stderr, flush=True)
-            results.append(run_scenario(scenario, variant, seed=args.seed))
-    except (ValueError, OSError) as error:
-        print(f'sea_sim: error: {error}', file=sys.stderr)
-        return 2
+    return parser
+
+
+def main(argv=None):
+    """Console entry point of ``sea_sim``: exit code 0, or 1 and one line on bad input."""
+    args = build_parser().parse_args(argv)
+    return run_cli('sea_sim', lambda: _run(args))
+
+
+def _run(args):
+    scenario = load_scenario(args.scenario)
+    if args.rate is not None:
+        scenario = scenario.with_rate(args.rate)
+    variants = check_variants(scenario, args.controller or list(scenario.controllers))
+    # outputs are checked before the run, not after it
+    for flag, path in (('--csv', args.csv), ('--plot', args.plot)):
+        if path is not None:
+            check_output_file(path, flag)
+    results = []
+    for variant in variants:
+        print(f'running {scenario.name} / {variant} ({scenario.steps} steps at '
+              f'{scenario.rate:g} Hz)', file=sys.stderr, flush=True)
+        results.append(run_scenario(scenario, variant, seed=args.seed))
     print(format_metrics_table(scenario.name, [(r.controller, r.metrics) for r in results]))
     if args.design:
         from ..core.controllers import SeaController
