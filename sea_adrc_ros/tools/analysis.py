@@ -7,17 +7,26 @@ measurement stamps: the plant stamps both angles of sample k with ``t_k``, the c
 stamps the command answering it with the same ``t_k``. A bag of a hardware run, without the
 simulator's ``plant/true_state``, still gives measurements, commands and estimates.
 
+How a user's bag is read (docs/reports.md): the time axis runs from the bag's first
+measurement pair (the record's ``configuration[TIME_ORIGIN]`` keeps its absolute stamp); the
+bag's clock is sim time or wall clock by :func:`clock_of`; the run is what the recorded
+``controller/configuration`` says, else what the bag's topics say
+(:func:`variant_from_topics`), never the file name; divergence is judged after the start
+transient by :func:`divergence_time`, and :func:`run_metrics` applies the same rule.
+
 :func:`reevaluate` runs any controller variant open loop over the recorded measurements:
 its observers are fed the recorded (applied) torque, so their estimates are those the new
 tuning would have produced on that data; its own commands are returned for comparison.
 """
+import dataclasses
+import functools
 import math
-from pathlib import Path
 
 import numpy as np
 
-from sea_adrc_ros.bag.reader import BagReader
+from sea_adrc_ros.bag.reader import BagReader, clock_kind
 from sea_adrc_ros.core.controllers import ControllerConfig, SeaController, VARIANTS
+from sea_adrc_ros.core.errors import InputError, one_line
 from sea_adrc_ros.core.metrics import step_time
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.record import empty_columns, RunRecord, TRUTH_COLUMNS
@@ -26,7 +35,10 @@ from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import configuration_from_message, stamp_to_ns
 
 __all__ = ['RecordedRun', 'load_recorded_run', 'reevaluate', 'run_metrics', 'guess_mode',
-           'load_step_events', 'describe_run']
+           'load_step_events', 'describe_run', 'variant_from_topics', 'clock_of',
+           'start_transient_end', 'divergence_time', 'estimate_unit', 'SIM_TIME',
+           'WALL_CLOCK', 'DIVERGENCE_LIMIT', 'TIME_ORIGIN', 'CLOCK',
+           'TOPIC_TYPES', 'ESTIMATE_UNITS']
 
 TOPICS = {
     'motor': topics.MOTOR_STATE, 'load': topics.LOAD_STATE, 'command': topics.TORQUE_COMMAND,
@@ -35,9 +47,136 @@ TOPICS = {
     'plant_configuration': topics.PLANT_CONFIGURATION,
 }
 
+TOPIC_TYPES = {
+    'motor': 'sensor_msgs/msg/JointState', 'load': 'sensor_msgs/msg/JointState',
+    'command': 'sensor_msgs/msg/JointState', 'setpoint': 'std_msgs/msg/Float64',
+    'estimates': 'sensor_msgs/msg/JointState', 'truth': 'sensor_msgs/msg/JointState',
+    'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+    'controller_configuration': 'std_msgs/msg/String',
+    'plant_configuration': 'std_msgs/msg/String',
+}
+"""The message type each of :data:`TOPICS` must hold (docs/ros.md, Topics)."""
+
+PUBLISHED_EXTRAS = ('setpoint', 'tau_m', 'tau_unsaturated', 'tau_load_hat')
+"""What the controller node appends to its ``estimate_names`` on ``controller/estimates``."""
+
+SIM_TIME = 'sim time'
+WALL_CLOCK = 'wall clock'
+
+TIME_ORIGIN = 'time_origin_ns'
+"""Key of a loaded record's ``configuration``: the first sample's absolute stamp [ns]."""
+
+CLOCK = 'clock'
+"""Key of a loaded record's ``configuration``: :data:`SIM_TIME` or :data:`WALL_CLOCK`."""
+
+DIVERGENCE_LIMIT = 1e3
+"""[N m in force mode, rad in position mode] An output beyond it has diverged."""
+
+ESTIMATE_UNITS = {
+    'theta_m': 'rad', 'theta_l': 'rad', 'omega_m': 'rad/s', 'omega_l': 'rad/s',
+    'f1': 'rad/s^2', 'f2': 'rad/s^2', "f2'": 'rad/s^3', "f2''": 'rad/s^4',
+    "theta_l'": 'rad/s', "theta_l''": 'rad/s^2', "theta_l'''": 'rad/s^3',
+    'd_hat': 'N m', 'h_hat': 'N m', 'alpha_m': 'rad/s^2',
+    'tau_m': 'N m', 'tau_unsaturated': 'N m', 'tau_load_hat': 'N m',
+}
+"""Unit of each published estimate; ``f`` and ``setpoint`` depend on the mode."""
+
 
 RecordedRun = RunRecord
 """A recorded run is a :class:`~sea_adrc_ros.core.record.RunRecord` like any other."""
+
+
+def estimate_unit(name, mode):
+    """
+    Return the unit of the estimate ``name`` in ``mode`` ('' if unknown).
+
+    The total disturbance ``f`` of the linear ADRCs is an acceleration: the motor's
+    [rad/s^2] for force-mode ``ladrc``, the load angle's fourth derivative [rad/s^4] for
+    position-mode ``eladrc``. ``setpoint`` is [N m] in force mode, [rad] in position mode.
+    """
+    if name == 'f':
+        return 'rad/s^2' if mode == 'force' else 'rad/s^4'
+    if name == 'setpoint':
+        return 'N m' if mode == 'force' else 'rad'
+    return ESTIMATE_UNITS.get(name, '')
+
+
+def clock_of(first_stamp_ns):
+    """
+    Return the clock that stamped a bag: :data:`SIM_TIME` or :data:`WALL_CLOCK`.
+
+    The rule of ``sea_bag info`` (:func:`sea_adrc_ros.bag.reader.clock_kind`) applied to the
+    first sample's stamp: before 1e9 s after the epoch (2001-09-09) it is sim time (a
+    simulator's ``/clock`` starts near 0), from then on a wall clock (a real-time run, a
+    driver on hardware).
+
+    Parameters
+    ----------
+    first_stamp_ns : int
+        Stamp of the bag's first sample [ns since the clock's origin].
+
+    """
+    return SIM_TIME if clock_kind(first_stamp_ns) == 'sim' else WALL_CLOCK
+
+
+def start_transient_end(output, torque=None):
+    """
+    Return the index of the first sample after the start transient (None if no sample).
+
+    The start transient is every sample before the first one whose controlled output and
+    motor torque are both finite: before it the loop is not closed (the recorder heard the
+    plant before the controller's first command, or before the simulator's true state). A run
+    without such a sample starts at its first finite output.
+
+    Parameters
+    ----------
+    output : array
+        Controlled output per sample [N m or rad].
+    torque : array, optional
+        Motor torque per sample [N m] (NaN where no command was recorded).
+
+    """
+    known = np.isfinite(np.asarray(output, float))
+    closed = known & np.isfinite(np.asarray(torque, float)) if torque is not None else known
+    for mask in (closed, known):
+        if mask.any():
+            return int(np.argmax(mask))
+    return None
+
+
+def divergence_time(t, output, torque=None, limit=DIVERGENCE_LIMIT):
+    """
+    Return the time [s] at which a run diverged, or None (the rule of docs/reports.md).
+
+    After the start transient (:func:`start_transient_end`) the run has diverged at the
+    first sample whose output is beyond the bound: ``|y| > limit``, infinities included. A NaN
+    output there is a missing sample (a dropped best-effort message, the recorder stopping),
+    not a divergence; the samples of the start transient are not judged.
+
+    Parameters
+    ----------
+    t : array
+        Sample times [s]; NaN rows (the offline runner's rows after a divergence) allowed.
+    output : array
+        Controlled output [N m in force mode, rad in position mode].
+    torque : array, optional
+        Motor torque [N m]; where it is finite the loop is closed.
+    limit : float
+        The bound [N m or rad] (:data:`DIVERGENCE_LIMIT`).
+
+    """
+    t = np.asarray(t, float)
+    y = np.asarray(output, float)
+    start = start_transient_end(y, torque)
+    if start is None:
+        return None
+    with np.errstate(invalid='ignore'):
+        beyond = np.abs(y[start:]) > limit          # NaN compares False: a missing sample
+    if not beyond.any():
+        return None
+    i = start + int(np.argmax(beyond))
+    known = np.flatnonzero(np.isfinite(t[:i + 1]))  # the last sample time known at i
+    return float(t[known[-1]]) if known.size else 0.0
 
 
 def load_step_events(t, tau_load):
@@ -56,12 +195,19 @@ def load_step_events(t, tau_load):
     return tuple(float(x) for x in t[np.flatnonzero(change > threshold) + 1])
 
 
-def _deserializer(type_name):
+def _deserializer(path, topic, type_name):
     from rclpy.serialization import deserialize_message
 
     from sea_adrc_ros.ros.contract import message_class
     cls = message_class(type_name)
-    return lambda data: deserialize_message(data, cls)
+
+    def decode(data):
+        try:
+            return deserialize_message(data, cls)
+        except RuntimeError:          # rclpy's RMWError: not CDR of this type
+            raise InputError(f'{path}: {topic}: a message is not a valid {type_name} '
+                             '(damaged or foreign data)') from None
+    return decode
 
 
 def _stamp_ns(msg):
@@ -83,37 +229,132 @@ def guess_mode(path, estimate_names=(), diagnostics_mode=None):
     return 'force'
 
 
-def describe_run(controller_config, plant_config, diagnostics, estimate_names, t, tau_load):
+@functools.lru_cache(maxsize=None)
+def _estimate_names_of(mode):
+    """Return ``{variant: estimate_names}`` of every variant of ``mode`` (default designs)."""
+    return {v: tuple(SeaController(ControllerConfig.default(mode, variant=v)).estimate_names)
+            for v in VARIANTS[mode]}
+
+
+def variant_from_topics(mode, estimate_names=(), diagnostics_variant=''):
+    """
+    Return the controller variant a bag's topics name, '' if they do not.
+
+    For a bag without ``controller/configuration``: the ``controller`` value of the
+    controller's ``/diagnostics`` if recorded, else the variants of ``mode`` whose estimates
+    are the ones recorded on ``controller/estimates`` (``'gpio or gpio_steady'`` when several
+    have the same). Never from the file or folder name.
+
+    Parameters
+    ----------
+    mode : {'force', 'position'}
+        The run's mode (:func:`guess_mode`).
+    estimate_names : sequence of str
+        The names of ``controller/estimates`` (the node's extras included).
+    diagnostics_variant : str
+        The ``controller`` value of the controller's diagnostics ('' if none).
+
+    """
+    if diagnostics_variant:
+        return diagnostics_variant
+    names = tuple(n for n in estimate_names if n not in PUBLISHED_EXTRAS)
+    if not names or mode not in VARIANTS:
+        return ''
+    return ' or '.join(v for v, known in _estimate_names_of(mode).items() if known == names)
+
+
+def describe_run(controller_config, plant_config, diagnostics, estimate_names, t, tau_load,
+                 plant_time_offset=0.0):
     """
     Return what a bag says about its run: mode, variant, rate, model, events, and how known.
 
     From the recorded ``controller/configuration`` and ``plant/configuration`` (the first of
     each: the configuration at the start). Without them, the stated fallbacks: mode from
-    :func:`guess_mode`, the variant from the diagnostics, the rate from the median sample
-    period, Table 1 as the model, load-torque steps from the recorded truth
-    (:func:`load_step_events`); ``source`` says which.
+    :func:`guess_mode`, the variant from the topics (:func:`variant_from_topics`), the rate
+    from the median sample period, Table 1 as the model, load-torque steps from the recorded
+    truth (:func:`load_step_events`); ``source`` says which.
+
+    Parameters
+    ----------
+    controller_config, plant_config : dict or None
+        The first recorded configuration of each (decoded JSON).
+    diagnostics : dict
+        ``mode`` and ``controller`` values of the controller's diagnostics, if recorded.
+    estimate_names : sequence of str
+        Names of ``controller/estimates``.
+    t : array
+        Sample times [s] from the first sample.
+    tau_load : array or None
+        Recorded true load torque [N m] per sample.
+    plant_time_offset : float
+        [s] Subtracted from the plant's event times to put them on the axis of ``t``.
+
+    Raises
+    ------
+    InputError
+        If a recorded configuration is not one a controller or a plant can have.
+
     """
     if controller_config:
         settings = {k: v for k, v in controller_config.items()
                     if k in {s.name for s in CONTROLLER_SETTINGS}}
-        config = ControllerConfig.from_settings(settings)
+        try:
+            config = ControllerConfig.from_settings(settings)
+        except (ValueError, TypeError) as error:
+            raise InputError(f'{topics.CONTROLLER_CONFIGURATION}: not a controller '
+                             f'configuration ({error})') from None
         described = {'mode': config.mode, 'variant': config.variant, 'rate': config.rate,
                      'model': config.model, 'config': config, 'source': 'recorded'}
     else:
-        described = {'mode': guess_mode(None, estimate_names, diagnostics.get('mode')),
-                     'variant': diagnostics.get('controller', ''),
+        mode = guess_mode(None, estimate_names, diagnostics.get('mode'))
+        described = {'mode': mode,
+                     'variant': variant_from_topics(mode, estimate_names,
+                                                    diagnostics.get('controller', '')),
                      'rate': 1.0 / float(np.median(np.diff(t))) if t.size > 1 else math.nan,
                      'model': SeaParameters(), 'config': None, 'source': 'fallback'}
     if plant_config and 'events' in plant_config:
-        described['events'] = tuple(float(e) for e in plant_config['events'])
+        try:
+            described['events'] = tuple(float(e) - plant_time_offset
+                                        for e in plant_config['events'])
+        except (TypeError, ValueError):
+            raise InputError(f'{topics.PLANT_CONFIGURATION}: events must be a list of times '
+                             f'[s], got {plant_config["events"]!r}') from None
     else:
         described['events'] = load_step_events(t, tau_load)
     return described
 
 
+def _roles(reader, path):
+    """
+    Return ``{recorded topic: role}`` for the package's topics in ``reader``.
+
+    Raises
+    ------
+    InputError
+        If one of them holds another message type than :data:`TOPIC_TYPES` says.
+
+    """
+    role = {}
+    for topic, info in reader.topics.items():
+        for key, name in TOPICS.items():
+            bare = name.lstrip('/')
+            if topic.lstrip('/') == bare or topic.endswith('/' + bare):
+                if info.msg_type != TOPIC_TYPES[key]:
+                    raise InputError(f'{path}: topic {topic} holds {info.msg_type or "?"}, '
+                                     f'not {TOPIC_TYPES[key]}')
+                role[topic] = key
+    return role
+
+
 def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
     """
     Read a bag into a :class:`RecordedRun` (see the module docstring).
+
+    The time column ``t`` runs from the bag's first measurement pair [s]; the record's
+    ``configuration`` keeps that pair's absolute stamp (:data:`TIME_ORIGIN`, [ns]) and the
+    bag's clock (:data:`CLOCK`, :func:`clock_of`). The plant's event times are plant time:
+    on sim time that is the stamps' clock, so they move with the axis; on a wall clock the
+    plant's time starts with its first sample, so they are kept.
 
     Parameters
     ----------
@@ -122,16 +363,18 @@ def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
     motor_joint, load_joint : str, optional
         Joint names to pick from the state messages (default: the first joint of each).
 
+    Raises
+    ------
+    InputError
+        If ``path`` is missing, not an MCAP bag, holds a package topic with another type or
+        damaged messages, or has no motor/load measurement pairs.
+
     """
-    reader = BagReader(path)
-    decode = {topic: _deserializer(info.msg_type) for topic, info in reader.topics.items()}
+    reader = BagReader(path)           # InputError naming the file if it is no bag
     # recorded names are absolute ('/motor/joint_state', or under a namespace)
-    role = {}
-    for topic in reader.topics:
-        for key, name in TOPICS.items():
-            bare = name.lstrip('/')
-            if topic.lstrip('/') == bare or topic.endswith('/' + bare):
-                role[topic] = key
+    role = _roles(reader, path)
+    decode = {topic: _deserializer(path, topic, reader.topics[topic].msg_type)
+              for topic in role}
     motor, load, command, estimates, truth = {}, {}, {}, {}, {}
     setpoints = []                       # (log_time_ns, value)
     estimate_names = ()
@@ -143,34 +386,43 @@ def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
         i = names.index(joint) if joint in names else 0
         return float(msg.position[i]) if len(msg.position) > i else math.nan
 
-    for m in reader.messages(topics=set(role)):
-        msg = decode[m.topic](m.data)
-        kind = role[m.topic]
-        if kind == 'motor':
-            motor[_stamp_ns(msg)] = pick(msg, motor_joint)
-        elif kind == 'load':
-            load[_stamp_ns(msg)] = pick(msg, load_joint)
-        elif kind == 'command':
-            if len(msg.effort):
-                command[_stamp_ns(msg)] = float(msg.effort[0])
-        elif kind == 'setpoint':
-            setpoints.append((m.log_time, float(msg.data)))
-        elif kind == 'estimates':
-            estimate_names = tuple(msg.name)
-            estimates[_stamp_ns(msg)] = np.array(msg.position, dtype=float)
-        elif kind == 'truth':
-            truth[_stamp_ns(msg)] = dict(zip(msg.name, msg.position))
-        elif kind in configurations:
-            configurations[kind].append(configuration_from_message(msg))
-        elif kind == 'diagnostics':
-            for status in msg.status:
-                for kv in status.values:
-                    if kv.key in ('mode', 'controller'):
-                        diagnostics[kv.key] = kv.value
+    topic = 'the bag'                    # where a damaged message is reported
+    try:
+        for m in reader.messages(topics=set(role)):
+            topic = m.topic
+            msg = decode[m.topic](m.data)
+            kind = role[m.topic]
+            if kind == 'motor':
+                motor[_stamp_ns(msg)] = pick(msg, motor_joint)
+            elif kind == 'load':
+                load[_stamp_ns(msg)] = pick(msg, load_joint)
+            elif kind == 'command':
+                if len(msg.effort):
+                    command[_stamp_ns(msg)] = float(msg.effort[0])
+            elif kind == 'setpoint':
+                setpoints.append((m.log_time, float(msg.data)))
+            elif kind == 'estimates':
+                estimate_names = tuple(msg.name)
+                estimates[_stamp_ns(msg)] = np.array(msg.position, dtype=float)
+            elif kind == 'truth':
+                truth[_stamp_ns(msg)] = dict(zip(msg.name, msg.position))
+            elif kind in configurations:
+                configurations[kind].append(configuration_from_message(msg))
+            elif kind == 'diagnostics':
+                for status in msg.status:
+                    for kv in status.values:
+                        if kv.key in ('mode', 'controller'):
+                            diagnostics[kv.key] = kv.value
+    except InputError:                   # a damaged chunk or message: names the file
+        raise
+    except ValueError as error:          # a configuration that is not a JSON object
+        raise InputError(f'{path}: {topic}: {one_line(error)}') from None
     stamps = np.array(sorted(set(motor) & set(load)), dtype=np.int64)
     if stamps.size == 0:
-        raise ValueError(f'{path}: no motor/load measurement pairs with matching stamps')
-    t = stamps / 1e9
+        raise InputError(f'{path}: no motor/load measurement pairs with matching stamps')
+    origin = int(stamps[0])
+    clock = clock_of(origin)
+    t = (stamps - origin) / 1e9
     columns = empty_columns(stamps.size)
     columns.update({
         't': t,
@@ -181,7 +433,11 @@ def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
     est = None
     if estimates:
         width = len(estimate_names)
-        est = np.array([estimates.get(int(s), np.full(width, np.nan)) for s in stamps])
+        rows = [estimates.get(int(s), np.full(width, np.nan)) for s in stamps]
+        if any(row.shape != (width,) for row in rows):
+            raise InputError(f'{path}: {topics.ESTIMATES}: messages with different numbers '
+                             'of estimates')
+        est = np.array(rows)
     if est is not None and 'setpoint' in estimate_names:
         columns['setpoint'] = est[:, estimate_names.index('setpoint')]
     elif setpoints:
@@ -196,23 +452,51 @@ def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
                                         for s in stamps])
     controllers = configurations['controller_configuration']
     plants = configurations['plant_configuration']
-    about = describe_run(controllers[0] if controllers else None,
-                         plants[0] if plants else None, diagnostics, estimate_names, t,
-                         columns['tau_load'] if has_truth else None)
-    label = about['variant'] or Path(str(path)).stem
-    return RunRecord(label=label, mode=about['mode'], columns=columns, rate=about['rate'],
-                     variant=about['variant'], estimate_names=tuple(estimate_names),
-                     estimates=est, model=about['model'], has_truth=has_truth,
-                     events=about['events'], source=str(path),
+    try:
+        about = describe_run(controllers[0] if controllers else None,
+                             plants[0] if plants else None, diagnostics, estimate_names, t,
+                             columns['tau_load'] if has_truth else None,
+                             plant_time_offset=origin / 1e9 if clock == SIM_TIME else 0.0)
+    except InputError as error:
+        raise InputError(f'{path}: {error}') from None
+    return RunRecord(label=about['variant'] or 'unknown controller', mode=about['mode'],
+                     columns=columns, rate=about['rate'], variant=about['variant'],
+                     estimate_names=tuple(estimate_names), estimates=est,
+                     model=about['model'], has_truth=has_truth, events=about['events'],
+                     source=str(path),
                      configuration={'topics': {k: v.count for k, v in reader.topics.items()},
                                     'controller': controllers, 'plant': plants,
                                     'described_by': about['source'],
-                                    'controller_config': about['config']})
+                                    'controller_config': about['config'],
+                                    TIME_ORIGIN: origin, CLOCK: clock})
 
 
 def run_metrics(run: RunRecord) -> dict:
-    """Closed-loop metrics of a recorded run (the record's one rule)."""
-    return run.compute_metrics()
+    """
+    Return the closed-loop metrics of a recorded run, judged as docs/reports.md says.
+
+    The record's metrics (:meth:`RunRecord.compute_metrics`) over the samples after the start
+    transient whose output is known (:func:`start_transient_end`; a NaN output is a missing
+    sample), with ``diverged`` and ``divergence_time`` [s] from :func:`divergence_time`.
+    """
+    output = run.output
+    c = run.columns
+    t_div = divergence_time(c['t'], output, c['tau_m'])
+    start = start_transient_end(output, c['tau_m'])
+    keep = np.zeros(run.steps, bool)
+    if start is not None:
+        keep[start:] = True
+    keep &= ~np.isnan(output)
+    if keep.any() and not keep.all():
+        judged = dataclasses.replace(run, columns={k: v[keep] for k, v in c.items()},
+                                     estimates=run.estimates[keep], metrics={})
+        metrics = judged.compute_metrics()
+    else:
+        metrics = run.compute_metrics()
+    metrics['diverged'] = t_div is not None
+    metrics['divergence_time'] = t_div
+    run.metrics = metrics
+    return metrics
 
 
 def reevaluate(run: RecordedRun, config: ControllerConfig) -> dict:

@@ -1,18 +1,17 @@
 """Paper-style figures (PNG): tracking, control signal, disturbance against its estimate."""
 import numpy as np
 
+from sea_adrc_ros.tools.analysis import CLOCK, divergence_time
+
 __all__ = ['plot_runs', 'divergence_time']
-
-
-def divergence_time(t, output, limit=1e3):
-    """First time [s] the output leaves ``|y| < limit`` or stops being finite, else None."""
-    bad = ~np.isfinite(output) | (np.abs(np.nan_to_num(output)) > limit)
-    return float(t[np.argmax(bad)]) if bad.any() else None
 
 
 def plot_runs(runs, path, title=None):
     """
     Draw several runs of one scenario on shared axes and save a PNG.
+
+    The time axis is each run's ``t`` (a loaded bag's runs from its first sample); a run's
+    divergence is judged by :func:`~sea_adrc_ros.tools.analysis.divergence_time`.
 
     Parameters
     ----------
@@ -27,11 +26,28 @@ def plot_runs(runs, path, title=None):
     title : str, optional
         Title of the top axes (default: by ``mode``).
 
+    Returns
+    -------
+    dict
+        What the figure shows: ``time_range`` (the x limits [s]), ``labels`` (the legend of
+        the tracking axes) and ``clock`` (the runs' clock, None for offline runs).
+
+    Raises
+    ------
+    ValueError
+        If the runs were stamped by different clocks (sim time and wall clock): their time
+        axes do not compare, each clock needs its own figure.
+
     """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
+    clocks = {r.configuration.get(CLOCK) for r in runs}
+    if len(clocks) > 1:
+        raise ValueError('runs on different clocks (' + ', '.join(sorted(map(str, clocks)))
+                         + ') cannot share a time axis: plot each clock in its own figure')
+    clock = clocks.pop() if clocks else None
     runs = [_series(r) for r in runs]
     mode = runs[0]['mode']
     fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
@@ -43,7 +59,7 @@ def plot_runs(runs, path, title=None):
     good = {'track': [first['setpoint']], 'u': [], 'd': [first['tau_load']]}
     for i, run in enumerate(runs):
         color = colors[i % len(colors)]
-        t_div = divergence_time(run['t'], run['output'])
+        t_div = divergence_time(run['t'], run['output'], run['tau_m'])
         label = run['label'] + (f' (diverged at {t_div:.2f} s)' if t_div is not None else '')
         ax_track.plot(run['t'], run['output'], lw=1.2, color=color, label=label)
         ax_u.plot(run['t'], run['tau_m'], lw=1.0, color=color, label=label)
@@ -63,7 +79,8 @@ def plot_runs(runs, path, title=None):
     ax_u.set_ylabel('motor torque τM [N m]')
     ax_u.set_title('Control signal')
     ax_d.set_ylabel('load torque [N m]')
-    ax_d.set_xlabel('time [s]')
+    ax_d.set_xlabel('time [s]' if clock is None
+                    else f'time since the first sample [s] ({clock})')
     ax_d.set_title('External load disturbance and its estimate (I_L·f̂2)')
     _limits(ax_track, good['track'], robust=False)
     _limits(ax_u, good['u'] or [first['tau_m']], robust=True)
@@ -71,9 +88,13 @@ def plot_runs(runs, path, title=None):
     for ax in axes:
         ax.grid(True, alpha=0.3)
         ax.legend(loc='best', fontsize=8)
+    shown = {'time_range': tuple(float(x) for x in ax_d.get_xlim()),
+             'labels': [text.get_text() for text in ax_track.get_legend().get_texts()],
+             'clock': clock}
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    return shown
 
 
 def _series(record):

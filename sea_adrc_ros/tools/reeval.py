@@ -5,106 +5,224 @@ No ROS executor: the bag's measurements (and the torque the plant really receive
 the chosen controller open loop; its commands and estimates are compared with the recorded
 ones, and written as a CSV and a figure. Typical use: try another ESO tuning on recorded
 hardware data before touching the robot.
+
+Every printed difference carries its unit; the figure shows the commands [N m] and the load
+torque estimate ``I_L f2_hat`` [N m] (each controller with its own model's ``I_L``) against
+the true load torque when the bag has it, on a time axis from the bag's first sample.
 """
 import argparse
 import csv
 import math
+import os
 import sys
 
 import numpy as np
 
-from sea_adrc_ros.core.controllers import ControllerConfig, DesignError
+from sea_adrc_ros.core.controllers import ControllerConfig
+from sea_adrc_ros.core.errors import add_version_argument, InputError, run_cli
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
+from sea_adrc_ros.core.record import load_torque_estimate
 from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX
-from sea_adrc_ros.tools.analysis import load_recorded_run, reevaluate
+from sea_adrc_ros.tools.analysis import CLOCK, estimate_unit, load_recorded_run, reevaluate
 
-__all__ = ['main', 'compare']
+__all__ = ['main', 'compare', 'build_parser', 'check_output_file', 'summary_unit',
+           'DESCRIPTION']
+
+DESCRIPTION = ('Run another controller (or tuning) open loop over a recorded bag and compare '
+               'its commands and estimates with the recorded ones.')
+"""The one-line description of ``sea_reeval --help`` (plain text, no reST)."""
 
 #: The design settings a re-evaluation may change (from the one table, core.settings).
 _SETTINGS = [s for s in CONTROLLER_SETTINGS if s.field not in ('mode', 'variant', 'rate')
              and not s.field.startswith(MODEL_PREFIX)]
 
 
+def check_output_file(path, flag, image=False):
+    """
+    Check, before any work, that a file can be written at ``path``.
+
+    Parameters
+    ----------
+    path : str
+        The output file.
+    flag : str
+        The command-line flag that gave it (named in the error).
+    image : bool
+        Also check that matplotlib can write the file's extension (a figure).
+
+    Raises
+    ------
+    InputError
+        If ``path`` is a folder, its folder does not exist, is not a folder or is not
+        writable, or (``image``) its extension is not an image format matplotlib writes.
+
+    """
+    full = os.path.abspath(path)
+    if os.path.isdir(full):
+        raise InputError(f'{flag} {path}: is a folder, not a file')
+    folder = os.path.dirname(full)
+    if not os.path.exists(folder):
+        raise InputError(f'{flag} {path}: folder {folder} does not exist')
+    if not os.path.isdir(folder):
+        raise InputError(f'{flag} {path}: {folder} is not a folder')
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(f'{flag} {path}: folder {folder} is not writable')
+    if image:
+        from matplotlib.backend_bases import FigureCanvasBase
+        extension = os.path.splitext(path)[1].lstrip('.').lower()
+        formats = FigureCanvasBase.get_supported_filetypes()
+        if extension and extension not in formats:
+            raise InputError(f'{flag} {path}: .{extension} is not an image format '
+                             f'(use one of {", ".join(sorted(formats))})')
+
+
+def summary_unit(key, mode):
+    """Return the unit of a :func:`compare` entry in ``mode`` ('' for a count)."""
+    if key == 'steps':
+        return ''
+    if key.startswith('estimate_rms_difference.'):
+        return estimate_unit(key.split('.', 1)[1], mode)
+    return 'N m'
+
+
 def compare(run, result):
-    """RMS difference of the new commands and (shared) estimates against the recorded ones."""
+    """
+    Return RMS differences of the new commands and estimates against the recorded ones.
+
+    Returns
+    -------
+    dict
+        ``steps`` (compared), ``command_rms_difference`` and ``recorded_command_rms`` [N m],
+        ``load_torque_estimate_rms_difference`` [N m] (``I_L f2_hat``, each controller with
+        its model) when both estimate it, and ``estimate_rms_difference.NAME`` for each
+        estimate both have (units: :func:`summary_unit`).
+
+    """
     ok = np.isfinite(result['tau_new']) & np.isfinite(result['tau_recorded'])
+
+    def rms(values, where):
+        return float(np.sqrt(np.mean(values[where] ** 2))) if where.any() else math.nan
+
     summary = {'steps': int(ok.sum()),
-               'command_rms_difference': float(np.sqrt(np.mean(
-                   (result['tau_new'][ok] - result['tau_recorded'][ok]) ** 2))) if ok.any()
-               else math.nan,
-               'recorded_command_rms': float(np.sqrt(np.mean(result['tau_recorded'][ok] ** 2)))
-               if ok.any() else math.nan}
+               'command_rms_difference': rms(result['tau_new'] - result['tau_recorded'], ok),
+               'recorded_command_rms': rms(result['tau_recorded'], ok)}
+    new_load = load_torque_estimate(result['estimate_names'], result['estimates'],
+                                    result['config'].model)
+    recorded_load = run.load_torque_estimate
+    both = ok & np.isfinite(new_load) & np.isfinite(recorded_load)
+    if both.any():
+        summary['load_torque_estimate_rms_difference'] = rms(new_load - recorded_load, both)
     for i, name in enumerate(result['estimate_names']):
         if name in run.estimate_names:
             recorded = run.estimate(name)
             both = ok & np.isfinite(recorded)
-            summary[f'estimate_rms_difference.{name}'] = float(np.sqrt(np.mean(
-                (result['estimates'][both, i] - recorded[both]) ** 2))) if both.any() else math.nan
+            summary[f'estimate_rms_difference.{name}'] = rms(
+                result['estimates'][:, i] - recorded, both)
     return summary
+
+
+def _model_item(text):
+    """Parse one ``--model FIELD=VALUE`` (argparse type): ``(field, value)``."""
+    key, sep, value = text.partition('=')
+    if not sep or key not in SEA_FIELDS:
+        raise argparse.ArgumentTypeError(
+            f'{text!r}: expected FIELD=VALUE with FIELD one of {", ".join(SEA_FIELDS)}')
+    try:
+        number = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r}: {value!r} is not a number') from None
+    if not math.isfinite(number) or number <= 0:
+        raise argparse.ArgumentTypeError(f'{text!r}: {key} must be a finite number > 0')
+    return key, number
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of ``sea_reeval`` (every flag with its help)."""
+    parser = argparse.ArgumentParser(prog='sea_reeval', description=DESCRIPTION)
+    parser.add_argument('bag', metavar='BAG', help='MCAP file or rosbag2 bag folder')
+    parser.add_argument('--controller', required=True, metavar='VARIANT',
+                        help='controller variant to run, e.g. ladrc, model_eso, split_eso '
+                             '(force) or eladrc, gpio (position)')
+    parser.add_argument('--mode', choices=('force', 'position'), default=None,
+                        help="mode to run in (default: the recorded controller's)")
+    for s in _SETTINGS:
+        unit = f' [{s.unit}]' if s.unit else ''
+        help_text = (f"{s.description}{unit} (default: the recorded controller's, else the "
+                     'paper value for the mode)')
+        parser.add_argument('--' + s.name.replace('_', '-'), dest=s.field, default=None,
+                            type=float if s.kind == 'float' else str,
+                            choices=s.choices_for('force') if s.choices else None,
+                            help=help_text.replace('%', '%%'))   # argparse formats help
+    parser.add_argument('--model', action='append', default=[], metavar='FIELD=VALUE',
+                        type=_model_item,
+                        help="the controller's model, e.g. --model I_L=0.045 (repeatable; "
+                             f"fields {', '.join(SEA_FIELDS)}; SI units)")
+    parser.add_argument('--csv', metavar='FILE',
+                        help='write a per-step CSV: t [s from the first sample], '
+                             'tau_recorded and tau_new [N m], the new estimates')
+    parser.add_argument('--plot', metavar='FILE',
+                        help='write a figure (PNG): recorded against re-evaluated command and '
+                             'load torque estimate I_L*f2_hat [N m]')
+    add_version_argument(parser)
+    return parser
+
+
+def _config_for(run, args):
+    """Return the controller to re-evaluate: the recorded one, changed as asked."""
+    mode = args.mode or run.mode
+    recorded = run.configuration.get('controller_config')
+    changes = {s.field: getattr(args, s.field) for s in _SETTINGS
+               if getattr(args, s.field) is not None}
+    model = dict(args.model)
+    if recorded is not None and recorded.mode == mode:
+        # start from the recorded controller (settings, model); change what is asked
+        return recorded.replace(variant=args.controller, **changes,
+                                model=SeaParameters.from_mapping(model, base=recorded.model))
+    return ControllerConfig.default(mode, variant=args.controller,
+                                    model=SeaParameters.from_mapping(model), **changes)
+
+
+def _write_csv(path, result):
+    names = list(result['estimate_names'])
+    with open(path, 'w', newline='') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(['t', 'tau_recorded', 'tau_new'] + [f'{n}_new' for n in names])
+        for k in range(len(result['t'])):
+            writer.writerow([repr(float(result['t'][k])),
+                             repr(float(result['tau_recorded'][k])),
+                             repr(float(result['tau_new'][k]))]
+                            + [repr(float(v)) for v in result['estimates'][k]])
 
 
 def main(argv=None):
     """Console entry point of ``sea_reeval``."""
-    parser = argparse.ArgumentParser(prog='sea_reeval', description=__doc__.strip().split('\n')[0])
-    parser.add_argument('bag', help='MCAP file or bag folder')
-    parser.add_argument('--controller', required=True, help='variant to run')
-    parser.add_argument('--mode', choices=('force', 'position'), default=None,
-                        help="default: the recorded controller's mode")
-    for s in _SETTINGS:
-        unit = f' [{s.unit}]' if s.unit else ''
-        parser.add_argument('--' + s.name.replace('_', '-'), dest=s.field, default=None,
-                            type=float if s.kind == 'float' else str,
-                            choices=s.choices_for('force') if s.choices else None,
-                            help=f'{s.description}{unit} (default: the recorded '
-                                 "controller's, else the paper value for the mode)")
-    parser.add_argument('--model', action='append', default=[], metavar='FIELD=VALUE',
-                        help="the controller's model, e.g. --model I_L=0.045 (repeatable; "
-                             f"fields {', '.join(SEA_FIELDS)})")
-    parser.add_argument('--csv', help='per-step CSV: t, tau_recorded, tau_new, estimates')
-    parser.add_argument('--plot', help='PNG: recorded against re-evaluated command and f2')
-    args = parser.parse_args(argv)
-    try:
+    args = build_parser().parse_args(argv)
+
+    def body():
+        if args.csv:
+            check_output_file(args.csv, '--csv')
+        if args.plot:
+            check_output_file(args.plot, '--plot', image=True)
         run = load_recorded_run(args.bag)
-        mode = args.mode or run.mode
-        recorded = run.configuration.get('controller_config')
-        changes = {s.field: getattr(args, s.field) for s in _SETTINGS
-                   if getattr(args, s.field) is not None}
-        model = {}
-        for item in args.model:
-            key, _, value = item.partition('=')
-            model[key] = float(value)
-        if recorded is not None and recorded.mode == mode:
-            # start from the recorded controller (settings, model); change what is asked
-            config = recorded.replace(variant=args.controller, **changes,
-                                      model=SeaParameters.from_mapping(model, base=recorded.model))
-        else:
-            config = ControllerConfig.default(mode, variant=args.controller,
-                                              model=SeaParameters.from_mapping(model), **changes)
-        result = reevaluate(run, config)
-    except (ValueError, OSError, DesignError) as error:
-        print(f'sea_reeval: error: {error}', file=sys.stderr)
-        return 2
-    summary = compare(run, result)
-    print(f'{args.bag}: recorded {run.controller} ({run.mode}), re-evaluated '
-          f'{args.controller} at {result["config"].rate:g} Hz over {summary["steps"]} steps')
-    for key, value in summary.items():
-        print(f'  {key}: {value:.6g}' if isinstance(value, float) else f'  {key}: {value}')
-    if args.csv:
-        names = list(result['estimate_names'])
-        with open(args.csv, 'w', newline='') as stream:
-            writer = csv.writer(stream)
-            writer.writerow(['t', 'tau_recorded', 'tau_new'] + [f'{n}_new' for n in names])
-            for k in range(len(result['t'])):
-                writer.writerow([repr(float(result['t'][k])),
-                                 repr(float(result['tau_recorded'][k])),
-                                 repr(float(result['tau_new'][k]))]
-                                + [repr(float(v)) for v in result['estimates'][k]])
-    if args.plot:
-        _plot(run, result, args.plot, args.controller)
-    return 0
+        result = reevaluate(run, _config_for(run, args))
+        summary = compare(run, result)
+        mode = result['config'].mode
+        print(f'{args.bag}: recorded {run.controller} ({run.mode}), re-evaluated '
+              f'{args.controller} at {result["config"].rate:g} Hz over {summary["steps"]} steps')
+        for key, value in summary.items():
+            unit = summary_unit(key, mode)
+            shown = f'{value:.6g}' if isinstance(value, float) else f'{value}'
+            print(f'  {key}: {shown}' + (f' {unit}' if unit else ''))
+        if args.csv:
+            _write_csv(args.csv, result)
+        if args.plot:
+            _plot(run, result, args.plot, args.controller)
+
+    return run_cli('sea_reeval', body)
 
 
 def _plot(run, result, path, name):
+    """Draw the commands and the load torque estimates (or the disturbance estimate)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -114,21 +232,33 @@ def _plot(run, result, path, name):
     ax_u.plot(t, result['tau_new'], lw=1.0, ls='--', label=f're-evaluated ({name})')
     ax_u.set_ylabel('motor torque [N m]')
     ax_u.set_title('Command: recorded against re-evaluated (open loop, recorded torque applied)')
-    names = result['estimate_names']
-    for key in ('f2', 'f', 'd_hat'):
-        if key in names:
-            ax_f.plot(t, result['estimates'][:, names.index(key)], lw=1.0, ls='--',
-                      label=f'{key} re-evaluated')
-            if key in run.estimate_names:
-                ax_f.plot(t, run.estimate(key), 'k', lw=1.0, label=f'{key} recorded')
-            break
-    if 'f2_true' in run.columns:
-        ax_f.plot(t, run.columns['f2_true'], color='grey', lw=0.8, label='f2 true (sim)')
-    ax_f.set_ylabel('disturbance estimate')
-    ax_f.set_xlabel('time [s]')
+    names = list(result['estimate_names'])
+    new_load = load_torque_estimate(names, result['estimates'], result['config'].model)
+    recorded_load = run.load_torque_estimate
+    if np.isfinite(new_load).any() or np.isfinite(recorded_load).any():
+        ax_f.plot(t, new_load, lw=1.0, ls='--', label=f'I_L·f̂2 re-evaluated ({name})')
+        ax_f.plot(t, recorded_load, 'k', lw=1.0, label=f'I_L·f̂2 recorded ({run.controller})')
+        if np.isfinite(run.columns['tau_load']).any():
+            ax_f.plot(t, run.columns['tau_load'], color='grey', lw=0.8, label='τL true (sim)')
+        ax_f.set_ylabel('load torque [N m]')
+        ax_f.set_title("External load torque estimate I_L·f̂2 (each with its model's I_L)")
+    else:
+        for key in ('f', 'd_hat', 'h_hat'):
+            if key in names:
+                ax_f.plot(t, result['estimates'][:, names.index(key)], lw=1.0, ls='--',
+                          label=f'{key} re-evaluated')
+                if key in run.estimate_names:
+                    ax_f.plot(t, run.estimate(key), 'k', lw=1.0, label=f'{key} recorded')
+                ax_f.set_ylabel(f'{key} [{estimate_unit(key, result["config"].mode)}]')
+                ax_f.set_title(f'Disturbance estimate {key} (no load torque estimate)')
+                break
+    clock = run.configuration.get(CLOCK)
+    ax_f.set_xlabel('time [s]' if clock is None else f'time since the first sample [s] '
+                    f'({clock})')
     for ax in (ax_u, ax_f):
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -1,12 +1,18 @@
 """
 ``sea_report BAG... --out DIR``: paper-style figures and a metrics table from bags.
 
-Bags are grouped by scenario: the folder a bag file sits in (``.../force_nominal/ladrc.mcap``;
-a rosbag2 bag folder counts as the file, its parent is the group). Each group gets one PNG
-with every controller on shared axes (tracking, control signal, load disturbance against its
-estimate), and ``report.md`` / ``metrics.json`` hold the metrics of every bag.
+Bags are grouped by the folder a bag file sits in (``.../force_nominal/ladrc.mcap``; a rosbag2
+bag folder counts as the file, its parent is the group), and within a folder by clock and
+mode: bags stamped on sim time and on a wall clock never share a time axis. Each group gets
+one PNG with every controller on shared axes (tracking, control signal, load disturbance
+against its estimate), and ``report.md`` / ``metrics.json`` hold the metrics of every bag.
+
+How the bags are read (docs/reports.md): time from each bag's first sample, labels from the
+recorded configuration (else the bag's topics, never the file name), divergence judged after
+the start transient (:func:`~sea_adrc_ros.tools.analysis.divergence_time`).
 """
 import argparse
+from datetime import datetime, timezone
 import json
 import math
 import os
@@ -15,20 +21,27 @@ import sys
 
 import numpy as np
 
-from sea_adrc_ros.core.metrics import format_metric, METRIC_LABELS
-from sea_adrc_ros.tools.analysis import load_recorded_run
+from sea_adrc_ros.core.errors import add_version_argument, InputError, run_cli
+from sea_adrc_ros.core.metrics import format_metric, METRIC_LABELS, METRIC_UNITS
+from sea_adrc_ros.tools.analysis import (CLOCK, load_recorded_run, run_metrics, TIME_ORIGIN,
+                                         WALL_CLOCK)
 from sea_adrc_ros.tools.plotting import plot_runs
 
-__all__ = ['make_report', 'main']
+__all__ = ['make_report', 'main', 'build_parser', 'check_output_folder', 'DESCRIPTION']
+
+DESCRIPTION = ('Write paper-style figures and a metrics table (report.md, metrics.json) '
+               'from recorded bags.')
+"""The one-line description of ``sea_report --help`` (plain text, no reST)."""
 
 
-def _group_and_label(path: Path):
+def _folder(path: Path) -> str:
+    """Return the group a bag belongs to: the folder its file (or bag folder) sits in."""
     path = Path(path)
     if path.is_dir():                                  # rosbag2 bag folder
-        return path.parent.name or 'bags', path.name
+        return path.parent.name or 'bags'
     if (path.parent / 'metadata.yaml').exists():      # file inside a bag folder
-        return path.parent.parent.name or 'bags', path.parent.name
-    return path.parent.name or 'bags', path.stem
+        return path.parent.parent.name or 'bags'
+    return path.parent.name or 'bags'
 
 
 def _clean(value):
@@ -37,54 +50,180 @@ def _clean(value):
     return value
 
 
+def check_output_folder(path, flag='--out'):
+    """
+    Check, before any work, that ``path`` can be the output folder.
+
+    Raises
+    ------
+    InputError
+        If ``path`` (or the nearest of its parents that exists) is not a folder, or that
+        folder is not writable; the message names ``flag`` and the path.
+
+    """
+    path = os.path.abspath(os.fspath(path))
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise InputError(f'{flag} {path}: exists and is not a folder')
+    existing = path
+    while not os.path.exists(existing):
+        existing = os.path.dirname(existing)
+    if not os.path.isdir(existing):
+        raise InputError(f'{flag} {path}: {existing} is not a folder')
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise InputError(f'{flag} {path}: {existing} is not writable')
+
+
+def _recorded_settings(run) -> dict:
+    """Return the run's first recorded controller configuration ({} if none)."""
+    recorded = run.configuration.get('controller') or [{}]
+    return recorded[0]
+
+
+def _labels(runs):
+    """
+    Return one distinct label per run of a group.
+
+    The run's own label (its recorded variant, else the variant its topics name); runs that
+    share it are told apart by the recorded settings that differ between them, else numbered
+    in the order given (``ladrc #1``, ``ladrc #2``). Never by file or folder name.
+    """
+    labels = [r.label for r in runs]
+    for label in sorted(set(labels)):
+        same = [i for i, other in enumerate(labels) if other == label]
+        if len(same) < 2:
+            continue
+        settings = [_recorded_settings(runs[i]) for i in same]
+        differ = sorted(k for k in set().union(*settings)
+                        if len({json.dumps(s.get(k), sort_keys=True) for s in settings}) > 1)
+        details = [', '.join(f'{k}={s.get(k)}' for k in differ[:2]) for s in settings]
+        if not differ or len(set(details)) < len(details):
+            details = [f'#{n}' for n in range(1, len(same) + 1)]
+        for i, detail in zip(same, details):
+            labels[i] = f'{label} ({detail})' if not detail.startswith('#') \
+                else f'{label} {detail}'
+    return labels
+
+
+def _groups(loaded):
+    """
+    Split ``[(folder, run)]`` into figures: ``{name: [runs]}`` by folder, clock and mode.
+
+    A folder whose bags all share one clock and one mode is one group named after it; else
+    each clock (and mode) gets its own group, ``folder (wall clock)``.
+    """
+    by_folder = {}
+    for folder, run in loaded:
+        by_folder.setdefault(folder, []).append(run)
+    groups = {}
+    for folder, runs in by_folder.items():
+        clocks = {r.configuration.get(CLOCK) for r in runs}
+        modes = {r.mode for r in runs}
+        for run in runs:
+            parts = ([run.configuration.get(CLOCK)] if len(clocks) > 1 else []) + \
+                ([run.mode] if len(modes) > 1 else [])
+            name = f'{folder} ({", ".join(parts)})' if parts else folder
+            groups.setdefault(name, []).append(run)
+    return groups
+
+
+def _file_name(group: str) -> str:
+    """Return a figure file name for a group name (``a (wall clock)`` -> ``a_wall_clock``)."""
+    stem = ''.join(ch if ch.isalnum() or ch in '-_.' else '_' for ch in group)
+    return '_'.join(part for part in stem.split('_') if part) + '.png'
+
+
+def _column_title(key, label, mode):
+    """Return a table column title with its unit, e.g. ``RMS err [N m]``."""
+    unit = METRIC_UNITS.get(key, '')
+    if unit == 'N m | rad':
+        unit = 'N m' if mode == 'force' else 'rad'
+    if unit and label.endswith(' ' + unit):
+        label = label[:-len(unit) - 1]
+    return f'{label} [{unit}]' if unit else label
+
+
+def _time_axis(runs) -> str:
+    """Describe the group's time axis: clock and the first sample of each bag."""
+    clock = runs[0].configuration.get(CLOCK)
+    origins = [r.configuration.get(TIME_ORIGIN, 0) / 1e9 for r in runs]
+    if clock == WALL_CLOCK:
+        first = min(origins)
+        when = datetime.fromtimestamp(first, timezone.utc).isoformat(timespec='milliseconds')
+        return (f'Time axis: seconds since each bag\'s first sample, wall clock (first '
+                f'sample {when.replace("+00:00", "Z")}).')
+    return (f'Time axis: seconds since each bag\'s first sample, {clock} (first sample at '
+            + ', '.join(f'{o:.3f} s' for o in origins) + ').')
+
+
 def make_report(bags, out_dir, mode=None, progress=print):
     """
     Write figures, ``report.md`` and ``metrics.json`` for ``bags`` into ``out_dir``.
 
+    Every bag is read before anything is written: a bad bag leaves no partial report.
+
+    Parameters
+    ----------
+    bags : sequence of str or Path
+        MCAP files or bag folders.
+    out_dir : str or Path
+        Output folder (created).
+    mode : {'force', 'position'}, optional
+        Override the recorded mode.
+    progress : callable, optional
+        Called with one line per figure written.
+
     Returns
     -------
     dict
-        ``{group: {label: metrics}}`` as written to ``metrics.json``.
+        ``{group: {label: metrics}}`` as written to ``metrics.json`` (metrics by
+        :func:`~sea_adrc_ros.tools.analysis.run_metrics`, plus ``steps`` and
+        ``commands_missing``).
+
+    Raises
+    ------
+    InputError
+        If a bag cannot be read (the message names it) or ``out_dir`` is not a folder.
 
     """
-    out_dir = Path(out_dir)
-    (out_dir / 'figures').mkdir(parents=True, exist_ok=True)
-    groups = {}
+    check_output_folder(out_dir, 'output folder')
+    loaded = []
     for bag in bags:
-        group, label = _group_and_label(bag)
         run = load_recorded_run(bag)
         if mode:
             run.mode = mode
-        groups.setdefault(group, []).append((label, run))
+        loaded.append((_folder(bag), run))
+    out_dir = Path(out_dir)
+    (out_dir / 'figures').mkdir(parents=True, exist_ok=True)
     results = {}
     lines = ['# SEA ADRC report', '',
              'Metrics of the controlled quantity (spring torque [N m] in force mode, load angle '
              '[rad] in position mode) against the setpoint; effort and dτ are motor torque '
              '[N m]. Overshoot and settling (2 % band) follow the largest setpoint step and end '
-             'at the next load step; "dist peak" is the largest error after that load step.', '']
-    for group, runs in groups.items():
+             'at the next load step; "dist peak" is the largest error after that load step. '
+             'A run is judged after its start transient (until the first sample with both an '
+             'output and a command); it diverged where its output first leaves ±1e3 '
+             '(docs/reports.md).', '']
+    for group, runs in _groups(loaded).items():
         rows = []
-        # the label is the recorded controller's (its configuration); the file name only
-        # where the bag does not say, or to tell apart two bags of one variant
-        recorded = [r.variant if r.configuration.get('described_by') == 'recorded' else ''
-                    for _, r in runs]
-        for i, (label, run) in enumerate(runs):
-            variant = recorded[i]
-            if variant:
-                label = variant if recorded.count(variant) == 1 else f'{variant} ({label})'
+        for label, run in zip(_labels(runs), runs):
             run.label = label
-            metrics = dict(run.compute_metrics())
+            metrics = dict(run_metrics(run))
             metrics['steps'] = run.steps
             metrics['commands_missing'] = int(np.sum(~np.isfinite(run.columns['tau_m'])))
             rows.append((label, metrics))
-        figure = out_dir / 'figures' / f'{group}.png'
-        plot_runs([run for _, run in runs], figure, title=f'{group} (ROS run, recorded)')
+        figure = out_dir / 'figures' / _file_name(group)
+        plot_runs(runs, figure, title=f'{group} (ROS run, recorded)')
         results[group] = {label: {k: _clean(v) for k, v in m.items()} for label, m in rows}
+        group_mode = runs[0].mode
         lines += [f'## {group}', '', f'![{group}](figures/{figure.name})', '',
-                  '| controller | ' + ' | '.join(lbl for _, lbl in METRIC_LABELS) + ' |',
+                  _time_axis(runs), '',
+                  '| controller | ' + ' | '.join(_column_title(key, lbl, group_mode)
+                                                for key, lbl in METRIC_LABELS) + ' |',
                   '|---|' + '---|' * len(METRIC_LABELS)]
         for label, metrics in rows:
-            cells = [format_metric(metrics.get(key)) for key, _ in METRIC_LABELS]
+            cells = [f'at {metrics["divergence_time"]:.3f} s'
+                     if key == 'diverged' and metrics['divergence_time'] is not None
+                     else format_metric(metrics.get(key)) for key, _ in METRIC_LABELS]
             lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
         lines.append('')
         if progress:
@@ -94,26 +233,33 @@ def make_report(bags, out_dir, mode=None, progress=print):
     return results
 
 
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of ``sea_report`` (every flag with its help)."""
+    parser = argparse.ArgumentParser(prog='sea_report', description=DESCRIPTION)
+    parser.add_argument('bags', nargs='+', metavar='BAG',
+                        help='MCAP files or rosbag2 bag folders; bags in one folder share a '
+                             'figure (one per clock and mode)')
+    parser.add_argument('--out', required=True, metavar='DIR',
+                        help='output folder for report.md, metrics.json and figures/ '
+                             '(created; must not be a file)')
+    parser.add_argument('--mode', choices=('force', 'position'), default=None,
+                        help='override the mode the bag records (its controller '
+                             'configuration, else its diagnostics or estimates)')
+    add_version_argument(parser)
+    return parser
+
+
 def main(argv=None):
     """Console entry point of ``sea_report``."""
-    parser = argparse.ArgumentParser(prog='sea_report', description=__doc__.strip().split('\n')[0])
-    parser.add_argument('bags', nargs='+', help='MCAP files or bag folders')
-    parser.add_argument('--out', required=True, help='output folder')
-    parser.add_argument('--mode', choices=('force', 'position'), default=None,
-                        help='override the mode read from the bag (diagnostics or path)')
-    args = parser.parse_args(argv)
-    missing = [b for b in args.bags if not os.path.exists(b)]
-    if missing:
-        print(f'sea_report: error: no such bag: {missing[0]}', file=sys.stderr)
-        return 2
-    try:
+    args = build_parser().parse_args(argv)
+
+    def body():
+        check_output_folder(args.out)
         make_report([Path(b) for b in args.bags], args.out, mode=args.mode,
                     progress=lambda line: print(line, file=sys.stderr))
-    except ValueError as error:
-        print(f'sea_report: error: {error}', file=sys.stderr)
-        return 2
-    print(Path(args.out).resolve() / 'report.md')
-    return 0
+        print(Path(args.out).resolve() / 'report.md')
+
+    return run_cli('sea_report', body)
 
 
 if __name__ == '__main__':
