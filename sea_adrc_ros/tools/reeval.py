@@ -26,7 +26,7 @@ from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX
 from sea_adrc_ros.tools.analysis import CLOCK, estimate_unit, load_recorded_run, reevaluate
 
 __all__ = ['main', 'compare', 'build_parser', 'check_output_file', 'summary_unit',
-           'DESCRIPTION']
+           'plot_reevaluation', 'DESCRIPTION']
 
 DESCRIPTION = ('Run another controller (or tuning) open loop over a recorded bag and compare '
                'its commands and estimates with the recorded ones.')
@@ -216,13 +216,36 @@ def main(argv=None):
         if args.csv:
             _write_csv(args.csv, result)
         if args.plot:
-            _plot(run, result, args.plot, args.controller)
+            plot_reevaluation(run, result, args.plot, args.controller)
 
     return run_cli('sea_reeval', body)
 
 
-def _plot(run, result, path, name):
-    """Draw the commands and the load torque estimates (or the disturbance estimate)."""
+def plot_reevaluation(run, result, path, name):
+    """
+    Draw the recorded and re-evaluated commands and load torque estimates; save a figure.
+
+    The lower axes show ``I_L f2_hat`` [N m] of both controllers (each with its own model's
+    ``I_L``, :func:`~sea_adrc_ros.core.record.load_torque_estimate`) and the true load torque
+    when the bag has it; for variants without ``f2`` the disturbance estimate in its unit.
+
+    Parameters
+    ----------
+    run : RunRecord
+        The recorded run (:func:`~sea_adrc_ros.tools.analysis.load_recorded_run`).
+    result : dict
+        :func:`~sea_adrc_ros.tools.analysis.reevaluate`'s result.
+    path : str
+        Output image.
+    name : str
+        The re-evaluated controller's name (legend).
+
+    Returns
+    -------
+    dict
+        ``ylabel`` and ``labels`` (legend) of the lower axes, ``xlabel``.
+
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -259,9 +282,12 @@ def _plot(run, result, path, name):
         ax.grid(True, alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=8)
+    shown = {'ylabel': ax_f.get_ylabel(), 'labels': ax_f.get_legend_handles_labels()[1],
+             'xlabel': ax_f.get_xlabel()}
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    return shown
 
 
 if __name__ == '__main__':
