@@ -21,7 +21,7 @@ from sea_adrc_ros.tools.reeval import build_parser, main, plot_reevaluation
 
 @pytest.fixture(scope='module')
 def bag(tmp_path_factory):
-    """Write a real-time split_eso bag (wall clock, a start transient) of 0.5 s."""
+    """Write 0.5 s of a real-time split_eso run: wall-clock stamps, a start transient."""
     scenario, record = offline_run()
     return write_user_bag(tmp_path_factory.mktemp('reeval') / 'bench' / 'run.mcap', scenario,
                           record, origin_ns=WALL_ORIGIN_NS, transient=20, truth_delay=5)
