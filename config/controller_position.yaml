@@ -9,8 +9,8 @@
     control_bandwidth: 20.0     # omega_c [rad/s]
     feedforward_cutoff: 200.0   # force mode only [rad/s]
     q_filter_cutoff: 40.0       # dob only [rad/s]
-    torque_limit: .inf          # [N m]
-    torque_rate_limit: .inf     # [N m/s]
+    torque_limit: 1.0           # [N m] finite by default: set your motor's rating
+    torque_rate_limit: 100.0    # [N m/s] finite by default
     eso_form: current
     model:                      # the controller's model (Table 1); mismatch = change here
       I_M: 5.25e-6

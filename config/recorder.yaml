@@ -15,6 +15,7 @@
       - /diagnostics
       - controller/configuration   # latched: which controller, rate and model ran
       - plant/configuration        # latched: which plant, torques and noise (simulation)
+      - emergency_stop             # latched: every stop and release
     output: ''             # *.mcap file or bag folder; '' = sea_<date>.mcap in the cwd
     compression: zstd      # zstd | lz4 | none (chunk compression)
     chunk_size: 1048576    # [bytes] uncompressed chunk size

@@ -9,8 +9,9 @@ Domain ids (:func:`next_domain_id`) come from a small per-session pool of ids th
 on this host when first taken:
 
 * each id is locked for the whole session with ``fcntl.flock`` on
-  ``/tmp/sea_adrc_ros_test_domains/<id>.lock`` (released by the kernel when the process
-  ends, even on a crash), so concurrent pytest runs never share a domain. Its companion
+  ``/tmp/sea_adrc_ros_domains/<id>.lock`` (released by the kernel when the process ends,
+  even on a crash), so concurrent pytest runs (and ``make demo``) never share a domain; the
+  machinery is ``sea_adrc_ros/ros/domain.py``. Its companion
   ``id + 1`` is locked with it (``benchmarks/bench_latency.py`` runs its second process on
   ``BENCH_DOMAIN + 1``), so 232 is never handed out;
 * an id is only taken if no DDS participant of any other program is on it: Fast DDS binds
@@ -30,28 +31,21 @@ The session also sets ``ROS_DOMAIN_ID`` to a locked id of its own (so a stray
 ``rclpy.init()`` or a subprocess started without ``ros_env`` is on no robot's domain 0) and,
 unless set, ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (no discovery beyond this host).
 """
-import errno
-import fcntl
 import gc
 import itertools
 import os
 
 import pytest
+from sea_adrc_ros.ros.domain import (  # noqa: F401 (re-exported for tests/test_domain_ids.py)
+    _lock_fds, _try_lock, acquire_domain_id, bound_udp_ports, candidate_ids, check_domain_id,
+    DOMAIN_GAIN, domain_in_use, domain_ports, DomainIdError, ephemeral_port_range, LOCK_DIR,
+    MAX_DOMAIN_ID, PORT_BASE, ROBOT_IDS)
 
-MAX_DOMAIN_ID = 232   # Fast DDS: 7400 + 250 * 233 + offsets does not fit a 16-bit UDP port
 POOL_SIZE = 6         # ids per session; tests cycle through them (a lingering subprocess of
 #                       one test never shares the next few tests' domain)
-LOCK_DIR = '/tmp/sea_adrc_ros_test_domains'
-ROBOT_IDS = range(0, 102)   # ROS 2's "safe" range, where robots and demos usually live
-PORT_BASE, DOMAIN_GAIN = 7400, 250   # Fast DDS PortParameters defaults (portBase, domainIDGain)
 
 _pool = []       # ids locked by this session, in order of acquisition
-_lock_fds = {}   # domain id -> open, flock'ed file descriptor (kept for the session)
 _counter = itertools.count()
-
-
-class DomainIdError(RuntimeError):
-    """No valid, free ROS domain id could be chosen for the tests."""
 
 
 def parse_domain_base(value):
@@ -85,140 +79,6 @@ def parse_domain_base(value):
             f'SEA_TEST_DOMAIN_BASE={base} is outside the ROS domain ids 0..{MAX_DOMAIN_ID} '
             'that Fast DDS supports (it aborts the process above that)')
     return base
-
-
-def check_domain_id(domain_id):
-    """Return ``domain_id`` as an int if it is a valid Fast DDS domain id, else raise."""
-    if isinstance(domain_id, bool) or not isinstance(domain_id, int) \
-            or not 0 <= domain_id <= MAX_DOMAIN_ID:
-        raise DomainIdError(
-            f'ROS domain id {domain_id!r} is outside 0..{MAX_DOMAIN_ID} (Fast DDS)')
-    return domain_id
-
-
-def domain_ports(domain_id):
-    """UDP ports [first, last) that Fast DDS derives from ``domain_id`` (well-known ports)."""
-    first = PORT_BASE + DOMAIN_GAIN * check_domain_id(domain_id)
-    return first, min(first + DOMAIN_GAIN, 65536)
-
-
-def bound_udp_ports():
-    """Set of local UDP ports bound by any process in this network namespace (Linux)."""
-    ports = set()
-    for table in ('/proc/net/udp', '/proc/net/udp6'):
-        try:
-            with open(table) as stream:
-                next(stream)
-                for line in stream:
-                    ports.add(int(line.split()[1].rsplit(':', 1)[1], 16))
-        except OSError:   # no IPv6, or not Linux: then only the locks protect
-            continue
-    return ports
-
-
-def ephemeral_port_range():
-    """Kernel ephemeral port range (first, last), default Linux's 32768..60999."""
-    try:
-        with open('/proc/sys/net/ipv4/ip_local_port_range') as stream:
-            first, last = (int(v) for v in stream.read().split())
-            return first, last
-    except (OSError, ValueError):
-        return 32768, 60999
-
-
-def candidate_ids(base=None):
-    """
-    Domain ids to try, in order of preference.
-
-    Parameters
-    ----------
-    base : int or None
-        ``SEA_TEST_DOMAIN_BASE``: then ``base, base+1, ..., 232``.
-
-    """
-    if base is not None:
-        return list(range(check_domain_id(base), MAX_DOMAIN_ID + 1))
-    lo, hi = ephemeral_port_range()
-    ids = [d for d in range(MAX_DOMAIN_ID, -1, -1) if d not in ROBOT_IDS]
-    clear = [d for d in ids if domain_ports(d)[0] > hi or domain_ports(d)[1] <= lo]
-    return clear + [d for d in ids if d not in clear]
-
-
-def domain_in_use(domain_id, bound_ports):
-    """Whether any of ``bound_ports`` is one of ``domain_id``'s Fast DDS ports."""
-    first, last = domain_ports(domain_id)
-    return any(first <= p < last for p in bound_ports)
-
-
-def _try_lock(domain_id):
-    """Lock ``domain_id`` for this process; return the fd, or None if another run holds it."""
-    os.makedirs(LOCK_DIR, exist_ok=True)
-    try:
-        os.chmod(LOCK_DIR, 0o1777)   # other users' runs lock here too
-    except OSError:
-        pass
-    path = os.path.join(LOCK_DIR, f'{domain_id}.lock')
-    try:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
-    except PermissionError:   # another user's lock file: a read-only fd locks it as well
-        fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fchmod(fd, 0o666)   # despite the umask
-    except OSError:
-        pass   # another user's file: locking it still works
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError as exc:
-        os.close(fd)
-        if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-            return None
-        raise
-    try:
-        os.ftruncate(fd, 0)
-        os.write(fd, f'{os.getpid()}\n'.encode())   # who holds it, for a curious human
-    except OSError:
-        pass
-    return fd
-
-
-def acquire_domain_id(base=None, bound_ports=None):
-    """
-    Lock and return a domain id that no other test run holds and no DDS participant uses.
-
-    Parameters
-    ----------
-    base : int or None
-        Validated ``SEA_TEST_DOMAIN_BASE`` (see :func:`candidate_ids`).
-    bound_ports : set of int, optional
-        Bound UDP ports (default: :func:`bound_udp_ports` now).
-
-    Raises
-    ------
-    DomainIdError
-        If every candidate is locked or in use.
-
-    """
-    ports = bound_udp_ports() if bound_ports is None else bound_ports
-    for domain_id in candidate_ids(base):
-        companion = domain_id + 1   # reserved too: programs the tests start may use id + 1
-        if companion > MAX_DOMAIN_ID or {domain_id, companion} & set(_lock_fds):
-            continue
-        if domain_in_use(domain_id, ports) or domain_in_use(companion, ports):
-            continue   # a participant (a robot, a demo, a run without our locks) is there
-        fd = _try_lock(domain_id)
-        if fd is None:
-            continue
-        fd_companion = _try_lock(companion)
-        if fd_companion is None:
-            os.close(fd)
-            continue
-        _lock_fds[domain_id] = fd
-        _lock_fds[companion] = fd_companion
-        return domain_id
-    where = f'{base}..{MAX_DOMAIN_ID}' if base is not None else \
-        f'{ROBOT_IDS.stop}..{MAX_DOMAIN_ID}'
-    raise DomainIdError(f'no free ROS domain id in {where}: all are locked by other test runs '
-                        f'(in {LOCK_DIR}) or have DDS participants on them')
 
 
 def release_domain_id(domain_id):

@@ -75,7 +75,11 @@ def test_controller_alone_with_a_joint_states_driver_equals_offline(ros_context)
         parameter_overrides=[Parameter('controller', value=variant),
                              Parameter('motor_joint', value='sea_motor'),
                              Parameter('load_joint', value='sea_load'),
-                             Parameter('measurement_timeout', value=30.0)])
+                             Parameter('measurement_timeout', value=30.0),
+                             # the offline runner's controller: zero state, no limits
+                             Parameter('soft_engage', value=False),
+                             Parameter('torque_limit', value=float('inf')),
+                             Parameter('torque_rate_limit', value=float('inf'))])
     plant = SeaPlant(scenario.plant, cfg.dt, load_torque=scenario.load_torque,
                      noise_std_deg=scenario.noise_std_deg, seed=scenario.seed)
     # setpoint: a step inside the short run, published before each sample by the driver

@@ -1,5 +1,5 @@
 """
-Lint: ament_flake8 and ament_pep257 over the package, its tests, benchmarks and setup.py.
+Lint: ament_flake8 and ament_pep257 over the package, its tests, benchmarks, examples, setup.py.
 
 Like the ``test_flake8.py`` / ``test_pep257.py`` that ROS generates for an ament_python package,
 with ament's own configuration (google import order, 99 columns, single quotes, ...). The
@@ -18,7 +18,7 @@ import sys
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-LINTED = ('sea_adrc_ros', 'tests', 'benchmarks', 'setup.py')
+LINTED = ('sea_adrc_ros', 'tests', 'benchmarks', 'examples', 'setup.py')
 PATHS = [os.path.join(ROOT, p) for p in LINTED]
 
 

@@ -94,9 +94,14 @@ def test_defaults_need_no_yaml_and_have_descriptors(ros_context):
 def test_one_command_per_pair_stamped_like_the_measurement(ros_context):
     rig = Rig(ros_context, controller='model_eso', measurement_timeout=30.0)
     rig.set_setpoint(0.5)
-    ref = make_controller(ControllerConfig.default('force', variant='model_eso'))
+    # the node's own config: the paper's design with the node's finite default limits
+    assert rig.node.controller.config == ControllerConfig.default(
+        'force', variant='model_eso', torque_limit=1.0, torque_rate_limit=100.0)
+    ref = make_controller(rig.node.controller.config)
     for k in range(20):
         y = (1e-3 * k, 2e-4 * k)
+        if k == 0:    # the node soft-engages on its first pair (ramp 0.1 s, this setpoint)
+            ref.engage(y, ramp_time=0.1, setpoint=0.5)
         tau = rig.send(k, *y)
         assert tau == ref.step(y, 0.5)                    # exactly the core controller
         assert stamp_to_ns(rig.commands[-1].header.stamp) == k * MS
@@ -231,4 +236,4 @@ def test_bad_mode_fails_at_construction(ros_context):
     with pytest.raises(ValueError, match='trigger'):
         ControllerNode(context=ros_context, parameter_overrides=[Parameter('trigger',
                                                                            value='often')])
-    assert math.isinf(ControllerNode(context=ros_context).controller.config.torque_limit)
+    assert ControllerNode(context=ros_context).controller.config.torque_limit == 1.0

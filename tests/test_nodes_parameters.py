@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 from rclpy.parameter import Parameter
-from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, NODE_SETTINGS, setting
+from sea_adrc_ros.core.settings import (CONTROLLER_SETTINGS, NODE_SETTINGS, REALTIME_SETTINGS,
+                                        setting)
 import yaml
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
@@ -45,12 +46,12 @@ def test_controller_node_declares_the_table_with_its_ranges(ros_context, mode):
     node = ControllerNode(context=ros_context,
                           parameter_overrides=[Parameter('mode', value=mode)])
     try:
-        for s in CONTROLLER_SETTINGS + NODE_SETTINGS:
+        for s in CONTROLLER_SETTINGS + NODE_SETTINGS + REALTIME_SETTINGS:
             assert node.has_parameter(s.name), s.name
             descriptor = node.describe_parameter(s.name)
             assert descriptor.read_only == s.read_only, s.name
             value = node.get_parameter(s.name).value
-            expected = s.default_for(mode)
+            expected = s.node_default_for(mode)   # finite torque limits on a node
             assert value == expected or (s.name == 'mode' and value == mode), s.name
             if s.kind == 'float':
                 rng = descriptor.floating_point_range[0]
@@ -91,3 +92,21 @@ def test_each_config_file_holds_only_declared_parameters_with_valid_values(ros_c
         if hasattr(node, 'close'):
             node.close()
         node.destroy_node()
+
+
+def test_a_node_limits_the_torque_by_default_and_the_paper_scenarios_do_not(ros_context):
+    """Issue 8 item 3: finite node defaults; the scenario files set their own (none)."""
+    from sea_adrc_ros.core.scenario import load_scenario
+    from sea_adrc_ros.nodes.controller_node import ControllerNode
+    import glob
+    node = ControllerNode(context=ros_context)
+    try:
+        config = node.controller.config
+        assert (config.torque_limit, config.torque_rate_limit) == (1.0, 100.0)
+    finally:
+        node.destroy_node()
+    for path in glob.glob('config/scenarios/*.yaml'):
+        scenario = load_scenario(path)
+        for variant in scenario.controllers:
+            config = scenario.controller_config(variant)
+            assert config.torque_limit == config.torque_rate_limit == float('inf'), path

@@ -8,7 +8,8 @@ rate: 1000.0
 seed: 1
 noise_std_deg: [1.14, 1.14]
 controller: {observer_bandwidth: 40.0, control_bandwidth: 10.0, feedforward_cutoff: 40.0,
-             q_filter_cutoff: 40.0}
+             q_filter_cutoff: 40.0,
+             torque_limit: .inf, torque_rate_limit: .inf}
 setpoint: {type: step, time: 3.0, initial: 0.0, final: 1.0}
 load_torque: [{type: sine, amplitude: 4.0, frequency: 3.0}]
 controllers: [model_eso, dob]

@@ -6,7 +6,8 @@ description: >-
 mode: force
 duration: 6.0
 rate: 1000.0
-controller: {observer_bandwidth: 40.0, control_bandwidth: 10.0, feedforward_cutoff: 200.0}
+controller: {observer_bandwidth: 40.0, control_bandwidth: 10.0, feedforward_cutoff: 200.0,
+             torque_limit: .inf, torque_rate_limit: .inf}
 setpoint: {type: step, time: 3.0, initial: 0.0, final: 1.0}
 load_torque: [{type: sine, amplitude: 4.0, frequency: 3.0}]
 controllers: [ladrc, model_eso, split_eso, tdc]

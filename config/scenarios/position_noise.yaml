@@ -8,7 +8,8 @@ duration: 8.0
 rate: 1000.0
 seed: 1
 noise_std_deg: [1.14, 1.14]
-controller: {observer_bandwidth: 20.0, control_bandwidth: 20.0}
+controller: {observer_bandwidth: 20.0, control_bandwidth: 20.0,
+             torque_limit: .inf, torque_rate_limit: .inf}
 setpoint: {type: step, time: 1.0, initial: 0.0, final: 1.0}
 load_torque: [{type: step, time: 5.0, initial: 0.0, final: 1.0}]
 controllers: [eladrc, model_eso]

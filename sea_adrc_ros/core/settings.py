@@ -24,7 +24,8 @@ from typing import Callable, Optional, Tuple, Union
 from .observers import FORMS
 from .params import POSITIVE_FIELDS, SEA_FIELDS, SEA_UNITS, SeaParameters
 
-__all__ = ['Setting', 'CONTROLLER_SETTINGS', 'NODE_SETTINGS', 'RECORDER_SETTINGS',
+__all__ = ['Setting', 'CONTROLLER_SETTINGS', 'NODE_SETTINGS', 'REALTIME_SETTINGS',
+           'RECORDER_SETTINGS',
            'REPLAY_SETTINGS', 'PLANT_SETTINGS', 'SETPOINT_SETTINGS', 'check_values',
            'MODEL_PREFIX', 'setting',
            'markdown_table', 'SettingError', 'POSITIVE_MINIMUM', 'VARIANTS', 'PAPER_BANDWIDTHS']
@@ -85,6 +86,10 @@ class Setting:
         Must be below ``pi * rate`` [rad/s] (checked by ``ControllerConfig.validate``).
     used_by : str
         When it matters, for the docs ('' for always).
+    node_default : value, optional
+        What a ROS node declares when it differs from ``default``, the design (paper) value:
+        the torque limits are finite on a node, to protect hardware, and unlimited in the core
+        and the paper's scenarios (which set them explicitly).
 
     """
 
@@ -102,6 +107,7 @@ class Setting:
     field: Optional[str] = None
     below_nyquist: bool = False
     used_by: str = ''
+    node_default: object = None
 
     def applies(self, mode: str, variant: str) -> bool:
         """Whether this setting matters for ``variant`` in ``mode`` (see ``used_by``)."""
@@ -110,6 +116,10 @@ class Setting:
     def default_for(self, mode: str = 'force'):
         """Return the default value in ``mode``."""
         return self.default(mode) if callable(self.default) else self.default
+
+    def node_default_for(self, mode: str = 'force'):
+        """Return the value a node declares in ``mode`` (``node_default`` or the default)."""
+        return self.default_for(mode) if self.node_default is None else self.node_default
 
     def choices_for(self, mode: str = 'force'):
         """Return the allowed values in ``mode`` (None: any value in range)."""
@@ -227,11 +237,16 @@ CONTROLLER_SETTINGS = (
             "(default: Table 1's I_M)", minimum=0.0, exclusive=True, field='tdc_inertia',
             used_by='force tdc'),
     Setting('torque_limit', 'float', math.inf, 'N m',
-            'Motor torque saturation |tau_m| <= limit', minimum=0.0, exclusive=True,
-            allow_inf=True, field='torque_limit'),
+            'Motor torque saturation |tau_m| <= limit. A node defaults to 1 N m (20 N m at '
+            "the load through the Table 1 gearbox); the paper's runs stay below it except "
+            'for the kick of a setpoint step (up to 9.4 N m, 1-2 periods), which it clips. '
+            "Set your motor's rating", minimum=0.0,
+            exclusive=True, allow_inf=True, field='torque_limit', node_default=1.0),
     Setting('torque_rate_limit', 'float', math.inf, 'N m/s',
-            'Largest torque change per second', minimum=0.0, exclusive=True, allow_inf=True,
-            field='torque_rate_limit'),
+            'Largest torque change per second. A node defaults to 100 N m/s (0.1 N m per '
+            "step at 1 kHz; the paper's runs stay below 40 N m/s in 99 % of their steps)",
+            minimum=0.0, exclusive=True, allow_inf=True, field='torque_rate_limit',
+            node_default=100.0),
     Setting('eso_form', 'str', 'current', '',
             "Discrete ESO form: 'current' (x[k|k], corrects with this sample) or 'predictor' "
             '(x[k|k-1])', choices=FORMS, field='eso_form'),
@@ -262,8 +277,44 @@ NODE_SETTINGS = (
             'command controller)', read_only=True),
     Setting('diagnostics_period', 'float', 1.0, 's', 'Period of /diagnostics (wall time)',
             minimum=0.01, maximum=60.0, read_only=True),
+    Setting('autostart', 'bool', True, '',
+            'Configure and activate the lifecycle node at start (false: wait for the '
+            'lifecycle services)', read_only=True),
+    Setting('soft_engage', 'bool', True, '',
+            'On activation (and after a time reset) start the observer from the measured pair '
+            '(and velocities, if sent) and ramp the torque in over engage_ramp_time; false: '
+            "start from the zero state at full torque, as the paper's simulations do "
+            '(sea_bringup, to equal the offline runner)'),
+    Setting('engage_ramp_time', 'float', 0.1, 's',
+            'Soft engage: on activation (and after a time reset) the observer starts from '
+            'the measured pair and the torque ramps in from 0 over this time', minimum=0.0,
+            maximum=10.0),
+    Setting('stop_ramp_time', 'float', 0.2, 's',
+            'Deactivation ramps the torque to 0 over this time, then answers every pair with '
+            'zero torque', minimum=0.0, maximum=10.0),
+    Setting('time_jump_threshold', 'float', 0.1, 's',
+            'A measurement stamp this far behind the last answered one is a time reset (driver '
+            'restart, looping replay): WARN, observer re-initialised, soft engage; a smaller '
+            'step back is an old sample, rejected', minimum=1e-3, maximum=3600.0),
 )
 """The controller node's own settings (not part of a controller's design)."""
+
+REALTIME_SETTINGS = (
+    Setting('realtime_priority', 'int', 0, '',
+            'SCHED_FIFO priority of the process (1-99; 0: leave the scheduler alone). Needs '
+            'root or CAP_SYS_NICE / an rtprio limit; a refusal is a WARN', minimum=0,
+            maximum=99, read_only=True),
+    Setting('lock_memory', 'bool', False, '',
+            'mlockall(MCL_CURRENT | MCL_FUTURE): no page faults in the loop (needs a memlock '
+            'limit); a refusal is a WARN', read_only=True),
+    Setting('cpu_affinity', 'str', '', '',
+            "CPUs the process may run on, e.g. '1' or '0,2' (empty: any); a refusal is a WARN",
+            read_only=True),
+    Setting('gc_control', 'bool', True, '',
+            'Freeze the objects built at start (gc.freeze) and run the garbage collector only '
+            'at the diagnostics tick, never inside a measurement callback', read_only=True),
+)
+"""Real-time options of the controller and plant nodes (like ros2_control's realtime_tools)."""
 
 RECORDER_SETTINGS = (
     Setting('topics', 'strings', [], '',
@@ -352,6 +403,9 @@ PLANT_SETTINGS = (
             'Lockstep: publish sample 0 as soon as a controller is connected (else wait for '
             'start())', read_only=True),
     Setting('publish_clock', 'bool', True, '', 'Lockstep: publish /clock', read_only=True),
+    Setting('diagnostics_period', 'float', 1.0, 's',
+            "Period of the plant's /diagnostics status (wall time)", minimum=0.01,
+            maximum=60.0, read_only=True),
     Setting('publish_truth', 'bool', True, '',
             'Publish plant/true_state (true state and disturbances, named values)',
             read_only=True),
@@ -384,7 +438,7 @@ def check_values(settings, values: dict, mode: str = 'force'):
             s.check(values[s.name], mode)
 
 
-_BY_NAME = {s.name: s for s in CONTROLLER_SETTINGS + NODE_SETTINGS}
+_BY_NAME = {s.name: s for s in CONTROLLER_SETTINGS + NODE_SETTINGS + REALTIME_SETTINGS}
 _BY_FIELD = {s.field: s for s in CONTROLLER_SETTINGS}
 
 
@@ -403,7 +457,9 @@ def markdown_table(settings, mode: str = 'force') -> str:
             '|---|---|---|---|---|---|']
     for s in settings:
         default = s.default_for(mode)
-        if callable(s.default):
+        if s.node_default is not None:
+            default = f'{s.node_default!s} (node); .inf (core, scenarios)'
+        elif callable(s.default):
             default = ' / '.join(f'{s.default_for(m)!s} ({m})' for m in _VARIANTS)
         elif isinstance(default, float) and math.isinf(default):
             default = '.inf'
@@ -419,6 +475,7 @@ def markdown_table(settings, mode: str = 'force') -> str:
 
 
 _DOC_TABLES = {'controller': CONTROLLER_SETTINGS, 'node': NODE_SETTINGS,
+               'realtime': REALTIME_SETTINGS,
                'recorder': RECORDER_SETTINGS, 'replay': REPLAY_SETTINGS,
                'plant': PLANT_SETTINGS, 'setpoint': SETPOINT_SETTINGS}
 

@@ -14,7 +14,9 @@ import yaml
 
 __all__ = ['float_descriptor', 'int_descriptor', 'plain_descriptor', 'parse_spec',
            'make_executor', 'spin_until', 'run_main', 'Throttle', 'EXECUTORS',
-           'setting_descriptor', 'declare_settings', 'install_sigterm_handler']
+           'setting_descriptor', 'declare_settings', 'install_sigterm_handler',
+           'apply_realtime', 'parse_cpu_list', 'GcControl', 'check_ros_args',
+           'check_overrides_declared', 'stop_requested']
 
 INF = math.inf
 EXECUTORS = ('events', 'single_threaded')
@@ -80,7 +82,7 @@ def declare_settings(node, settings, mode: str = 'force', defaults=None) -> dict
     defaults = defaults or {}
     for s in settings:
         try:
-            node.declare_parameter(s.name, defaults.get(s.name, s.default_for(mode)),
+            node.declare_parameter(s.name, defaults.get(s.name, s.node_default_for(mode)),
                                    setting_descriptor(s, mode))
         except InvalidParameterValueException as exc:   # out of the descriptor's range
             raise SettingError(f'{s.name}: {exc}') from None
@@ -146,7 +148,7 @@ def spin_until(executor, done: Callable[[], bool], timeout: Optional[float] = No
     """
     deadline = None if timeout is None else time.monotonic() + timeout
     context = executor.context if hasattr(executor, 'context') else None
-    while not done():
+    while not done() and not stop_requested():
         if deadline is not None and time.monotonic() >= deadline:
             break
         if context is not None and not context.ok():
@@ -162,6 +164,21 @@ def _raise_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+_stop = {'requested': False}
+
+
+def _request_stop(signum, frame):
+    """First SIGINT/SIGTERM: ask the loops to stop; a second one: stop at once."""
+    if _stop['requested']:
+        raise KeyboardInterrupt
+    _stop['requested'] = True
+
+
+def stop_requested() -> bool:
+    """Whether SIGINT or SIGTERM asked this process to stop (:func:`run_main` as main)."""
+    return _stop['requested']
+
+
 def install_sigterm_handler():
     """
     Make SIGTERM behave like SIGINT (call before ``rclpy.init``).
@@ -172,6 +189,123 @@ def install_sigterm_handler():
     KeyboardInterrupt in the main thread after rclpy's shutdown, and ``run_main`` cleans up.
     """
     signal.signal(signal.SIGTERM, _raise_interrupt)
+
+
+def _check_override(rule: str):
+    name, sep, value = rule.partition(':=')
+    if not sep or not name:
+        raise ValueError(f'-p {rule!r}: a parameter override is NAME:=VALUE')
+    try:
+        parsed = yaml.safe_load(value) if value.strip() else ''
+    except yaml.YAMLError as exc:
+        raise ValueError(f'-p {rule!r}: the value is not valid YAML '
+                         f'({" ".join(str(exc).split())})') from None
+    items = parsed if isinstance(parsed, list) else [parsed]
+    if any(isinstance(v, (dict, list)) for v in items) or \
+            isinstance(parsed, list) and len({type(v) for v in parsed}) > 1:
+        raise ValueError(
+            f'-p {rule!r}: a ROS parameter value is a scalar or a list of scalars of one type; '
+            'pass a profile or list of profiles as a quoted string: '
+            f"-p {name}:=\"'{value}'\"")
+
+
+def _flatten(prefix, tree):
+    if isinstance(tree, dict):
+        for key, value in tree.items():
+            yield from _flatten(f'{prefix}.{key}' if prefix else str(key), value)
+    else:
+        yield prefix
+
+
+def check_ros_args(args) -> dict:
+    """
+    Check the ``--ros-args`` of a command line before ``rclpy.init`` sees them.
+
+    rcl rejects a bad ``-p`` value or a missing ``--params-file`` with a log line and a
+    traceback; this names the argument and what is wrong in one ``ValueError`` line instead.
+    Only ``-p``/``--param`` and ``--params-file`` are checked; the rest is left to rcl.
+
+    Returns
+    -------
+    dict
+        ``{node name or '/**': set of parameter names}`` that the command line sets
+        (``-p`` names count for every node), for :func:`check_overrides_declared`.
+
+    """
+    names = {}
+    argv = list(args if args is not None else sys.argv)
+    in_ros_args = False
+    i = 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg == '--ros-args':
+            in_ros_args = True
+        elif arg == '--':
+            in_ros_args = False
+        elif in_ros_args and arg in ('-p', '--param', '--params-file'):
+            if i + 1 >= len(argv):
+                raise ValueError(f'{arg} needs a value')
+            value = argv[i + 1]
+            if arg == '--params-file':
+                try:
+                    with open(value) as stream:
+                        document = yaml.safe_load(stream)
+                except OSError as exc:
+                    raise ValueError(f'--params-file {value}: {exc.strerror}') from None
+                except yaml.YAMLError as exc:
+                    raise ValueError(f'--params-file {value}: not valid YAML '
+                                     f'({" ".join(str(exc).split())})') from None
+                if not isinstance(document, dict):
+                    raise ValueError(f'--params-file {value}: not a parameters file '
+                                     '(expected NODE: {ros__parameters: {...}})')
+                for node_name, section in document.items():
+                    if isinstance(section, dict) and \
+                            isinstance(section.get('ros__parameters'), dict):
+                        key = WILDCARD_FILE if str(node_name) in ('/**', '**') \
+                            else str(node_name)
+                        names.setdefault(key, set()).update(
+                            _flatten('', section['ros__parameters']))
+            else:
+                _check_override(value)
+                rule = value.partition(':=')[0]
+                node_name, sep, param = rule.rpartition(':')
+                names.setdefault(node_name if sep else '/**', set()).add(param)
+            i += 1
+        i += 1
+    return names
+
+
+#: Parameters every rclpy node declares itself.
+RCLPY_PARAMETERS = {'use_sim_time', 'start_type_description_service'}
+#: Key of :func:`check_ros_args`' result for a params file's ``/**`` section (shared by all
+#: nodes of a launch, so a name another node owns is only a WARN there).
+WILDCARD_FILE = '/** (params file)'
+
+
+def check_overrides_declared(node, names: dict) -> None:
+    """
+    Raise ``ValueError`` naming the parameters the command line sets but ``node`` lacks.
+
+    rclpy ignores an override of a parameter a node does not declare, so a typo
+    (``-p torque_limt:=0.5``) would run with the default silently; this makes it an error
+    for ``-p`` and for a params-file section named after the node. Names in a params file's
+    ``/**`` section that the node lacks are a WARN (such a file may serve several nodes).
+    ``names`` is :func:`check_ros_args`' result; sections for other nodes are skipped.
+    """
+    full = node.get_fully_qualified_name()
+    declared = set(node.list_parameters([], 0).names) | RCLPY_PARAMETERS   # depth 0: all
+    strict = set()
+    for key, params in names.items():
+        if key in ('/**', node.get_name(), full, full.lstrip('/')):
+            strict |= params
+    unknown = sorted(strict - declared)
+    if unknown:
+        raise ValueError(f'unknown parameter(s) {", ".join(unknown)} (not declared by '
+                         f'{node.get_name()}; see docs/ros.md)')
+    shared = sorted(names.get(WILDCARD_FILE, set()) - declared)
+    if shared:
+        node.get_logger().warn(f'params file /** sets parameter(s) this node does not have, '
+                               f'ignored: {", ".join(shared)}')
 
 
 def run_main(make_node: Callable, args=None, executor_kind: str = 'events',
@@ -189,9 +323,16 @@ def run_main(make_node: Callable, args=None, executor_kind: str = 'events',
         See :func:`make_executor`.
     body : callable(node, executor), optional
         The work (default: spin until the node's ``finished`` attribute is true, or until
-        shutdown).
+        shutdown). A node's ``error`` attribute, if set, is then reported like an exception
+        (a callback records a fatal error there instead of raising it inside the executor,
+        which would log it as FATAL with a traceback).
     sigterm : bool
-        SIGTERM ends the work like SIGINT (:func:`install_sigterm_handler`).
+        Run as a process's main: SIGINT and SIGTERM only *request* a stop
+        (:func:`stop_requested`; every :func:`spin_until` loop ends at its next check, within
+        ``period``), then the node is destroyed and rclpy shut down, so no callback runs on a
+        shut-down context (rclpy's own handlers shut the context down under running callbacks,
+        which the executor logs as FATAL). A second signal raises KeyboardInterrupt at once.
+        False (in-process tests): rclpy's default signal handling.
 
     Returns
     -------
@@ -199,19 +340,33 @@ def run_main(make_node: Callable, args=None, executor_kind: str = 'events',
         0, or 1 after a one-line error naming the node (no traceback).
 
     """
+    handlers = None
     if sigterm:
-        install_sigterm_handler()
-    rclpy.init(args=args)
+        from rclpy.signals import SignalHandlerOptions
+        _stop['requested'] = False
+        signal.signal(signal.SIGINT, _request_stop)
+        signal.signal(signal.SIGTERM, _request_stop)
+        handlers = SignalHandlerOptions.NO
+    program = os.path.basename((args or sys.argv or ['node'])[0] or 'node')
+    try:
+        overrides = check_ros_args(args)
+        rclpy.init(args=args, signal_handler_options=handlers)
+    except (ValueError, RuntimeError) as exc:    # rclpy's RCLError is a RuntimeError
+        print(f'[{program}] error: {" ".join(str(exc).split())}', file=sys.stderr, flush=True)
+        return 1
     node = None
     code = 0
     try:
         node = make_node()
+        check_overrides_declared(node, overrides)
         executor = make_executor(kind=executor_kind)
         executor.add_node(node)
         if body is None:
             spin_until(executor, lambda: bool(getattr(node, 'finished', False)))
         else:
             body(node, executor)
+        if getattr(node, 'error', None) is not None:
+            raise node.error        # a failure a callback recorded (not raised in it)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # a clear error and exit code 1, no traceback spam
@@ -219,8 +374,7 @@ def run_main(make_node: Callable, args=None, executor_kind: str = 'events',
             pass   # SIGINT/SIGTERM shut the context down under a running call: a clean stop
         else:
             # the node's name, or the executable's when the node could not be built
-            name = node.get_name() if node is not None else \
-                os.path.basename(sys.argv[0] or 'node')
+            name = node.get_name() if node is not None else program
             print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
             code = 1
     finally:
@@ -228,6 +382,111 @@ def run_main(make_node: Callable, args=None, executor_kind: str = 'events',
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def parse_cpu_list(text: str) -> set:
+    """Parse ``'0,2'`` (or ``'1-3'``) into a set of CPU numbers; empty text -> empty set."""
+    cpus = set()
+    for part in filter(None, (p.strip() for p in str(text).split(','))):
+        lo, _, hi = part.partition('-')
+        try:
+            first, last = int(lo), int(hi or lo)
+        except ValueError:
+            raise ValueError(f"cpu_affinity must be CPU numbers like '1' or '0,2-3', "
+                             f'got {text!r}') from None
+        if first < 0 or last < first:
+            raise ValueError(f'cpu_affinity: bad CPU range {part!r}')
+        cpus.update(range(first, last + 1))
+    return cpus
+
+
+def apply_realtime(logger, priority: int = 0, lock_memory: bool = False,
+                   cpu_affinity: str = '') -> dict:
+    """
+    Apply the real-time options to this process; a refusal by the OS is a WARN, not an error.
+
+    Parameters
+    ----------
+    logger : rclpy logger
+        Where the WARN lines go.
+    priority : int
+        SCHED_FIFO priority 1-99 (0: leave the scheduler alone).
+    lock_memory : bool
+        ``mlockall(MCL_CURRENT | MCL_FUTURE)`` through libc.
+    cpu_affinity : str
+        CPU list (:func:`parse_cpu_list`); empty: leave it.
+
+    Returns
+    -------
+    dict
+        ``{option: 'on' | 'off' | 'refused: REASON'}`` for the configuration and diagnostics.
+
+    """
+    applied = {'realtime_priority': 'off', 'lock_memory': 'off', 'cpu_affinity': 'off'}
+    cpus = parse_cpu_list(cpu_affinity)
+    if cpus:
+        try:
+            os.sched_setaffinity(0, cpus)
+            applied['cpu_affinity'] = ','.join(map(str, sorted(cpus)))
+        except OSError as exc:
+            applied['cpu_affinity'] = f'refused: {exc.strerror or exc}'
+            logger.warn(f'cpu_affinity {cpu_affinity!r} refused by the OS: {exc}')
+    if lock_memory:
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        mcl_current, mcl_future = 1, 2           # <sys/mman.h> on Linux
+        if libc.mlockall(mcl_current | mcl_future) == 0:
+            applied['lock_memory'] = 'on'
+        else:
+            reason = os.strerror(ctypes.get_errno())
+            applied['lock_memory'] = f'refused: {reason}'
+            logger.warn(f'lock_memory: mlockall refused by the OS ({reason}); raise the '
+                        'memlock limit (ulimit -l) or run with CAP_IPC_LOCK')
+    if priority:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
+            applied['realtime_priority'] = f'SCHED_FIFO {int(priority)}'
+        except (OSError, AttributeError) as exc:
+            applied['realtime_priority'] = f'refused: {getattr(exc, "strerror", None) or exc}'
+            logger.warn(f'realtime_priority {priority}: SCHED_FIFO refused by the OS ({exc}); '
+                        'set an rtprio limit (/etc/security/limits.conf) or CAP_SYS_NICE')
+    return applied
+
+
+class GcControl:
+    """
+    Keep Python's garbage collector out of the hot callbacks.
+
+    :meth:`start` (after the node is built) moves every object built so far out of the
+    collector's reach (``gc.freeze``) and disables automatic collection; the node calls
+    :meth:`collect` at a safe point (its diagnostics tick), which runs the young generations.
+    :meth:`stop` restores automatic collection.
+    """
+
+    def __init__(self, enabled: bool = True):
+        self.enabled = bool(enabled)
+        self.collections = 0
+
+    def start(self):
+        """Freeze what exists and disable automatic collection (no-op when disabled)."""
+        if self.enabled:
+            import gc
+            gc.collect()
+            gc.freeze()
+            gc.disable()
+
+    def collect(self):
+        """Collect the young generations now (a safe point)."""
+        if self.enabled:
+            import gc
+            gc.collect(1)
+            self.collections += 1
+
+    def stop(self):
+        """Re-enable automatic collection."""
+        if self.enabled:
+            import gc
+            gc.enable()
 
 
 class Throttle:

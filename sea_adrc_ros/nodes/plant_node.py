@@ -19,19 +19,22 @@ Timing modes
 """
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock as RclpyClock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from sea_adrc_ros.core.health import ERROR, OK, WARN
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import profile_from_spec
-from sea_adrc_ros.core.settings import PLANT_SETTINGS
-from sea_adrc_ros.nodes.common import declare_settings, parse_spec, run_main, Throttle
+from sea_adrc_ros.core.settings import PLANT_SETTINGS, REALTIME_SETTINGS
+from sea_adrc_ros.nodes.common import (apply_realtime, declare_settings, GcControl, parse_spec,
+                                       run_main, Throttle)
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import (configuration_message, joint_state, MessageRejected,
                                    named_values, sec_to_ns, set_stamp, torque_from_command)
 from sea_adrc_ros.ros.qos import (ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, CONFIGURATION_QOS,
-                                  SENSOR_QOS)
+                                  DIAGNOSTICS_QOS, SENSOR_QOS)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -85,7 +88,7 @@ class PlantNode(Node):
         self._pub_config = self.create_publisher(String, topics.PLANT_CONFIGURATION,
                                                  CONFIGURATION_QOS)
         self._pub_config.publish(configuration_message(self.configuration()))
-        self._pub_clock = (self.create_publisher(Clock, '/clock', CLOCK_QOS)
+        self._pub_clock = (self.create_publisher(Clock, topics.CLOCK, CLOCK_QOS)
                            if self.timing == 'lockstep' and gp('publish_clock').value else None)
         self.create_subscription(JointState, topics.TORQUE_COMMAND, self._on_command,
                                  COMMAND_QOS)
@@ -108,6 +111,8 @@ class PlantNode(Node):
         self._last_publish = 0.0      # wall time of the last publication
         self._republished_k = False
         self._throttle = Throttle(2.0)
+        self.raise_errors = True      # False: record a LockstepTimeout in ``error`` and finish
+        self.error = None
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         if self.timing == 'lockstep':
             self._autostart = bool(gp('autostart').value)
@@ -115,6 +120,21 @@ class PlantNode(Node):
             self._watchdog = self.create_timer(0.02, self._on_watchdog, clock=steady)
         else:
             self._timer = self.create_timer(self.dt, self._on_tick, clock=steady)
+        self.publisher_counts = {topics.CLOCK: 0, topics.TORQUE_COMMAND: 0}
+        self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                               DIAGNOSTICS_QOS)
+        self._diag_timer = self.create_timer(float(gp('diagnostics_period').value),
+                                             self._on_diagnostics_tick, clock=steady)
+        self.realtime = apply_realtime(self.get_logger(), gp('realtime_priority').value,
+                                       gp('lock_memory').value, gp('cpu_affinity').value)
+        self._gc = GcControl(gp('gc_control').value)
+        duration_text = f'{duration:g} s' if self.n_steps else 'unbounded'
+        self.get_logger().info(
+            f'{self.timing} SEA plant at {self.rate:g} Hz, duration {duration_text}, joints '
+            f'{self.motor_joint!r}/{self.load_joint!r}, load torque '
+            f'{gp("load_torque").value or "none"}, noise {list(gp("noise_std_deg").value)} deg, '
+            f'real time {self.realtime}')
+        self._gc.start()
 
     def configuration(self) -> dict:
         """Return what this plant simulates: its parameters, torques, noise and timing."""
@@ -133,7 +153,7 @@ class PlantNode(Node):
 
     def _declare(self):
         """Declare every parameter from the one table (core.settings.PLANT_SETTINGS)."""
-        declare_settings(self, PLANT_SETTINGS)
+        declare_settings(self, PLANT_SETTINGS + REALTIME_SETTINGS)
 
     # -- lockstep ----------------------------------------------------------------------------
     def _on_parameters_set(self, params):
@@ -226,20 +246,21 @@ class PlantNode(Node):
             if self._autostart and self.controller_connected():
                 self.start()
             elif now - self._created_at > self.startup_timeout:
-                raise LockstepTimeout(
+                self._fail(LockstepTimeout(
                     f'no controller connected within startup_timeout={self.startup_timeout} s '
                     f'(need subscribers on {self._pub_motor.topic_name} and '
-                    f'{self._pub_load.topic_name} and a publisher on motor/torque_command)')
+                    f'{self._pub_load.topic_name} and a publisher on motor/torque_command)'))
             return
         waited = now - self._published_at
         first = self.commands == 0
         limit = self.startup_timeout if first else self.timeout
         if waited > limit:
             t_k = self._sample[0] * 1e-9
-            raise LockstepTimeout(
+            self._fail(LockstepTimeout(
                 f'lockstep: no motor/torque_command stamped t={t_k:.9f} s (sample {self.k}) '
                 f'within {limit} s; the controller is not answering (ignored commands with '
-                f'other stamps: {self.ignored_commands}, rejected: {self.rejected_commands})')
+                f'other stamps: {self.ignored_commands}, rejected: {self.rejected_commands})'))
+            return
         since_last = now - self._last_publish
         if first and since_last > self.republish_after or \
                 not first and not self._republished_k and waited > self.republish_after:
@@ -248,6 +269,13 @@ class PlantNode(Node):
             self._republished_k = True
             self.republished += 1
             self._publish_sample()
+
+    def _fail(self, error: LockstepTimeout):
+        """Raise ``error`` (in-process use) or record it and finish (``main``: one line)."""
+        if self.raise_errors:
+            raise error
+        self.error = error
+        self.finished = True
 
     # -- realtime ----------------------------------------------------------------------------
     def _on_tick(self):
@@ -263,6 +291,55 @@ class PlantNode(Node):
         if self.n_steps is not None and self.k >= self.n_steps:
             self.finished = True
 
+    # -- diagnostics -------------------------------------------------------------------------
+    def _count_publishers(self):
+        """Count /clock and command publishers; WARN when a second one appears."""
+        for topic in self.publisher_counts:
+            n = self.count_publishers(topic)
+            if n > 1 and n != self.publisher_counts[topic]:
+                self.get_logger().warn(f'{n} publishers on {topic}: a second plant, controller '
+                                       'or replay on this graph? (one is expected)')
+            self.publisher_counts[topic] = n
+
+    def diagnostic_status(self) -> DiagnosticStatus:
+        """Return the plant's status (also published on /diagnostics)."""
+        extra = [t for t, n in self.publisher_counts.items() if n > 1]
+        if self.finished:
+            level, message = OK, f'finished after {self.k} steps'
+        elif not self.started:
+            level, message = OK, 'waiting for a controller'
+        elif extra:
+            level, message = WARN, f'more than one publisher on {", ".join(extra)}'
+        elif self.rejected_commands:
+            level, message = WARN, f'{self.rejected_commands} invalid torque commands'
+        else:
+            level, message = OK, f'{self.timing} at step {self.k}'
+        if self.timing == 'lockstep' and self.started and not self.finished and \
+                time.monotonic() - self._published_at > self.timeout:
+            level, message = ERROR, 'no command answering the current sample'
+        values = {'timing': self.timing, 'rate_hz': f'{self.rate:g}'}
+        values.update({key: str(value) for key, value in self.describe().items()})
+        values['tau_m_nm'] = repr(self.tau)
+        values.update({f'publishers.{t}': str(n) for t, n in self.publisher_counts.items()})
+        values.update({f'realtime.{k}': v for k, v in self.realtime.items()})
+        return DiagnosticStatus(
+            level=bytes([level]), name=f'{self.get_fully_qualified_name()}: simulated SEA',
+            message=message, hardware_id=f'{self.motor_joint}+{self.load_joint}',
+            values=[KeyValue(key=k, value=v) for k, v in values.items()])
+
+    def _on_diagnostics_tick(self):
+        self._count_publishers()
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [self.diagnostic_status()]
+        self._pub_diag.publish(msg)
+        self._gc.collect()          # the safe point: between command callbacks
+
+    def destroy_node(self):
+        """Destroy the node and give automatic garbage collection back to the process."""
+        self._gc.stop()
+        super().destroy_node()
+
     def describe(self) -> dict:
         """Counters of the loop (for tests and tools)."""
         return {'k': self.k, 't': self.plant.t, 'commands': self.commands,
@@ -271,9 +348,15 @@ class PlantNode(Node):
                 'finished': self.finished}
 
 
+def _main_node():
+    node = PlantNode()
+    node.raise_errors = False      # a LockstepTimeout ends main() with one line, exit code 1
+    return node
+
+
 def main(args=None):
     """Entry point of ``ros2 run sea_adrc_ros plant_node``."""
-    return run_main(PlantNode, args)
+    return run_main(_main_node, args)
 
 
 if __name__ == '__main__':

@@ -67,6 +67,12 @@ class SetpointNode(Node):
             period = 1.0 / self._rate
             self._timer = self.create_timer(period, self._on_timer)
             self._on_timer()
+        pace = 'at every /clock tick' if self.get_parameter('sync_to_clock').value else \
+            f'at {self._rate:g} Hz'
+        self.get_logger().info(
+            f"setpoint profile {self.get_parameter('profile').value!r} on "
+            f"{self._pub.topic_name} {pace}, {'sim' if sim else 'node-start'} time, "
+            f'lookahead {self._lookahead} steps')
 
     # -- parameters ------------------------------------------------------------------------
     @staticmethod

@@ -9,7 +9,7 @@ import importlib
 
 __all__ = ['MOTOR_STATE', 'LOAD_STATE', 'SETPOINT', 'TORQUE_COMMAND', 'FORWARD_COMMAND',
            'ESTIMATES', 'CONTROLLER_CONFIGURATION', 'TRUE_STATE', 'PLANT_CONFIGURATION',
-           'CLOCK', 'DIAGNOSTICS', 'PACKAGE_TOPICS', 'message_class']
+           'CLOCK', 'DIAGNOSTICS', 'EMERGENCY_STOP', 'PACKAGE_TOPICS', 'message_class']
 
 MOTOR_STATE = 'motor/joint_state'          # sensor_msgs/JointState, plant/driver -> controller
 LOAD_STATE = 'load/joint_state'            # sensor_msgs/JointState, plant/driver -> controller
@@ -22,9 +22,11 @@ TRUE_STATE = 'plant/true_state'                    # sensor_msgs/JointState, nam
 PLANT_CONFIGURATION = 'plant/configuration'        # std_msgs/String JSON, latched (sim)
 CLOCK = '/clock'                                   # rosgraph_msgs/Clock (lockstep plant)
 DIAGNOSTICS = '/diagnostics'                       # diagnostic_msgs/DiagnosticArray
+EMERGENCY_STOP = 'emergency_stop'                  # std_msgs/Bool, latched; true = zero torque
 
 PACKAGE_TOPICS = (MOTOR_STATE, LOAD_STATE, SETPOINT, TORQUE_COMMAND, ESTIMATES, TRUE_STATE,
-                  CLOCK, DIAGNOSTICS, CONTROLLER_CONFIGURATION, PLANT_CONFIGURATION)
+                  CLOCK, DIAGNOSTICS, CONTROLLER_CONFIGURATION, PLANT_CONFIGURATION,
+                  EMERGENCY_STOP)
 """What the recorder records by default (``config/recorder.yaml`` holds the same list)."""
 
 

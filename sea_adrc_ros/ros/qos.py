@@ -8,7 +8,7 @@ and drivers should use these constants (or compatible ones) on both ends.
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 __all__ = ['SENSOR_QOS', 'SETPOINT_QOS', 'COMMAND_QOS', 'CLOCK_QOS', 'ANALYSIS_QOS',
-           'DIAGNOSTICS_QOS', 'CONFIGURATION_QOS']
+           'DIAGNOSTICS_QOS', 'CONFIGURATION_QOS', 'EMERGENCY_STOP_QOS']
 
 # Joint states: best effort, keep last 5. A late sample is worthless to a controller, and a
 # RELIABLE sensor stream can block the publisher (the driver) on a slow subscriber. Depth 5
@@ -52,3 +52,7 @@ DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 # keep last 1, like the setpoint: a recorder or monitor started later still receives the
 # configuration in force, so every bag says which controller, rate and model produced it.
 CONFIGURATION_QOS = SETPOINT_QOS
+
+# Emergency stop: reliable, transient local, keep last 1. A stop must never be lost, and a
+# controller that starts (or restarts) while a stop is in force must see it at once.
+EMERGENCY_STOP_QOS = SETPOINT_QOS

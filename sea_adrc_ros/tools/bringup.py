@@ -145,6 +145,15 @@ class RunLogger(Node):
                         dtype=float).reshape(len(stamps), width)
 
 
+#: The topics whose publishers a run checks: only the run's own nodes may publish there.
+WATCHED_TOPICS = (topics.MOTOR_STATE, topics.LOAD_STATE, topics.SETPOINT, topics.TORQUE_COMMAND,
+                  topics.CLOCK, topics.EMERGENCY_STOP, topics.ESTIMATES, topics.TRUE_STATE)
+
+
+class ForeignGraphError(RuntimeError):
+    """Another ROS graph publishes on a run's topics (same domain)."""
+
+
 class Composition:
     """The nodes of one lockstep run in one executor; :meth:`run` steps it to the end."""
 
@@ -175,6 +184,7 @@ class Composition:
                                'setpoint source within 10 s')
         if self.recorder is not None and hasattr(self.recorder, 'wait_until_subscribed'):
             self.recorder.wait_until_subscribed(self.executor, timeout_sec=2.0)
+        self.check_no_foreign_publishers()
         start = time.perf_counter()
         self.plant.start()
         done = spin_until(self.executor, lambda: self.plant.finished, timeout=timeout,
@@ -185,7 +195,36 @@ class Composition:
                                f'sample {self.plant.k})')
         # let the last analysis messages arrive
         spin_until(self.executor, lambda: False, timeout=0.05, period=0.01)
+        self.check_no_foreign_publishers()
         return wall
+
+    def foreign_publishers(self) -> List[str]:
+        """Return ``'TOPIC <- /ns/node'`` for every publisher on this run's topics not ours."""
+        ours = {(n.get_namespace(), n.get_name()) for n in self.nodes}
+        found = []
+        probe = self.plant
+        for topic in WATCHED_TOPICS:
+            name = probe.resolve_topic_name(topic)
+            for info in probe.get_publishers_info_by_topic(name):
+                if (info.node_namespace, info.node_name) not in ours:
+                    ns = info.node_namespace.rstrip('/')
+                    found.append(f'{name} <- {ns}/{info.node_name}')
+        return sorted(set(found))
+
+    def check_no_foreign_publishers(self):
+        """
+        Raise :class:`ForeignGraphError` if another graph publishes on this run's topics.
+
+        A foreign setpoint, plant or clock on the same domain would silently change the
+        results (a latched old setpoint, a second plant's samples), so the run stops instead.
+        """
+        found = self.foreign_publishers()
+        if found:
+            domain = self.context.get_domain_id()
+            raise ForeignGraphError(
+                f'foreign publisher(s) on ROS domain {domain}: {"; ".join(found)}. Another '
+                'ROS graph shares this domain; run with an unused ROS_DOMAIN_ID (unset, '
+                'make demo picks a free one) -- docs/ros.md, Isolation')
 
     def _logger_connected(self):
         return all(s.get_publisher_count() > 0 for s in self.logger.subscriptions)

@@ -11,6 +11,7 @@ Usage: ``python -m sea_adrc_ros.tools.demo [--out out/demo] [--scenario NAME]...
 [--duration S]``
 """
 import argparse
+import os
 from pathlib import Path
 import shutil
 import sys
@@ -38,6 +39,15 @@ def main(argv=None):
                         help="simulated time per run [s] (default: the scenario's)")
     args = parser.parse_args(argv)
 
+    from sea_adrc_ros.ros.domain import DomainIdError, isolate_environment
+    try:
+        # an unused, locked domain (unless ROS_DOMAIN_ID is set), discovery on this host only:
+        # another ROS graph on the machine cannot change the results (and a foreign
+        # publisher on the run's topics stops it: bringup.ForeignGraphError)
+        domain_id = isolate_environment()
+    except DomainIdError as error:
+        print(f'sea_demo: error: {error}', file=sys.stderr)
+        return 1
     from sea_adrc_ros.tools.bringup import run_ros_scenario
     from sea_adrc_ros.core.scenario import load_scenario
     from sea_adrc_ros.tools.report import make_report
@@ -55,7 +65,8 @@ def main(argv=None):
             return 2
     total = sum(len(s.controllers) for s in scenarios)
     print(f'sea_adrc_ros demo: {len(scenarios)} scenarios, {total} ROS runs (plant, controller, '
-          f'setpoint and recorder nodes in one executor, lockstep), bags in {bags_dir}',
+          f'setpoint and recorder nodes in one executor, lockstep, ROS domain {domain_id}, '
+          f'discovery {os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}), bags in {bags_dir}',
           flush=True)
     bags, started = [], time.monotonic()
     for i, scenario in enumerate(scenarios, 1):

@@ -1,0 +1,147 @@
+"""
+Clean start and stop of every node as a process (issue 8 item 7), and the driver template.
+
+Each executable starts with one INFO line describing its configuration, and ends on SIGINT
+or SIGTERM with exit code 0 and neither a traceback nor a FATAL line, while it is working
+(plant and controller in a closed loop, so callbacks are running when the signal comes).
+A bad ``-p`` value, an undeclared parameter or a missing params file ends it with one line
+and exit code 1.
+"""
+import importlib.util
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from node_helpers import make_executor, spin_until
+import pytest
+from rclpy.parameter import Parameter
+from sea_adrc_ros.nodes.controller_node import ControllerNode
+
+BIN = os.path.dirname(sys.executable)
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TEMPLATE = os.path.join(ROOT, 'examples', 'sea_driver_template.py')
+STARTUP = 30.0
+
+
+def _start(argv, env, tmp_path, name):
+    log = open(tmp_path / f'{name}.log', 'w+')
+    return subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT, text=True,
+                            cwd=tmp_path), log
+
+
+def _wait_for(log, text, timeout=STARTUP):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        log.seek(0)
+        content = log.read()
+        if text in content:
+            return content
+        time.sleep(0.05)
+    log.seek(0)
+    raise AssertionError(f'{text!r} not in the log within {timeout} s:\n{log.read()}')
+
+
+def _stop(process, log, sig):
+    process.send_signal(sig)
+    code = process.wait(timeout=20)
+    log.seek(0)
+    return code, log.read()
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_every_node_logs_its_configuration_and_stops_cleanly_while_working(tmp_path, ros_env,
+                                                                           sig):
+    commands = {
+        'plant_node': [f'{BIN}/plant_node', '--ros-args', '-p', 'timing:=realtime',
+                       '-p', 'rate:=200.0', '-p',
+                       "load_torque:='{type: sine, amplitude: 4.0, frequency: 3.0}'"],
+        'controller_node': [f'{BIN}/controller_node', '--ros-args', '-p', 'rate:=200.0',
+                            '-p', 'feedforward_cutoff:=40.0', '-p', 'diagnostics_period:=0.1'],
+        'setpoint_node': [f'{BIN}/setpoint_node', '--ros-args', '-p',
+                          "profile:='{type: step, time: 0.5, initial: 0.0, final: 0.5}'"],
+        'recorder_node': [f'{BIN}/recorder_node', '--ros-args', '-p',
+                          f'output:={tmp_path / "run.mcap"}'],
+    }
+    first_lines = {'plant_node': 'realtime SEA plant at 200 Hz',
+                   'controller_node': 'force controller at 200 Hz',
+                   'setpoint_node': 'setpoint profile',
+                   'recorder_node': 'record'}
+    started = {}
+    try:
+        for name, argv in commands.items():
+            started[name] = _start(argv, ros_env, tmp_path, name)
+        for name, (_, log) in started.items():
+            _wait_for(log, first_lines[name])
+        # working: the controller answers the plant (its diagnostics count steps)
+        _wait_for(started['controller_node'][1], 'active: soft engage')
+        time.sleep(1.5)
+    finally:
+        results = {name: _stop(p, log, sig) for name, (p, log) in started.items()}
+    for name, (code, text) in results.items():
+        assert code == 0, f'{name} exit code {code}:\n{text}'
+        assert 'Traceback' not in text and 'FATAL' not in text, f'{name}:\n{text}'
+    assert (tmp_path / 'run.mcap').stat().st_size > 0
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['-p', 'rate:=abc'], "error: Trying to set parameter 'rate' to 'abc'"),
+    (['-p', 'torque_limt:=0.5'], 'error: unknown parameter(s) torque_limt'),
+    (['-p', 'load_torque:={type: step}'], 'a ROS parameter value is a scalar or a list'),
+    (['--params-file', '/nonexistent/params.yaml'],
+     'error: --params-file /nonexistent/params.yaml: No such file or directory'),
+], ids=['wrong-type', 'undeclared', 'mapping', 'missing-params-file'])
+def test_a_bad_command_line_is_one_line_and_exit_code_one(ros_env, argv, message):
+    run = subprocess.run([f'{BIN}/controller_node', '--ros-args', *argv], env=ros_env,
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 1
+    errors = [line for line in run.stderr.splitlines() if 'error' in line.lower()]
+    assert len(errors) == 1 and message in errors[0], run.stderr
+    assert 'Traceback' not in run.stderr + run.stdout
+
+
+def _template():
+    spec = importlib.util.spec_from_file_location('sea_driver_template', TEMPLATE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_driver_template_closes_the_loop_and_its_watchdog_zeroes_the_torque(ros_context):
+    """The template against the controller (both state topics remapped onto /joint_states)."""
+    template = _template()
+    rate = 200.0
+    driver = template.SeaDriver(context=ros_context, parameter_overrides=[
+        Parameter('rate', value=rate), Parameter('command_timeout', value=0.05)])
+    controller = ControllerNode(context=ros_context, cli_args=[
+        '--ros-args', '-r', 'motor/joint_state:=/joint_states',
+        '-r', 'load/joint_state:=/joint_states'], parameter_overrides=[
+        Parameter('motor_joint', value='sea_motor'), Parameter('load_joint', value='sea_load'),
+        Parameter('rate', value=rate), Parameter('feedforward_cutoff', value=40.0)])
+    ex = make_executor(ros_context)
+    ex.add_node(driver)
+    ex.add_node(controller)
+    try:
+        assert spin_until(ex, lambda: driver.commands >= 200, timeout=30.0)
+        assert controller.rejected_total == 0            # one message with both joints
+        assert controller.steps >= 200
+        controller.set_parameters([Parameter('stop_ramp_time', value=0.0)])
+        ex.remove_node(controller)                       # the controller dies
+        controller.destroy_node()
+        zeros_before = driver.watchdog_zeros
+        assert spin_until(ex, lambda: driver.watchdog_zeros > zeros_before, timeout=5.0)
+        assert driver.hardware.torque == 0.0
+    finally:
+        ex.shutdown()
+        driver.destroy_node()
+
+
+def test_the_driver_template_runs_as_a_process_and_stops_cleanly(tmp_path, ros_env):
+    driver, log = _start([sys.executable, TEMPLATE, '--ros-args', '-p', 'rate:=100.0'],
+                         ros_env, tmp_path, 'driver')
+    try:
+        _wait_for(log, 'SEA driver at 100 Hz')
+    finally:
+        code, text = _stop(driver, log, signal.SIGINT)
+    assert code == 0 and 'Traceback' not in text, text
