@@ -62,7 +62,7 @@ def test_an_output_path_is_checked_before_the_work(bag, tmp_path, capsys, flag, 
         target.mkdir()
     else:
         (tmp_path / 'a_file').write_text('')
-        target, reason = tmp_path / 'a_file' / name, 'is not a folder'
+        target, reason = tmp_path / 'a_file' / name, 'is a file, not a folder'
     assert main([str(bag), '--controller', 'ladrc', flag, str(target)]) == 1
     assert _one_error_line(capsys, flag, target).endswith(reason)
 

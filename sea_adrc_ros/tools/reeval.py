@@ -19,13 +19,14 @@ import sys
 import numpy as np
 
 from sea_adrc_ros.core.controllers import ControllerConfig
-from sea_adrc_ros.core.errors import add_version_argument, InputError, run_cli
+from sea_adrc_ros.core.errors import (add_version_argument, check_output_file, InputError,
+                                      run_cli)
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.record import load_torque_estimate
 from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX
 from sea_adrc_ros.tools.analysis import CLOCK, estimate_unit, load_recorded_run, reevaluate
 
-__all__ = ['main', 'compare', 'build_parser', 'check_output_file', 'summary_unit',
+__all__ = ['main', 'compare', 'build_parser', 'check_image_file', 'summary_unit',
            'plot_reevaluation', 'DESCRIPTION']
 
 DESCRIPTION = ('Run another controller (or tuning) open loop over a recorded bag and compare '
@@ -37,43 +38,24 @@ _SETTINGS = [s for s in CONTROLLER_SETTINGS if s.field not in ('mode', 'variant'
              and not s.field.startswith(MODEL_PREFIX)]
 
 
-def check_output_file(path, flag, image=False):
+def check_image_file(path, flag='--plot'):
     """
-    Check, before any work, that a file can be written at ``path``.
-
-    Parameters
-    ----------
-    path : str
-        The output file.
-    flag : str
-        The command-line flag that gave it (named in the error).
-    image : bool
-        Also check that matplotlib can write the file's extension (a figure).
+    Check, before any work, that a figure can be written at ``path``.
 
     Raises
     ------
     InputError
-        If ``path`` is a folder, its folder does not exist, is not a folder or is not
-        writable, or (``image``) its extension is not an image format matplotlib writes.
+        If :func:`~sea_adrc_ros.core.errors.check_output_file` refuses ``path``, or its
+        extension is not an image format matplotlib writes.
 
     """
-    full = os.path.abspath(path)
-    if os.path.isdir(full):
-        raise InputError(f'{flag} {path}: is a folder, not a file')
-    folder = os.path.dirname(full)
-    if not os.path.exists(folder):
-        raise InputError(f'{flag} {path}: folder {folder} does not exist')
-    if not os.path.isdir(folder):
-        raise InputError(f'{flag} {path}: {folder} is not a folder')
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise InputError(f'{flag} {path}: folder {folder} is not writable')
-    if image:
-        from matplotlib.backend_bases import FigureCanvasBase
-        extension = os.path.splitext(path)[1].lstrip('.').lower()
-        formats = FigureCanvasBase.get_supported_filetypes()
-        if extension and extension not in formats:
-            raise InputError(f'{flag} {path}: .{extension} is not an image format '
-                             f'(use one of {", ".join(sorted(formats))})')
+    check_output_file(path, flag)
+    from matplotlib.backend_bases import FigureCanvasBase
+    extension = os.path.splitext(path)[1].lstrip('.').lower()
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if extension and extension not in formats:
+        raise InputError(f'{flag} {path}: .{extension} is not an image format '
+                         f'(use one of {", ".join(sorted(formats))})')
 
 
 def summary_unit(key, mode):
@@ -202,7 +184,7 @@ def main(argv=None):
         if args.csv:
             check_output_file(args.csv, '--csv')
         if args.plot:
-            check_output_file(args.plot, '--plot', image=True)
+            check_image_file(args.plot, '--plot')
         run = load_recorded_run(args.bag)
         result = reevaluate(run, _config_for(run, args))
         summary = compare(run, result)
