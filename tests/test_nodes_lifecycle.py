@@ -7,10 +7,8 @@ probe or from the simulated plant.
 """
 import math
 
-from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
-from lifecycle_msgs.srv import ChangeState, GetState
-from node_helpers import make_executor, Probe, spin_until
+from node_helpers import ControllerRig, make_executor, Probe, spin_until
 import numpy as np
 import pytest
 from rclpy.lifecycle import TransitionCallbackReturn
@@ -19,82 +17,11 @@ from sea_adrc_ros.core.controllers import make_controller
 from sea_adrc_ros.core.scenario import load_scenario
 from sea_adrc_ros.nodes.controller_node import ControllerNode
 from sea_adrc_ros.nodes.plant_node import PlantNode
-from sea_adrc_ros.ros.msgs import joint_state, stamp_to_ns
-from sea_adrc_ros.ros.qos import (COMMAND_QOS, DIAGNOSTICS_QOS, EMERGENCY_STOP_QOS, SENSOR_QOS,
-                                  SETPOINT_QOS)
+from sea_adrc_ros.ros.msgs import stamp_to_ns
+from sea_adrc_ros.ros.qos import COMMAND_QOS, EMERGENCY_STOP_QOS
 from sea_adrc_ros.tools.bringup import plant_parameters
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
-
-MS = 1_000_000
-
-
-class Rig:
-    """The controller node plus a probe: plant, setpoint source, lifecycle client, e-stop."""
-
-    def __init__(self, ctx, **params):
-        self.node = ControllerNode(context=ctx, parameter_overrides=[
-            Parameter(k, value=v) for k, v in params.items()])
-        self.probe = p = Probe(ctx)
-        self.motor = p.publisher('motor/joint_state', JointState, SENSOR_QOS)
-        self.load = p.publisher('load/joint_state', JointState, SENSOR_QOS)
-        self.setpoint = p.publisher('setpoint', Float64, SETPOINT_QOS)
-        self.estop = p.publisher('emergency_stop', Bool, EMERGENCY_STOP_QOS)
-        p.listen('motor/torque_command', JointState, COMMAND_QOS)
-        p.listen('/diagnostics', DiagnosticArray, DIAGNOSTICS_QOS)
-        self.change = p.create_client(ChangeState, '/controller_node/change_state')
-        self.get = p.create_client(GetState, '/controller_node/get_state')
-        self.ex = make_executor(ctx)
-        self.ex.add_node(self.node)
-        self.ex.add_node(p)
-        assert spin_until(self.ex, lambda: self.motor.get_subscription_count()
-                          and self.load.get_subscription_count()
-                          and self.estop.get_subscription_count()
-                          and self.change.service_is_ready(), timeout=5.0)
-        self.k = 0
-
-    @property
-    def commands(self):
-        return self.probe.received['motor/torque_command']
-
-    def transition(self, transition_id) -> bool:
-        future = self.change.call_async(ChangeState.Request(
-            transition=Transition(id=transition_id)))
-        assert spin_until(self.ex, future.done, timeout=5.0)
-        return future.result().success
-
-    def state(self) -> str:
-        future = self.get.call_async(GetState.Request())
-        assert spin_until(self.ex, future.done, timeout=5.0)
-        return future.result().current_state.label
-
-    def send(self, theta_m=0.0, theta_l=0.0):
-        """Publish the next pair; return the answer's torque, or None if none comes in 0.3 s."""
-        self.k += 1
-        k = self.k
-        self.motor.publish(joint_state(k * MS, 'motor_joint', theta_m))
-        self.load.publish(joint_state(k * MS, 'load_joint', theta_l))
-        answer = []
-
-        def answered():
-            answer[:] = [c for c in self.commands[-3:] if stamp_to_ns(c.header.stamp) == k * MS]
-            return bool(answer)
-        if not spin_until(self.ex, answered, timeout=0.3):
-            return None
-        return answer[-1].effort[0]
-
-    def status(self):
-        """Publish and return the controller's DiagnosticStatus as (level, message, values)."""
-        n = len(self.probe.received['/diagnostics'])
-        self.node._publish_diagnostics()
-        assert spin_until(self.ex, lambda: len(self.probe.received['/diagnostics']) > n, 5.0)
-        s = self.probe.received['/diagnostics'][-1].status[0]
-        return s.level[0], s.message, {kv.key: kv.value for kv in s.values}
-
-    def close(self):
-        self.ex.shutdown()
-        self.node.destroy_node()
-        self.probe.destroy_node()
 
 
 @pytest.fixture
@@ -102,7 +29,7 @@ def rig(ros_context):
     made = []
 
     def make(**params):
-        made.append(Rig(ros_context, **params))
+        made.append(ControllerRig(ros_context, **params))
         return made[-1]
     yield make
     for r in made:
@@ -200,7 +127,7 @@ def test_a_latched_stop_reaches_a_controller_that_starts_later(ros_context):
     probe = Probe(ros_context, 'estop_source')
     estop = probe.publisher('emergency_stop', Bool, EMERGENCY_STOP_QOS)
     estop.publish(Bool(data=True))                 # before the controller exists
-    r = Rig(ros_context, engage_ramp_time=0.0)
+    r = ControllerRig(ros_context, engage_ramp_time=0.0)
     r.ex.add_node(probe)
     try:
         assert spin_until(r.ex, lambda: r.node.estop_held, timeout=5.0)

@@ -164,14 +164,16 @@ def _raise_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
-_stop = {'requested': False}
+_stop = {'requested': False, 'hooks': []}
 
 
 def _request_stop(signum, frame):
-    """First SIGINT/SIGTERM: ask the loops to stop; a second one: stop at once."""
+    """First SIGINT/SIGTERM: ask the loops (and the node's ``stop()``) to stop; second: now."""
     if _stop['requested']:
         raise KeyboardInterrupt
     _stop['requested'] = True
+    for hook in _stop['hooks']:
+        hook()
 
 
 def stop_requested() -> bool:
@@ -329,7 +331,8 @@ def run_main(make_node: Callable, args=None, executor_kind: str = 'events',
     sigterm : bool
         Run as a process's main: SIGINT and SIGTERM only *request* a stop
         (:func:`stop_requested`; every :func:`spin_until` loop ends at its next check, within
-        ``period``), then the node is destroyed and rclpy shut down, so no callback runs on a
+        ``period``, and a node's own loop through its ``stop()`` method, if it has one), then
+        the node is destroyed and rclpy shut down, so no callback runs on a
         shut-down context (rclpy's own handlers shut the context down under running callbacks,
         which the executor logs as FATAL). A second signal raises KeyboardInterrupt at once.
         False (in-process tests): rclpy's default signal handling.
@@ -358,6 +361,8 @@ def run_main(make_node: Callable, args=None, executor_kind: str = 'events',
     code = 0
     try:
         node = make_node()
+        if sigterm and callable(getattr(node, 'stop', None)):
+            _stop['hooks'] = [node.stop]    # a node with its own loop (replay) ends it too
         check_overrides_declared(node, overrides)
         executor = make_executor(kind=executor_kind)
         executor.add_node(node)

@@ -496,7 +496,7 @@ class ControllerNode(LifecycleNode):
     def _count_publishers(self):
         """Count the publishers of the watched topics; WARN when one gets a second."""
         for key, topic in WATCHED_TOPICS.items():
-            n = self.count_publishers(topic)
+            n = self.count_publishers(self.resolve_topic_name(topic))
             if n > 1 and n != self.publisher_counts[key]:
                 self.get_logger().warn(f'{n} publishers on {topic}: a second driver, plant or '
                                        'replay on this graph? (one is expected)')
@@ -509,14 +509,15 @@ class ControllerNode(LifecycleNode):
                                 output_faults=self.output_faults,
                                 has_setpoint=self.has_setpoint, timeout=self.safety.timeout)
         level, message = r.level, r.message
-        extra = [topic for key, topic in WATCHED_TOPICS.items()
+        extra = [self.resolve_topic_name(topic) for key, topic in WATCHED_TOPICS.items()
                  if self.publisher_counts[key] > 1]
         if self.estop_held or self.estop_commanded:
             level, message = ERROR, 'emergency stop: zero torque'
         elif self.lifecycle_state != 'active':
             message = f'{self.lifecycle_state}: zero torque'
-        elif extra and level < WARN:
-            level, message = WARN, f'more than one publisher on {", ".join(extra)}'
+        if extra:
+            level = max(level, WARN)
+            message = f'{message}; more than one publisher on {", ".join(extra)}'
         ctrl = self.controller
         values = {
             'mode': self.mode, 'controller': ctrl.config.variant if ctrl else '',
@@ -536,7 +537,8 @@ class ControllerNode(LifecycleNode):
             'torque_limit_nm': repr(ctrl.config.torque_limit if ctrl else math.nan),
         }
         for key, topic in WATCHED_TOPICS.items():
-            values[f'publishers.{topic}'] = str(self.publisher_counts[key])
+            values[f'publishers.{self.resolve_topic_name(topic)}'] = \
+                str(self.publisher_counts[key])
         for topic, counts in self.rejected.items():
             for reason, n in counts.items():
                 values[f'rejected.{topic}.{reason}'] = str(n)
