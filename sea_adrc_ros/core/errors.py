@@ -16,7 +16,8 @@ import sys
 from typing import Callable, Optional, Sequence
 
 __all__ = ['EXIT_BAD_INPUT', 'InputError', 'USER_ERRORS', 'add_version_argument',
-           'check_output_file', 'one_line', 'package_version', 'run_cli']
+           'check_output_file', 'help_line', 'one_line', 'package_version', 'run_cli',
+           'settings_epilog', 'without_ros_arguments']
 
 EXIT_BAD_INPUT = 1
 """Exit code of a command that stopped on bad input (argparse's own usage errors exit 2)."""
@@ -40,6 +41,50 @@ def package_version() -> str:
     """Return the installed package version (``sea_adrc_ros.__version__``)."""
     from sea_adrc_ros import __version__
     return __version__
+
+
+def help_line(doc: str) -> str:
+    """Return the first line of a module docstring as plain help text (no reST literals)."""
+    return doc.strip().split('\n')[0].replace('``', '')
+
+
+def without_ros_arguments(argv: Sequence[str]) -> list:
+    """
+    Return ``argv`` without its ROS arguments, as rcl splits them.
+
+    ROS arguments run from each ``--ros-args`` to the next ``--`` (or the end); what remains
+    is the program's own command line (``--help``, ``--version``).
+    """
+    out, in_ros = [], False
+    for arg in argv:
+        if arg == '--ros-args':
+            in_ros = True
+        elif in_ros and arg == '--':
+            in_ros = False
+        elif not in_ros:
+            out.append(arg)
+    return out
+
+
+def settings_epilog(settings, title='parameters (--ros-args -p NAME:=VALUE)') -> str:
+    """
+    Return a ``--help`` epilog listing a node's parameters from its settings table.
+
+    Parameters
+    ----------
+    settings : sequence of sea_adrc_ros.core.settings.Setting
+        The node's rows of the one table (name, kind, unit, default, description).
+    title : str
+        The first line.
+
+    """
+    lines = [title + ':']
+    for setting in settings:
+        unit = f' [{setting.unit}]' if setting.unit else ''
+        default = setting.default
+        default = default('force') if callable(default) else default
+        lines.append(f'  {setting.name}{unit} (default {default!r}): {setting.description}')
+    return '\n'.join(lines)
 
 
 def add_version_argument(parser: argparse.ArgumentParser) -> None:

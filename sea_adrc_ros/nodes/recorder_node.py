@@ -37,7 +37,12 @@ How it records (details and measured figures: docs/recording.md)
 - ``log_time`` is the reception time on the node's clock (the last ``/clock`` with
   ``use_sim_time``), ``publish_time`` the DDS source timestamp.
 - The open chunk is finished at least every ``flush_period``; SIGINT/SIGTERM close the file.
+- Bad output (an existing file, a read-only folder, a parent that is a file) stops the node
+  in its constructor with one line; a write error while recording (a full disk: ``ENOSPC``)
+  stops it with one line and exit code 1, writing nothing more, so the file keeps everything
+  up to its last complete chunk (``sea_bag recover``).
 """
+import argparse
 import datetime
 import sys
 
@@ -46,12 +51,15 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sea_adrc_ros.bag.qos_yaml import adapt_request_to_offers, profile_from_rclpy, profile_to_rclpy
 from sea_adrc_ros.bag.writer import BagWriter, DEFAULT_CHUNK_SIZE
+from sea_adrc_ros.core.errors import add_version_argument, help_line, settings_epilog
+from sea_adrc_ros.core.errors import without_ros_arguments
 from sea_adrc_ros.core.settings import RECORDER_SETTINGS
 from sea_adrc_ros.nodes.common import declare_settings, run_main, spin_until
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.contract import message_class
 
-__all__ = ['DEFAULT_TOPICS', 'RecorderNode', 'main', 'make_recorder']
+__all__ = ['DEFAULT_TOPICS', 'RecorderNode', 'RecordingStopped', 'build_parser', 'main',
+           'make_recorder']
 
 #: The package's topics (docs/ros.md, Topics), relative to the recorder's namespace.
 DEFAULT_TOPICS = list(topics.PACKAGE_TOPICS)
@@ -63,6 +71,10 @@ DEFAULT_DISCOVERY_PERIOD = 0.1  # [s] graph poll for late topics (steady clock)
 DEFAULT_FLUSH_PERIOD = 1.0      # [s] max age of an unfinished chunk (bounds SIGKILL loss)
 DEFAULT_DRAIN_PERIOD = 0.005    # [s] take-and-write period (steady clock); 5 at 1 kHz queued
 DEFAULT_MAX_BATCH = 100000      # [messages] taken per drain before yielding the executor
+
+
+class RecordingStopped(OSError):
+    """Writing the bag failed (e.g. a full disk): the recorder stopped, the file is kept."""
 
 
 def _is_hidden(topic):
@@ -109,6 +121,13 @@ class RecorderNode(Node):
 
     def __init__(self, node_name='recorder', **kwargs):
         super().__init__(node_name, **kwargs)
+        try:
+            self._start(node_name)
+        except BaseException:   # a bad setting or output: no half-built node is left behind
+            Node.destroy_node(self)
+            raise
+
+    def _start(self, node_name):
         # every parameter from the one table (core.settings), checked there
         values = declare_settings(self, RECORDER_SETTINGS,
                                   defaults={'topics': list(DEFAULT_TOPICS),
@@ -126,6 +145,7 @@ class RecorderNode(Node):
             list(dict.fromkeys(self.resolve_topic_name(t) for t in topics))
         output = self.get_parameter('output').value or datetime.datetime.now().strftime(
             'sea_%Y_%m_%d-%H_%M_%S.mcap')
+        self.failed = None   # the error that stopped the recording, if any
         self._writer = BagWriter(output, compression=compression,
                                  chunk_size=int(self.get_parameter('chunk_size').value))
         self.output = self._writer.path
@@ -292,12 +312,28 @@ class RecorderNode(Node):
                                   taken[0], taken[1]))
         if batch:
             batch.sort(key=lambda item: (item[0], item[1]))
-            self._write_batch(batch)
+            try:
+                self._write_batch(batch)
+            except OSError as error:
+                self._stop_on_write_error(error)
         return len(batch)
 
     def _on_flush(self):
         if not self._closed:
-            self._writer.flush_if_older(self._flush_period)
+            try:
+                self._writer.flush_if_older(self._flush_period)
+            except OSError as error:
+                self._stop_on_write_error(error)
+
+    def _stop_on_write_error(self, error):
+        """Stop recording at once (nothing more is written) and raise one clear error."""
+        self._closed = True
+        self._writer.abandon()
+        self.failed = RecordingStopped(
+            f'recording stopped: cannot write {self.output}: {error.strerror or error}; the '
+            'file keeps every message up to its last complete chunk (sea_bag recover '
+            f'{self.output} FIXED.mcap)')
+        raise self.failed from None
 
     def _warn_once(self, key, text):
         if key not in self._warned:
@@ -325,10 +361,19 @@ class RecorderNode(Node):
             return
         try:
             self.drain()
+        except RecordingStopped:
+            return   # said once already; the file stays as it was
         except Exception as exc:  # context already shut down: keep what was written
             print(f'[recorder] final drain skipped: {exc}', file=sys.stderr)
         self._closed = True
-        self._writer.close()
+        try:
+            self._writer.close()
+        except OSError as error:
+            self.failed = RecordingStopped(
+                f'could not finish {self.output}: {error.strerror or error}; the file keeps '
+                'every message up to its last complete chunk (sea_bag recover)')
+            print(f'[recorder] error: {self.failed}', file=sys.stderr, flush=True)
+            return
         text = f'closed {self.output}: {self._writer.message_count} messages'
         if self.context.ok():
             self.get_logger().info(text)
@@ -370,8 +415,24 @@ def make_recorder(context, output, topics=None, namespace=None, use_sim_time=Fal
     return RecorderNode(context=context, namespace=namespace, parameter_overrides=overrides)
 
 
+def build_parser():
+    """Return the ``--help``/``--version`` parser of ``recorder_node`` (ROS args aside)."""
+    parser = argparse.ArgumentParser(
+        prog='recorder_node', description=help_line(__doc__),
+        epilog=settings_epilog(RECORDER_SETTINGS),
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_version_argument(parser)
+    return parser
+
+
 def main(args=None):
-    """Run the recorder until SIGINT/SIGTERM, then close the bag (``destroy_node`` closes)."""
+    """
+    Run the recorder until SIGINT/SIGTERM, then close the bag (``destroy_node`` closes).
+
+    ``--help`` and ``--version`` are answered before anything is created (no file).
+    """
+    argv = list(sys.argv if args is None else args)
+    build_parser().parse_args(without_ros_arguments(argv[1:]))
     return run_main(RecorderNode, args, executor_kind='single_threaded')
 
 

@@ -33,6 +33,8 @@ CDR bytes (``Publisher.publish(bytes)`` -> ``publish_raw``), with the QoS record
 bag's ``offered_qos_profiles`` (rosbag2's rule: the common profile if all publishers agreed,
 else reliable/volatile; keep-last ``qos_depth``).
 """
+import argparse
+import sys
 import time
 
 from rclpy.duration import Duration
@@ -42,12 +44,14 @@ from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.bag.qos_yaml import adapt_offer_to_recorded, profile_to_rclpy
 from sea_adrc_ros.bag.reader import BagReader
 from sea_adrc_ros.bag.schedule import Pacer, parse_remaps, play_passes, ReplaySchedule
+from sea_adrc_ros.core.errors import add_version_argument, help_line, InputError
+from sea_adrc_ros.core.errors import settings_epilog, without_ros_arguments
 from sea_adrc_ros.core.settings import REPLAY_SETTINGS
 from sea_adrc_ros.nodes.common import declare_settings, run_main, spin_until
 from sea_adrc_ros.ros.contract import message_class
 from sea_adrc_ros.ros.qos import CLOCK_QOS   # as rclpy's TimeSource subscribes to /clock
 
-__all__ = ['CLOCK_QOS', 'ReplayNode', 'main', 'make_replay', 'play_main']
+__all__ = ['CLOCK_QOS', 'ReplayNode', 'build_parser', 'main', 'make_replay', 'play_main']
 
 DEFAULT_QOS_DEPTH = 100  # [messages] keep-last depth of the replay publishers
 _LEAD_IN_NS = 20_000_000     # [ns] between play() start and the first message
@@ -70,11 +74,18 @@ class ReplayNode(Node):
 
     def __init__(self, node_name='replay', **kwargs):
         super().__init__(node_name, **kwargs)
+        try:
+            self._start()
+        except BaseException:   # a bad bag or setting: no half-built node is left behind
+            Node.destroy_node(self)
+            raise
+
+    def _start(self):
         # every parameter from the one table (core.settings), checked there
         declare_settings(self, REPLAY_SETTINGS, defaults={'qos_depth': DEFAULT_QOS_DEPTH})
         bag = self.get_parameter('bag').value
         if not bag:
-            raise ValueError("parameter 'bag' is required")
+            raise InputError("parameter 'bag' is required (--ros-args -p bag:=RUN.mcap)")
         self.rate = float(self.get_parameter('rate').value)
         self._schedule_check = ReplaySchedule(0, self.rate)  # validates rate
         offset = float(self.get_parameter('start_offset').value)
@@ -98,15 +109,32 @@ class ReplayNode(Node):
         self._replay_pubs = {}  # recorded topic -> publisher
         for topic in names:
             info = self.reader.topics[topic]
+            cls = self._message_class(bag, info, required=bool(selected))
+            if cls is None:
+                continue
             qos = profile_to_rclpy(adapt_offer_to_recorded(info.offered_qos_profiles, depth))
-            self._replay_pubs[topic] = self.create_publisher(
-                message_class(info.msg_type), remaps.get(topic, topic), qos)
+            self._replay_pubs[topic] = self.create_publisher(cls, remaps.get(topic, topic), qos)
         self._clock_pub = self.create_publisher(Clock, '/clock', CLOCK_QOS) \
             if self.publish_clock else None
         self._reset_stats()
         self.get_logger().info(
             f'replaying {bag}: {names} at rate {self.rate}'
             + (f', remapped {remaps}' if remaps else '') + (', loop' if self.loop else ''))
+
+    def _message_class(self, bag, info, required):
+        """Return the ROS class of a recorded topic; None (skipped) if it cannot be played."""
+        problem = None
+        if info.message_encoding != 'cdr':
+            problem = f'holds {info.message_encoding or "unencoded"} messages, not ROS 2 CDR'
+        else:
+            try:
+                return message_class(info.msg_type)
+            except (ImportError, AttributeError, ValueError) as error:
+                problem = f'has type {info.msg_type!r}, not an installed ROS message ({error})'
+        if required:
+            raise InputError(f'{bag}: topic {info.name} {problem}')
+        self.get_logger().warning(f'{bag}: not replaying {info.name}: it {problem}')
+        return None
 
     @property
     def topic_names(self):
@@ -325,8 +353,24 @@ def play_main(args=None, parameter_overrides=None, report=None) -> int:
                     executor_kind='single_threaded', body=play)
 
 
+def build_parser():
+    """Return the ``--help``/``--version`` parser of ``replay_node`` (ROS args aside)."""
+    parser = argparse.ArgumentParser(
+        prog='replay_node', description=help_line(__doc__),
+        epilog=settings_epilog(REPLAY_SETTINGS),
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_version_argument(parser)
+    return parser
+
+
 def main(args=None):
-    """Play the bag given by the ``bag`` parameter; SIGINT/SIGTERM stop it."""
+    """
+    Play the bag given by the ``bag`` parameter; SIGINT/SIGTERM stop it.
+
+    ``--help`` and ``--version`` are answered before anything is created.
+    """
+    argv = list(sys.argv if args is None else args)
+    build_parser().parse_args(without_ros_arguments(argv[1:]))
     return play_main(args)
 
 
