@@ -15,7 +15,7 @@ import os
 
 from sea_adrc_ros.bag.reader import BagReader, clock_kind, recover
 from sea_adrc_ros.bag.writer import COMPRESSIONS
-from sea_adrc_ros.core.errors import add_version_argument, run_cli
+from sea_adrc_ros.core.errors import add_version_argument, help_line, run_cli
 
 __all__ = ['build_parser', 'format_info', 'info_dict', 'main']
 
@@ -97,7 +97,7 @@ def format_info(info):
 
 def build_parser():
     """Return the argument parser of ``sea_bag``."""
-    parser = argparse.ArgumentParser(prog='sea_bag', description=__doc__.strip().split('\n')[0],
+    parser = argparse.ArgumentParser(prog='sea_bag', description=help_line(__doc__),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     add_version_argument(parser)
     sub = parser.add_subparsers(dest='command', required=True)

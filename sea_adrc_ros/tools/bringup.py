@@ -14,6 +14,7 @@ step, plant step -- so noise-free runs agree with ``run_scenario`` to rounding.
 """
 import argparse
 import json
+import os
 import time
 from typing import Dict, List, Optional
 
@@ -22,7 +23,8 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sea_adrc_ros.core.errors import add_version_argument, check_output_file, InputError
+from sea_adrc_ros.core.errors import add_version_argument, check_output_file, help_line
+from sea_adrc_ros.core.errors import InputError
 from sea_adrc_ros.core.errors import one_line, run_cli, USER_ERRORS
 from sea_adrc_ros.core.params import SEA_FIELDS
 from sea_adrc_ros.core.record import COLUMN_NAMES, empty_columns, RunRecord, TRUTH_COLUMNS
@@ -31,6 +33,7 @@ from sea_adrc_ros.core.runner import scenario_record
 from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX
 from sea_adrc_ros.nodes.common import make_executor, spin_until
 from sea_adrc_ros.ros import contract as topics
+from sea_adrc_ros.ros.domain import foreign_participants
 from sea_adrc_ros.ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns
 from sea_adrc_ros.ros.qos import ANALYSIS_QOS, COMMAND_QOS, SENSOR_QOS
 from sensor_msgs.msg import JointState
@@ -304,6 +307,13 @@ def run_ros_scenario(scenario, variant: str, *, duration: Optional[float] = None
     """
     own = context is None
     if own:
+        domain = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) if domain_id is None \
+            else domain_id
+        if foreign_participants(domain):
+            raise ForeignGraphError(
+                f'ROS domain {domain} already has DDS participants of another program on '
+                'this host: its publishers would change the results. Run with an unused '
+                'ROS_DOMAIN_ID (unset, make demo picks a free one) -- docs/ros.md, Isolation')
         context = Context()
         args = ['sea_bringup'] + (['--ros-args', '--log-level', log_level] if log_level else [])
         rclpy.init(args=args, context=context, domain_id=domain_id)
@@ -331,7 +341,7 @@ def run_ros_scenario(scenario, variant: str, *, duration: Optional[float] = None
 def build_parser():
     """Return the argument parser of ``sea_bringup``."""
     parser = argparse.ArgumentParser(prog='sea_bringup',
-                                     description=__doc__.strip().split('\n')[0])
+                                     description=help_line(__doc__))
     add_version_argument(parser)
     parser.add_argument('scenario', help='scenario YAML (config/scenarios/*.yaml)')
     parser.add_argument('--controller', action='append', default=None,

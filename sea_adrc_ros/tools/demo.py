@@ -17,6 +17,8 @@ import shutil
 import sys
 import time
 
+from sea_adrc_ros.core.errors import add_version_argument, help_line
+
 __all__ = ['main', 'scenario_dir']
 
 
@@ -31,7 +33,8 @@ def scenario_dir() -> Path:
 
 def main(argv=None):
     """Run the demo; returns the process exit code."""
-    parser = argparse.ArgumentParser(prog='sea_demo', description=__doc__.strip().split('\n')[0])
+    parser = argparse.ArgumentParser(prog='sea_demo', description=help_line(__doc__))
+    add_version_argument(parser)
     parser.add_argument('--out', default='out/demo', help='output folder (bags/, report/)')
     parser.add_argument('--scenario', action='append', default=None,
                         help='only these scenarios (repeatable; default: all)')

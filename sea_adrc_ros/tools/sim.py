@@ -12,7 +12,8 @@ import argparse
 import sys
 
 from ..core.controllers import VARIANTS
-from ..core.errors import add_version_argument, check_output_file, InputError, run_cli
+from ..core.errors import add_version_argument, check_output_file, help_line, InputError
+from ..core.errors import run_cli
 from ..core.metrics import format_metric, METRIC_LABELS
 from ..core.record import write_csv
 from ..core.runner import run_scenario
@@ -61,7 +62,7 @@ def check_variants(scenario, variants):
 
 def build_parser():
     """Return the argument parser of ``sea_sim``."""
-    parser = argparse.ArgumentParser(prog='sea_sim', description=__doc__.strip().split('\n')[0])
+    parser = argparse.ArgumentParser(prog='sea_sim', description=help_line(__doc__))
     add_version_argument(parser)
     parser.add_argument('scenario', help='scenario YAML (see config/scenarios/)')
     parser.add_argument('--controller', action='append', default=None,
