@@ -16,8 +16,9 @@ on this host when first taken:
   ``BENCH_DOMAIN + 1``), so 232 is never handed out;
 * an id is only taken if no DDS participant of any other program is on it: Fast DDS binds
   the well-known UDP ports ``7400 + 250 * domain + {0, 1}`` (multicast) and
-  ``7400 + 250 * domain + {10, 11} + 2 * participant`` (unicast), so an id with any bound UDP
-  port in ``[7400 + 250 * domain, 7400 + 250 * domain + 250)`` is skipped;
+  ``7400 + 250 * domain + {10, 11} + 2 * participant`` (unicast), so an id with one of the
+  first of these bound (multicast, participants 0..2: ``ros/domain.py: PROBED_OFFSETS``) is
+  skipped;
 * by default ids are tried from the top of the range, away from the 0..101 that robots
   usually use: first those whose ports lie above the kernel's ephemeral port range (on
   Linux 32768..60999 these are 215..232), then 102..214. Robots' ids are never chosen unless
@@ -31,9 +32,13 @@ The session also sets ``ROS_DOMAIN_ID`` to a locked id of its own (so a stray
 ``rclpy.init()`` or a subprocess started without ``ros_env`` is on no robot's domain 0) and,
 unless set, ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (no discovery beyond this host).
 """
+from dataclasses import dataclass
 import gc
 import itertools
 import os
+import subprocess
+import sys
+from typing import List
 
 import pytest
 from sea_adrc_ros.ros.domain import (  # noqa: F401 (re-exported for tests/test_domain_ids.py)
@@ -165,6 +170,53 @@ def ros_env(domain_id):
     env['PYTHONUNBUFFERED'] = '1'
     env.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
     return env
+
+
+@dataclass
+class ForeignGraph:
+    """Another program's ROS graph on this machine: a setpoint source and a plant."""
+
+    domain_id: int
+    processes: List[subprocess.Popen]
+
+    def alive(self) -> bool:
+        """Return whether every process of the graph still runs."""
+        return all(p.poll() is None for p in self.processes)
+
+
+@pytest.fixture(scope='session', autouse=True)
+def foreign_graph():
+    """
+    Run a foreign ROS graph beside the whole suite (issue 8 item 6).
+
+    A latched setpoint of 0.7 and a real-time plant on the package's topic names, on a domain
+    of their own, for as long as the session lasts: every test must give the same results
+    beside it (``tests/test_isolation.py`` checks that it ran and that a run on its domain
+    fails loudly). ``SEA_TEST_FOREIGN_GRAPH=0`` leaves it out.
+    """
+    if os.environ.get('SEA_TEST_FOREIGN_GRAPH', '1') == '0':
+        yield None
+        return
+    domain = acquire_domain_id(_BASE)      # locked: no test run shares it by accident
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    bin_dir = os.path.dirname(sys.executable)
+    commands = [
+        [f'{bin_dir}/setpoint_node', '--ros-args', '-p', 'profile:=0.7', '-p', 'rate:=10.0'],
+        [f'{bin_dir}/plant_node', '--ros-args', '-p', 'timing:=realtime', '-p', 'rate:=50.0',
+         '-p', 'publish_truth:=false'],
+    ]
+    processes = [subprocess.Popen(c, env=env, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL) for c in commands]
+    try:
+        yield ForeignGraph(domain, processes)
+    finally:
+        for p in processes:
+            p.terminate()
+        for p in processes:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config):

@@ -2,9 +2,12 @@
 ROS domain ids that no other program uses: probed, validated and locked (no rclpy needed).
 
 Fast DDS derives its UDP ports from the domain id (``7400 + 250 * domain + {0, 1}``
-multicast, ``+ {10, 11} + 2 * participant`` unicast), so a domain with any bound UDP port in
-``[7400 + 250 * domain, 7400 + 250 * domain + 250)`` has a participant on this host. An id is
-taken only if it is free that way AND its lock file (``fcntl.flock`` on
+multicast, ``+ {10, 11} + 2 * participant`` unicast), so a domain with one of its first
+ports bound (:data:`PROBED_OFFSETS`: the multicast pair and the unicast pairs of participants
+0..2, which the first participants on a host take) has a participant on this host. Not the
+whole 250-port block: for domains 102..214 the block lies in the kernel's ephemeral range,
+where any program's sockets land, and on a busy machine most of those ids would look taken.
+An id is taken only if it is free that way AND its lock file (``fcntl.flock`` on
 ``LOCK_DIR/<id>.lock``, released by the kernel when the process ends, even on a crash) could
 be locked, so two programs that use this module never share a domain. The companion id + 1
 is locked with it (``benchmarks/bench_latency.py`` runs its second process there).
@@ -20,7 +23,8 @@ import os
 
 __all__ = ['MAX_DOMAIN_ID', 'ROBOT_IDS', 'LOCK_DIR', 'DomainIdError', 'check_domain_id',
            'domain_ports', 'bound_udp_ports', 'ephemeral_port_range', 'candidate_ids',
-           'domain_in_use', 'acquire_domain_id', 'isolate_environment']
+           'domain_in_use', 'PROBED_OFFSETS', 'foreign_participants', 'acquire_domain_id',
+           'isolate_environment']
 
 MAX_DOMAIN_ID = 232   # Fast DDS: 7400 + 250 * 233 + offsets does not fit a 16-bit UDP port
 LOCK_DIR = '/tmp/sea_adrc_ros_domains'
@@ -49,18 +53,48 @@ def domain_ports(domain_id):
     return first, min(first + DOMAIN_GAIN, 65536)
 
 
-def bound_udp_ports():
-    """Set of local UDP ports bound by any process in this network namespace (Linux)."""
+def _own_socket_inodes():
+    """Inodes of the sockets this process holds open (``/proc/self/fd``), Linux."""
+    inodes = set()
+    try:
+        for fd in os.listdir('/proc/self/fd'):
+            try:
+                target = os.readlink(f'/proc/self/fd/{fd}')
+            except OSError:
+                continue
+            if target.startswith('socket:['):
+                inodes.add(int(target[8:-1]))
+    except OSError:
+        pass
+    return inodes
+
+
+def bound_udp_ports(exclude_own: bool = False):
+    """
+    Set of local UDP ports bound by any process in this network namespace (Linux).
+
+    With ``exclude_own``, sockets of this process are left out (by inode), so the result
+    is what OTHER programs bind, although DDS participants share their multicast ports.
+    """
+    own = _own_socket_inodes() if exclude_own else set()
     ports = set()
     for table in ('/proc/net/udp', '/proc/net/udp6'):
         try:
             with open(table) as stream:
                 next(stream)
                 for line in stream:
-                    ports.add(int(line.split()[1].rsplit(':', 1)[1], 16))
+                    fields = line.split()
+                    if own and len(fields) > 9 and int(fields[9]) in own:
+                        continue
+                    ports.add(int(fields[1].rsplit(':', 1)[1], 16))
         except OSError:   # no IPv6, or not Linux: then only the locks protect
             continue
     return ports
+
+
+def foreign_participants(domain_id: int) -> bool:
+    """Whether another process on this host has a DDS participant on ``domain_id``."""
+    return domain_in_use(domain_id, bound_udp_ports(exclude_own=True))
 
 
 def ephemeral_port_range():
@@ -91,10 +125,15 @@ def candidate_ids(base=None):
     return clear + [d for d in ids if d not in clear]
 
 
+#: Offsets (from ``7400 + 250 * domain``) whose binding marks a DDS participant: metatraffic
+#: and user multicast, and the metatraffic/user unicast ports of participant ids 0, 1, 2.
+PROBED_OFFSETS = (0, 1, 10, 11, 12, 13, 14, 15)
+
+
 def domain_in_use(domain_id, bound_ports):
-    """Whether any of ``bound_ports`` is one of ``domain_id``'s Fast DDS ports."""
-    first, last = domain_ports(domain_id)
-    return any(first <= p < last for p in bound_ports)
+    """Whether ``bound_ports`` holds one of ``domain_id``'s :data:`PROBED_OFFSETS` ports."""
+    first, _ = domain_ports(domain_id)
+    return any(first + offset in bound_ports for offset in PROBED_OFFSETS)
 
 
 def _try_lock(domain_id):
