@@ -6,10 +6,10 @@ a missing folder or onto a folder), the units of every printed difference, the f
 torque estimate ``I_L f2_hat`` in N m, the help and ``--version``.
 """
 import os
+from pathlib import Path
 import re
 import subprocess
 import sys
-from pathlib import Path
 
 from _report_bags import offline_run, WALL_ORIGIN_NS, write_user_bag
 import numpy as np

@@ -6,9 +6,9 @@ cases the issue lists: random bytes, a missing file, an empty folder, a bag whos
 state topics hold Float64; ``--out`` onto an existing file or under one.
 """
 import os
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 from _report_bags import offline_run, write_user_bag
 import pytest

@@ -149,9 +149,9 @@ def _time_axis(runs) -> str:
     if clock == WALL_CLOCK:
         first = min(origins)
         when = datetime.fromtimestamp(first, timezone.utc).isoformat(timespec='milliseconds')
-        return (f'Time axis: seconds since each bag\'s first sample, wall clock (first '
+        return ("Time axis: seconds since each bag's first sample, wall clock (first "
                 f'sample {when.replace("+00:00", "Z")}).')
-    return (f'Time axis: seconds since each bag\'s first sample, {clock} (first sample at '
+    return (f"Time axis: seconds since each bag's first sample, {clock} (first sample at "
             + ', '.join(f'{o:.3f} s' for o in origins) + ').')
 
 
@@ -217,8 +217,9 @@ def make_report(bags, out_dir, mode=None, progress=print):
         group_mode = runs[0].mode
         lines += [f'## {group}', '', f'![{group}](figures/{figure.name})', '',
                   _time_axis(runs), '',
-                  '| controller | ' + ' | '.join(_column_title(key, lbl, group_mode)
-                                                for key, lbl in METRIC_LABELS) + ' |',
+                  '| controller | '
+                  + ' | '.join(_column_title(key, lbl, group_mode) for key, lbl in METRIC_LABELS)
+                  + ' |',
                   '|---|' + '---|' * len(METRIC_LABELS)]
         for label, metrics in rows:
             cells = [f'at {metrics["divergence_time"]:.3f} s'
