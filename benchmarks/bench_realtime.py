@@ -1,29 +1,40 @@
 """
-Realtime mode: achieved rate and jitter of the controller's timer, next to a bare timer.
+Real-time mode: on-time ticks at 1 kHz with the real-time options on and off (issue 8 item 9).
 
-Runs, in one events executor, (a) a bare rclpy steady-clock timer (baseline) and (b) the
-realtime loop: plant node (timing=realtime) + controller node (trigger=timer), both at the
-rate, for a few seconds; times each command at reception. A tick is "on time" if it comes
-0.5..1.5 periods after the previous one; p99 |interval - period| is the jitter.
-Targets: >= 99.5 % ticks on time at 1 kHz.
+Three loops, each with the options off and on, each in fresh processes (SCHED_FIFO, mlockall
+and the garbage-collector setting are per process):
+
+* ``bare timer``: one rclpy steady-clock timer, nothing else (the baseline);
+* ``plant+controller, 1 process``: plant node (timing=realtime) and controller node
+  (trigger=timer) in one events executor, the test probe beside them;
+* ``plant | controller, 2 processes``: ``plant_node`` as its own process (as a driver would
+  be), the controller and the probe in the benchmark's child.
+
+Options on = ``realtime_priority`` 50 (SCHED_FIFO), ``lock_memory`` (mlockall) and
+``gc_control`` (gc frozen after start, collected at the diagnostics tick); the bare timer gets
+the same through ``nodes.common.apply_realtime`` and ``GcControl``. Options off =
+``realtime_priority`` 0, no mlockall, automatic garbage collection.
+
+A tick is on time if it comes 0.5..1.5 periods after the previous one (commands at the probe
+for the loops, timer callbacks for the bare timer); the on-time share is over the ticks the
+run should have had. Printed: medians of the repeats, and each loop's points below the bare
+timer with the same options (the target: within 0.2 points, >= 99.5 % where the bare timer
+reaches it). ``BENCH_REPEATS``, ``BENCH_SECONDS``, ``BENCH_RATES`` change the run.
 """
+import json
 import os
 import statistics
+import subprocess
 import sys
 import time
 
-import rclpy
-from rclpy.clock import Clock, ClockType
-from rclpy.context import Context
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from sea_adrc_ros.nodes.common import make_executor, spin_until
-from sea_adrc_ros.ros.qos import COMMAND_QOS
-from sensor_msgs.msg import JointState
-
 REPEATS = int(os.environ.get('BENCH_REPEATS', 3))
 SECONDS = float(os.environ.get('BENCH_SECONDS', 3.0))
-DOMAIN = int(os.environ.get('BENCH_DOMAIN', 153))
+RATES = [float(r) for r in os.environ.get('BENCH_RATES', '1000').split(',')]
+PRIORITY = 50
+LOOPS = ('bare', 'one_process', 'two_processes')
+LABELS = {'bare': 'bare timer', 'one_process': 'plant+controller, 1 process',
+          'two_processes': 'plant | controller, 2 processes'}
 
 
 def _stats(times, rate):
@@ -36,61 +47,122 @@ def _stats(times, rate):
             'p99_dev_ms': 1e3 * dev[int(0.99 * len(dev))], 'max_dev_ms': 1e3 * dev[-1]}
 
 
-def bare_timer(rate):
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
-    try:
-        node = Node('bare', context=ctx)
-        times = []
-        node.create_timer(1.0 / rate, lambda: times.append(time.perf_counter()),
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
-        ex = make_executor(ctx)
-        ex.add_node(node)
-        spin_until(ex, lambda: len(times) >= SECONDS * rate, timeout=SECONDS * 3, period=0.01)
-        return _stats(times, rate)
-    finally:
-        rclpy.try_shutdown(context=ctx)
+def _rt_parameters(on):
+    from rclpy.parameter import Parameter
+    return [Parameter('realtime_priority', value=PRIORITY if on else 0),
+            Parameter('lock_memory', value=bool(on)), Parameter('gc_control', value=bool(on))]
 
 
-def realtime_loop(rate):
-    from sea_adrc_ros.nodes.controller_node import ControllerNode
-    from sea_adrc_ros.nodes.plant_node import PlantNode
+def child(loop, rate, on):
+    """Run one loop in this (fresh) process; return its statistics."""
+    import rclpy
+    from rclpy.clock import Clock, ClockType
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from sea_adrc_ros.nodes.common import apply_realtime, GcControl, make_executor, spin_until
+    from sea_adrc_ros.ros.qos import COMMAND_QOS
+    from sensor_msgs.msg import JointState
+
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
+    rclpy.init(context=ctx)
+    plant_process = None
     try:
-        plant = PlantNode(context=ctx, parameter_overrides=[
-            Parameter('timing', value='realtime'), Parameter('rate', value=rate),
-            Parameter('publish_truth', value=False)])
-        ctrl = ControllerNode(context=ctx, parameter_overrides=[
-            Parameter('trigger', value='timer'), Parameter('rate', value=rate),
-            Parameter('controller', value='model_eso'), Parameter('publish_estimates',
-                                                                  value=False)])
-        probe = Node('probe', context=ctx)
         times = []
-        probe.create_subscription(JointState, 'motor/torque_command',
-                                  lambda m: times.append(time.perf_counter()), COMMAND_QOS)
+        nodes = []
+        if loop == 'bare':
+            node = Node('bare', context=ctx)
+            applied = apply_realtime(node.get_logger(), PRIORITY if on else 0, on, '')
+            gc_control = GcControl(on)
+            node.create_timer(1.0 / rate, lambda: times.append(time.perf_counter()),
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+            nodes.append(node)
+            gc_control.start()
+        else:
+            from sea_adrc_ros.nodes.controller_node import ControllerNode
+            if loop == 'one_process':
+                from sea_adrc_ros.nodes.plant_node import PlantNode
+                nodes.append(PlantNode(context=ctx, parameter_overrides=[
+                    Parameter('timing', value='realtime'), Parameter('rate', value=rate),
+                    Parameter('publish_truth', value=False)] + _rt_parameters(on)))
+            else:
+                bin_dir = os.path.dirname(sys.executable)
+                plant_process = subprocess.Popen(
+                    [f'{bin_dir}/plant_node', '--ros-args', '-p', 'timing:=realtime',
+                     '-p', f'rate:={rate}', '-p', 'publish_truth:=false',
+                     '-p', f'realtime_priority:={PRIORITY if on else 0}',
+                     '-p', f'lock_memory:={str(on).lower()}',
+                     '-p', f'gc_control:={str(on).lower()}'],
+                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            controller = ControllerNode(context=ctx, parameter_overrides=[
+                Parameter('trigger', value='timer'), Parameter('rate', value=rate),
+                Parameter('controller', value='model_eso'),
+                Parameter('publish_estimates', value=False)] + _rt_parameters(on))
+            applied = controller.realtime
+            probe = Node('probe', context=ctx)
+            probe.create_subscription(JointState, 'motor/torque_command',
+                                      lambda m: times.append(time.perf_counter()),
+                                      COMMAND_QOS)
+            nodes += [controller, probe]
         ex = make_executor(ctx)
-        for n in (plant, ctrl, probe):
+        for n in nodes:
             ex.add_node(n)
+        # discovery and start-up first (the two-process loop needs the plant's samples)
+        spin_until(ex, lambda: len(times) >= 50, timeout=30.0, period=0.01)
+        del times[:]
         spin_until(ex, lambda: len(times) >= SECONDS * rate, timeout=SECONDS * 3, period=0.01)
-        stats = _stats(times[10:], rate)
-        stats['stale'] = ctrl.stale_commands
+        stats = _stats(times, rate)
+        stats['applied'] = applied
         return stats
     finally:
+        if plant_process is not None:
+            plant_process.terminate()
+            plant_process.wait(timeout=10)
         rclpy.try_shutdown(context=ctx)
+
+
+def _run_child(loop, rate, on):
+    done = subprocess.run([sys.executable, __file__, '--child', loop, str(rate),
+                           'on' if on else 'off'], capture_output=True, text=True,
+                          timeout=120 + 3 * SECONDS)
+    lines = [ln for ln in done.stdout.splitlines() if ln.startswith('{')]
+    if done.returncode != 0 or not lines:
+        raise RuntimeError(f'{loop} {rate} Hz options {on}: exit {done.returncode}\n'
+                           f'{done.stderr[-2000:]}')
+    return json.loads(lines[-1])
 
 
 def main():
-    print(f'realtime, {SECONDS:g} s per run, median of {REPEATS} repeats (events executor)')
-    for rate in (500.0, 1000.0):
-        for label, fn in (('bare timer      ', bare_timer), ('plant+controller', realtime_loop)):
-            runs = [fn(rate) for _ in range(REPEATS)]
-            med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
-            print(f'  {rate:6g} Hz {label} achieved {med["rate"]:7.1f} Hz, on time '
-                  f'{100 * med["on_time"]:6.2f} %, p99 |dev| {med["p99_dev_ms"]:.3f} ms, '
-                  f'max {med["max_dev_ms"]:.2f} ms', flush=True)
+    from sea_adrc_ros.ros.domain import isolate_environment
+    domain = isolate_environment()       # a free, locked domain for every child
+    print(f'real time: {SECONDS:g} s per run, median of {REPEATS} repeats, events executor, '
+          f'ROS domain {domain}; options on = SCHED_FIFO {PRIORITY} + mlockall + gc control',
+          flush=True)
+    for rate in RATES:
+        results = {}
+        for on in (False, True):
+            for loop in LOOPS:
+                runs = [_run_child(loop, rate, on) for _ in range(REPEATS)]
+                med = {k: statistics.median(r[k] for r in runs)
+                       for k in ('rate', 'on_time', 'p99_dev_ms', 'max_dev_ms')}
+                results[(loop, on)] = med
+                applied = runs[-1]['applied']
+                refused = [k for k, v in applied.items() if v.startswith('refused')]
+                behind = ''
+                if loop != 'bare':
+                    gap = 100 * (results[('bare', on)]['on_time'] - med['on_time'])
+                    behind = f', {gap:+.2f} points below the bare timer'
+                print(f'  {rate:6g} Hz options {"on " if on else "off"} {LABELS[loop]:32s} '
+                      f'achieved {med["rate"]:7.1f} Hz, on time {100 * med["on_time"]:6.2f} %, '
+                      f'p99 |dev| {med["p99_dev_ms"]:.3f} ms, max {med["max_dev_ms"]:.2f} ms'
+                      f'{behind}{"  (refused: " + ", ".join(refused) + ")" if refused else ""}',
+                      flush=True)
     return 0
 
 
 if __name__ == '__main__':
+    if len(sys.argv) == 5 and sys.argv[1] == '--child':
+        print(json.dumps(child(sys.argv[2], float(sys.argv[3]), sys.argv[4] == 'on')),
+              flush=True)
+        sys.exit(0)
     sys.exit(main())
