@@ -1,0 +1,71 @@
+"""Helpers of the bad-input and fuzz tests (issue 9): bags to damage, console scripts to run."""
+import os
+import struct
+import subprocess
+import sys
+
+from mcap.writer import Writer
+from sea_adrc_ros.bag.writer import BagWriter
+
+VENV_BIN = os.path.dirname(sys.executable)
+
+
+def float64_cdr(value):
+    """Exact CDR of std_msgs/Float64 (little endian)."""
+    return b'\x00\x01\x00\x00' + struct.pack('<d', value)
+
+
+def write_float64_bag(path, n=300, chunk_size=1024, start_ns=0, period_ns=1_000_000,
+                      topic='/setpoint', compression='zstd'):
+    """Write a complete bag of ``n`` Float64 messages ``0, 1, ...`` on ``topic``; return path."""
+    with BagWriter(str(path), chunk_size=chunk_size, compression=compression) as bag:
+        channel = bag.add_topic(topic, 'std_msgs/msg/Float64')
+        for k in range(n):
+            bag.write(channel, float64_cdr(float(k)), start_ns + k * period_ns)
+    return str(path)
+
+
+def write_json_bag(path, n=50):
+    """Write a foreign (non-ROS) bag: one JSON channel with a jsonschema schema (Foxglove's)."""
+    with open(path, 'wb') as stream:
+        writer = Writer(stream, chunk_size=512)
+        writer.start(profile='', library='a foreign writer')
+        schema = writer.register_schema('Pose', 'jsonschema',
+                                        b'{"type": "object", "properties": {"x": {}}}')
+        channel = writer.register_channel('/pose', 'json', schema, {'origin': 'foreign'})
+        for k in range(n):
+            writer.add_message(channel, log_time=k, publish_time=k, sequence=k,
+                               data=f'{{"x": {k}}}'.encode())
+        writer.finish()
+    return str(path)
+
+
+def float64_values(reader, topic='/setpoint'):
+    """Return the Float64 values of ``topic`` in a :class:`BagReader`, in log-time order."""
+    return [struct.unpack('<d', m.data[4:12])[0] for m in reader.messages(topics=[topic])]
+
+
+def run_console(name, *args, cwd=None, env=None, timeout=60):
+    """Run the venv's console script ``name`` with ``args``; return the CompletedProcess."""
+    return subprocess.run([os.path.join(VENV_BIN, name), *map(str, args)], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def error_lines(stderr):
+    """Return the non-empty stderr lines that report an error (``... error: ...``)."""
+    return [line for line in stderr.splitlines() if 'error:' in line]
+
+
+def assert_one_line_error(code, stderr, *words):
+    """
+    Check the issue-9 rule: non-zero exit, no traceback, one error line holding ``words``.
+
+    ``stderr`` may hold other lines (progress, ROS log lines), but exactly one error line.
+    """
+    assert code != 0, stderr
+    assert 'Traceback' not in stderr, stderr
+    lines = error_lines(stderr)
+    assert len(lines) == 1, stderr
+    for word in words:
+        assert word in lines[0], (word, lines[0])
+    return lines[0]
