@@ -87,10 +87,12 @@ def test_bringup_cli_writes_the_runner_columns_for_two_controllers(tmp_path, dom
                                np.array([r[1:] for r in sim_rows], float), rtol=0, atol=1e-9)
 
 
-def test_bringup_cli_reports_a_bad_scenario(tmp_path):
+def test_bringup_cli_reports_a_bad_scenario(tmp_path, capsys):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('name: x\nmode: speed\nduration: 1\n')
-    assert bringup_main([str(bad)]) == 2
+    assert bringup_main([str(bad)]) == 1          # bad input: one line, exit code 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(bad) in err[0] and 'speed' in err[0], err
 
 
 def test_bringup_rejects_an_unknown_flag(capsys):

@@ -174,7 +174,7 @@ def test_report_and_reeval_command_lines(recorded, tmp_path, ros_env):
     assert header.startswith('t,tau_recorded,tau_new,theta_m_new')
     assert (tmp_path / 'e.png').stat().st_size > 10000
     bad = _run_cli(['sea_reeval', str(bags['model_eso']), '--controller', 'gpio'], ros_env)
-    assert bad.returncode == 2 and 'not a force controller' in bad.stderr
+    assert bad.returncode == 1 and 'not a force controller' in bad.stderr
 
 
 def test_demo_runs_scenarios_through_ros_and_prints_the_report_path(tmp_path, ros_env):
