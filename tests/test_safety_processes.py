@@ -20,9 +20,10 @@ an honest bound only where 2 periods cover ``W`` and that slack. At the node's d
 100 Hz (7.5 ms of slack) a loaded run exceeded it, and so did 50 Hz once (94.8 ms against
 90 ms, with two CPU burners and a mutation run beside the suite). Both processes therefore run
 at ``RATE`` = 20 Hz: bound 50 ms + 100 ms = 150 ms, of which the node uses at most 62.5 ms by
-design, leaving 87.5 ms for DDS and scheduling. The command stamps give the controller's own
-share (its zero command's stamp minus the last answered sample's): within
-``(timeout, timeout + W + period]``.
+design, leaving 87.5 ms for DDS and scheduling. The commands give the controller's own
+share (its first zero command's arrival minus its last real command's, one DDS path): at
+least ``timeout`` (less a few ms of delivery jitter); the zero command carries the stamp of
+the last answered pair (so a lockstep plant never takes it as an answer).
 
 The ERROR diagnostic comes at the next ``/diagnostics`` tick after the stale flag is set;
 with ``diagnostics_period`` 0.5 s that is at most ``timeout + W + 0.5 s`` after the last
@@ -97,7 +98,7 @@ class Monitor(Node):
     def _on_diagnostics(self, msg):
         now = time.monotonic()
         for status in msg.status:
-            if status.name.startswith('controller_node'):
+            if status.name.startswith('/controller_node:'):   # the node's full name
                 self.statuses.append((now, status))
                 if status.level == DiagnosticStatus.ERROR and 'stale' in status.message:
                     self.errors.append(now)
@@ -201,8 +202,10 @@ def test_killed_plant_process_gives_zero_torque_error_then_resumes(
         t_zero = min(monitor.zero_after(t_last))
         t_last_control = max(monitor.nonzero_after(0.0))
         t_error = min(e for e in monitor.errors if e > t_last)
-        # the controller's own view, from the stamps: last answered sample -> zero command
-        in_controller = 1e-9 * (monitor.stamp_of(t_zero) - monitor.stamp_of(t_last_control))
+        # the controller's share: last answered pair's command -> first zero command, both
+        # on the same DDS path (arrival times); the zero carries the last answered stamp
+        in_controller = t_zero - t_last_control
+        assert monitor.stamp_of(t_zero) == monitor.stamp_of(t_last_control)
         # stale until the restart: no torque but zero after the first zero command
         assert not monitor.nonzero_after(t_zero)
 
@@ -232,7 +235,8 @@ def test_killed_plant_process_gives_zero_torque_error_then_resumes(
              resumption=t_resumed - sampled, restart_to_control=t_resumed - restarted,
              discovery_skew=t_resumed - t_seen)
     assert t_zero - t_last <= TIMEOUT + 2 * PERIOD, (t_zero - t_last, _logs(*logs))
-    assert TIMEOUT < in_controller <= TIMEOUT + WATCHDOG + PERIOD, in_controller
+    # minus a little for the two commands' different DDS delays
+    assert TIMEOUT - 0.01 < in_controller, in_controller
     assert t_error - t_last <= 1.0, t_error - t_last
     assert 0.0 < t_resumed - sampled <= TIMEOUT, t_resumed - sampled
 
