@@ -425,7 +425,7 @@ disturbance estimate (model-based ESOs' ``f1``, LADRC's/ELADRC's ``f``), the DOB
 torque ``Q u`` or TDC's remembered torque; each enters the law like a torque offset and is
 re-estimated by the observer, so the difference of the two laws fades in at its bandwidth."""
 
-PRIOR_STD = {'theta': 1e-6, "f2''": 1.0, "f2'": 1.0, 'f': 1e3, 'omega': 10.0}
+PRIOR_STD = {'theta': 1e-6, "f2''": 1e-3, "f2'": 1e-3, 'f': 1e3, 'omega': 10.0}
 """Standard deviations of the soft rows of :meth:`SeaController.physical_vector` (SI): the
 angles a period after the last measured ones [rad]; disturbance derivatives, then
 disturbances, then velocities near zero, in that order of confidence (they decide only what
@@ -940,11 +940,19 @@ class SeaController:
         periods = ramp_periods(ramp_time, self.dt)
         p = np.array([theta_m, theta_l, omega_m, omega_l, 0.0, 0.0, 0.0, 0.0])
         self._buf[:] = 0.0
-        self._out[:] = 0.0
         self._set_physical(p, 0.0, setpoint)
+        self._out[:] = 0.0
+        self._out[:self._n_e] = self._phys_rows @ p     # the last estimates, as the physics says
         self._set_reference_steady(theta_l, omega_l, setpoint)
+        # the last input is the sample one period before, as the physics has it, so the
+        # stored states are the prediction for the pair being engaged (physical_vector)
+        dt = self.dt
+        alpha_m, _ = self.physics.motor_acceleration()
+        alpha_l = self.physics.load_acceleration()
         n = self._n_z
-        self._buf[n:n + 4] = (theta_m, theta_l, setpoint, 0.0)
+        self._buf[n:n + 4] = (theta_m - dt * omega_m + 0.5 * dt ** 2 * float(alpha_m @ p),
+                              theta_l - dt * omega_l + 0.5 * dt ** 2 * float(alpha_l @ p),
+                              setpoint, 0.0)
         self.last_torque = 0.0
         self.unsaturated_torque = 0.0
         self.saturated = False

@@ -1,0 +1,227 @@
+"""
+Core (no ROS): soft engage and stop of every variant (issue 8, item 1).
+
+The target: engaging against the ``force_nominal`` sine load that has already run 2 s (the
+plant moving, the controller started only then), the peak ``|tau|`` in the first 0.25 s is
+at most 3x the RMS torque of the same controller in its last second. A controller started
+from zero states, as before :meth:`SeaController.engage` existed, peaks at 91x (TDC 2800x).
+"""
+from dataclasses import replace
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VARIANTS
+from sea_adrc_ros.core.plant import SeaPlant
+from sea_adrc_ros.core.profiles import profile_from_spec
+from sea_adrc_ros.core.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'
+FORCE_RAMP = 0.1
+"""Engage ramp [s] that meets the target for every force variant (TDC needs one: 6.6x at 0)."""
+POSITION_RAMP = 0.75
+"""Engage ramp [s] that meets it in the position case at every engage phase tried."""
+
+
+def engage_ratio(scenario, variant, ramp_time, t_engage, duration, soft=True,
+                 velocities=False):
+    """
+    Run ``scenario``'s plant alone until ``t_engage`` [s], then engage ``variant``.
+
+    Returns the peak ``|tau|`` over the first 0.25 s after the engage divided by the RMS
+    torque of the last second of ``duration`` [s]. ``soft=False`` starts the controller
+    from zero states at full torque instead (the behaviour before soft engage).
+    """
+    controller = make_controller(scenario.controller_config(variant))
+    plant = SeaPlant(scenario.plant, controller.dt, load_torque=scenario.load_torque)
+    setpoint = profile_from_spec(scenario.setpoint)
+    rate = scenario.rate
+    start, steps = int(round(t_engage * rate)), int(round(duration * rate))
+    torques = np.zeros(steps)
+    for k in range(steps):
+        y, r = plant.measure(), setpoint.value(plant.t)
+        if k == start and soft:
+            controller.engage(y, plant.x[2:4] if velocities else None, ramp_time=ramp_time,
+                              setpoint=r)
+        if k >= start:
+            torques[k] = controller.step(y, r)
+        plant.step(torques[k])
+    peak = np.max(np.abs(torques[start:start + int(0.25 * rate)]))
+    return peak / np.sqrt(np.mean(torques[-int(rate):] ** 2))
+
+
+@pytest.mark.parametrize('variant', VARIANTS['force'])
+def test_soft_engage_against_the_moving_force_nominal_load(variant):
+    scenario = load_scenario(SCENARIOS / 'force_nominal.yaml')
+    ratio = engage_ratio(scenario, variant, FORCE_RAMP, 2.0, scenario.duration)
+    assert ratio <= 3.0                                   # 0.06 (ESOs) .. 0.13 (TDC) seen
+    hard = engage_ratio(scenario, variant, 0.0, 2.0, scenario.duration, soft=False)
+    assert hard > 30.0                                    # zero states: 91x, TDC 2800x
+
+
+def test_tdc_needs_the_ramp_and_measured_velocities_help():
+    scenario = load_scenario(SCENARIOS / 'force_nominal.yaml')
+    assert engage_ratio(scenario, 'tdc', 0.0, 2.0, scenario.duration) > 3.0     # 6.6x
+    assert engage_ratio(scenario, 'tdc', FORCE_RAMP, 2.0, scenario.duration,
+                        velocities=True) <= 0.1                                 # 0.03x
+
+
+def position_moving_load():
+    """``position_nominal``'s plant under a 0.5 N m, 3 rad/s load sine, held at 0 rad."""
+    scenario = load_scenario(SCENARIOS / 'position_nominal.yaml')
+    return replace(scenario, setpoint=0.0,
+                   load_torque=[{'type': 'sine', 'amplitude': 0.5, 'frequency': 3.0}])
+
+
+@pytest.mark.parametrize('variant', VARIANTS['position'])
+def test_soft_engage_against_a_moving_load_in_position_mode(variant):
+    """
+    The load swings +-0.3 rad before the engage; arresting it is most of the peak.
+
+    Four phases of the swing (2, 2.25, 2.5, 2.75 s): the worst ratio with the 0.75 s ramp is
+    2.6 (gpio); 0.5 s gives up to 3.7, no ramp 9.2.
+    """
+    scenario = position_moving_load()
+    worst = max(engage_ratio(scenario, variant, POSITION_RAMP, t, t + 3.0)
+                for t in (2.0, 2.25, 2.5, 2.75))
+    assert worst <= 3.0
+
+
+def _engaged_pair(mode, variant, ramp_time, **changes):
+    """Engage a controller with ``ramp_time`` and a twin at full torque (fed its output)."""
+    config = ControllerConfig.default(mode, variant=variant, **changes)
+    ramped, full = make_controller(config), make_controller(config)
+    y0, v0 = (1.2, 0.05), (30.0, 1.5)
+    ramped.engage(y0, v0, ramp_time=ramp_time, setpoint=0.2)
+    full.engage(y0, v0, ramp_time=0.0, setpoint=0.2)
+    return ramped, full
+
+
+@pytest.mark.parametrize('mode, variant', [('force', v) for v in VARIANTS['force']]
+                         + [('position', v) for v in VARIANTS['position']])
+def test_the_ramp_is_linear_in_periods_and_the_observers_see_the_applied_torque(mode, variant):
+    """
+    Ramping over 10 periods scales the law's torque by 1/10, 2/10, ... 10/10, then 1.
+
+    The twin runs at full scale but is fed the ramped torque (``applied=``): the law's
+    torque of both is then the same, and so are the observer states, which shows that the
+    ramped controller's observers saw the ramped torque.
+    """
+    ramped, full = _engaged_pair(mode, variant, 0.01)
+    assert ramped.ramping and ramped.ramp_scale == 0.0
+    for k in range(1, 15):
+        y = (1.2 + 0.03 * k, 0.05 + 0.0015 * k)
+        u = ramped.step(y, 0.2)
+        law = full.step(y, 0.2, applied=u)
+        assert u == pytest.approx(min(1.0, k / 10) * law, rel=1e-12, abs=1e-15), k
+        np.testing.assert_allclose(ramped.state, full.state, rtol=1e-12, atol=1e-12)
+    assert not ramped.ramping and ramped.ramp_scale == 1.0 and ramped.engaged
+
+
+def test_disengage_ramps_out_then_answers_exactly_zero_and_keeps_observing():
+    ramped, full = _engaged_pair('force', 'model_eso', 0.0)
+    for k in range(50):
+        y = (1.2 + 0.03 * k, 0.05 + 0.0015 * k)
+        ramped.step(y, 0.2)
+        full.step(y, 0.2)
+    ramped.disengage(0.004)                                # 4 periods
+    scales = []
+    for k in range(50, 60):
+        y = (1.2 + 0.03 * k, 0.05 + 0.0015 * k)
+        u = ramped.step(y, 0.2)
+        law = full.step(y, 0.2, applied=u)
+        scales.append(u / law)
+        np.testing.assert_allclose(ramped.state, full.state, rtol=1e-12, atol=1e-12)
+        if k >= 53:
+            assert u == 0.0 and math.copysign(1.0, u) == 1.0   # exactly +0.0
+    np.testing.assert_allclose(scales[:4], [0.75, 0.5, 0.25, 0.0], atol=1e-12)
+    assert not ramped.engaged and ramped.ramp_scale == 0.0
+    ramped.disengage(1.0)                                  # already stopped: nothing moves
+    assert ramped.step((3.0, 0.13), 0.2) == 0.0
+    ramped.engage((3.0, 0.13), ramp_time=0.0)
+    assert ramped.engaged and ramped.step((3.0, 0.13), 0.2) != 0.0
+
+
+def test_a_stop_at_once_and_limits_after_a_stop():
+    config = ControllerConfig.default('force', variant='tdc', torque_rate_limit=1.0)
+    controller = make_controller(config)
+    controller.engage((2.0, 0.1), (40.0, 2.0), setpoint=0.5)
+    u = controller.step((2.04, 0.102), 0.5)
+    assert abs(u) <= 1.0 * controller.dt * (1 + 1e-12)     # the torque history starts at 0
+    controller.disengage(0.0)
+    assert not controller.engaged
+    assert controller.step((2.08, 0.104), 0.5) == 0.0      # zero despite the rate limit
+
+
+@pytest.mark.parametrize('mode, variant', [('force', v) for v in VARIANTS['force']]
+                         + [('position', v) for v in VARIANTS['position']])
+def test_engage_initialises_every_variant_from_the_measurement(mode, variant):
+    """The physical estimate after an engage is the measurement, disturbances zero."""
+    controller = make_controller(ControllerConfig.default(mode, variant=variant))
+    for k in range(100):                                   # some history to forget
+        controller.step((0.3 * k, -0.01 * k), 0.7)
+    controller.engage((1.2, 0.05), (30.0, 1.5), setpoint=0.2)
+    estimate = controller.physical_estimate()
+    # the DOB's motor angle comes out of its d_hat (filter states), the others' directly
+    assert estimate['theta_m'] == pytest.approx(1.2, abs=1e-5 if variant == 'dob' else 1e-9)
+    assert estimate['omega_m'] == pytest.approx(30.0, abs=1e-6)
+    assert estimate['tau_m[k-1]'] == 0.0 and controller.last_torque == 0.0
+    if variant not in ('ladrc', 'dob', 'tdc'):
+        # these three do not estimate the load: their theta_L is the last one, 1 period old,
+        # and f1 takes the spring torque of the difference (the sum is what they estimate)
+        assert estimate['f1'] == pytest.approx(0.0, abs=1e-3)
+        assert estimate['theta_l'] == pytest.approx(0.05, abs=1e-9)
+        assert estimate['omega_l'] == pytest.approx(1.5, abs=1e-6)
+        assert estimate['f2'] == pytest.approx(0.0, abs=1e-3)
+
+
+def test_eladrc_canonical_states_are_the_spring_driven_load_derivatives():
+    """theta_L'' and theta_L''' of eq 13 with no load torque, computed here by hand."""
+    controller = make_controller(ControllerConfig.default('position', variant='eladrc'))
+    controller.engage((1.2, 0.05), (30.0, 1.5))
+    p = controller.config.model
+    accel_l = (p.k / p.N * 1.2 - (p.K_L + p.k) * 0.05 - p.C_L * 1.5) / p.I_L
+    jerk_l = (p.k / p.N * 30.0 - (p.K_L + p.k) * 1.5 - p.C_L * accel_l) / p.I_L
+    states = dict(zip(controller.state_names, controller.state))
+    assert states['theta_l'] == pytest.approx(0.05, rel=1e-12)
+    assert states["theta_l'"] == pytest.approx(1.5, rel=1e-12)
+    assert states["theta_l''"] == pytest.approx(accel_l, rel=1e-9)
+    assert states["theta_l'''"] == pytest.approx(jerk_l, rel=1e-9)
+
+
+def test_engage_starts_the_reference_filter_where_the_measurement_is():
+    """
+    P_F starts at its steady state for the load's ramp: no kick through its gain of 400.
+
+    For a ramp ``q = theta_L + tau_d/k`` with slope ``omega_L`` the continuous filter of eq
+    46, ``(s^2 + k2 s + k1)/k1 * Butterworth(omega_f)``, outputs
+    ``q + (k2/k1 - sqrt(2)/omega_f) q'`` (first order in ``s``); ``r`` is ``N`` times that.
+    """
+    controller = make_controller(ControllerConfig.default('force', variant='model_eso'))
+    controller.engage((1.2, 0.05), (30.0, 1.5), setpoint=0.2)
+    ref = controller.design.reference
+    p, cfg = controller.config.model, controller.config
+    q = 0.05 + 0.2 / p.k
+    r = float(ref.C[0] @ controller.state[-ref.n:] + ref.D[0, 0] * q)
+    k1, k2 = cfg.control_bandwidth ** 2, 2.0 * cfg.control_bandwidth
+    lead = k2 / k1 - math.sqrt(2.0) / cfg.feedforward_cutoff
+    assert r == pytest.approx(p.N * (q + lead * 1.5), rel=1e-3)
+    assert abs(r - p.N * q) > 5.0                          # the lead is there (6 rad)
+
+
+@pytest.mark.parametrize('bad', [dict(measurement=(math.nan, 0.0)),
+                                 dict(velocities=(0.0, math.inf)),
+                                 dict(setpoint=math.nan), dict(ramp_time=-0.1),
+                                 dict(ramp_time=math.inf)])
+def test_engage_rejects_bad_input_and_changes_nothing(bad):
+    controller = make_controller(ControllerConfig.default('force', variant='ladrc'))
+    controller.step((0.1, 0.01), 0.5)
+    before = controller.state
+    arguments = dict(measurement=(0.2, 0.01), velocities=None, ramp_time=0.1, setpoint=0.5)
+    arguments.update(bad)
+    with pytest.raises(ValueError):
+        controller.engage(**arguments)
+    np.testing.assert_array_equal(controller.state, before)
+    with pytest.raises(ValueError, match='ramp time'):
+        controller.disengage(-1.0)
