@@ -145,3 +145,22 @@ def test_the_driver_template_runs_as_a_process_and_stops_cleanly(tmp_path, ros_e
     finally:
         code, text = _stop(driver, log, signal.SIGINT)
     assert code == 0 and 'Traceback' not in text, text
+
+
+def test_real_time_options_are_applied_and_a_refusal_is_a_warn(tmp_path, ros_env):
+    """SCHED_FIFO is applied (root here); a CPU that does not exist is refused with a WARN."""
+    plant, log = _start([f'{BIN}/plant_node', '--ros-args', '-p', 'timing:=realtime',
+                         '-p', 'rate:=50.0', '-p', 'realtime_priority:=10',
+                         '-p', 'lock_memory:=true', '-p', 'cpu_affinity:=4095'],
+                        ros_env, tmp_path, 'plant_rt')
+    try:
+        text = _wait_for(log, 'realtime SEA plant at 50 Hz')
+        policy = os.sched_getscheduler(plant.pid)
+        priority = os.sched_getparam(plant.pid).sched_priority
+    finally:
+        code, text = _stop(plant, log, signal.SIGINT)
+    assert code == 0, text
+    assert (policy, priority) == (os.SCHED_FIFO, 10)
+    assert "'realtime_priority': 'SCHED_FIFO 10'" in text and "'lock_memory': 'on'" in text
+    warns = [line for line in text.splitlines() if '[WARN]' in line]
+    assert len(warns) == 1 and 'cpu_affinity 4095 refused by the OS' in warns[0], text

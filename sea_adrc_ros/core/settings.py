@@ -307,9 +307,9 @@ REALTIME_SETTINGS = (
     Setting('lock_memory', 'bool', False, '',
             'mlockall(MCL_CURRENT | MCL_FUTURE): no page faults in the loop (needs a memlock '
             'limit); a refusal is a WARN', read_only=True),
-    Setting('cpu_affinity', 'str', '', '',
-            "CPUs the process may run on, e.g. '1' or '0,2' (empty: any); a refusal is a WARN",
-            read_only=True),
+    Setting('cpu_affinity', 'spec', '', '',
+            "CPUs the process may run on: a number, a list [0, 2] or a string '0,2-3' "
+            "(empty: any); a refusal is a WARN", read_only=True),
     Setting('gc_control', 'bool', True, '',
             'Freeze the objects built at start (gc.freeze) and run the garbage collector only '
             'at the diagnostics tick, never inside a measurement callback', read_only=True),

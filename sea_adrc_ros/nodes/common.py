@@ -389,10 +389,22 @@ def run_main(make_node: Callable, args=None, executor_kind: str = 'events',
     return code
 
 
-def parse_cpu_list(text: str) -> set:
-    """Parse ``'0,2'`` (or ``'1-3'``) into a set of CPU numbers; empty text -> empty set."""
+def parse_cpu_list(value) -> set:
+    """
+    Parse a CPU list into a set of CPU numbers; empty -> empty set (any CPU).
+
+    ``value`` is a number (``1``), a list of numbers (``[0, 2]``) or a string (``'0,2-3'``):
+    what ``-p cpu_affinity:=...`` gives with each spelling.
+    """
+    if isinstance(value, bool):
+        raise ValueError(f'cpu_affinity must be CPU numbers, got {value!r}')
+    if isinstance(value, int):
+        value = str(value)
+    elif isinstance(value, (list, tuple)):
+        value = ','.join(str(v) for v in value)
+    text = str(value)
     cpus = set()
-    for part in filter(None, (p.strip() for p in str(text).split(','))):
+    for part in filter(None, (p.strip() for p in text.split(','))):
         lo, _, hi = part.partition('-')
         try:
             first, last = int(lo), int(hi or lo)
@@ -406,7 +418,7 @@ def parse_cpu_list(text: str) -> set:
 
 
 def apply_realtime(logger, priority: int = 0, lock_memory: bool = False,
-                   cpu_affinity: str = '') -> dict:
+                   cpu_affinity='') -> dict:
     """
     Apply the real-time options to this process; a refusal by the OS is a WARN, not an error.
 
@@ -418,7 +430,7 @@ def apply_realtime(logger, priority: int = 0, lock_memory: bool = False,
         SCHED_FIFO priority 1-99 (0: leave the scheduler alone).
     lock_memory : bool
         ``mlockall(MCL_CURRENT | MCL_FUTURE)`` through libc.
-    cpu_affinity : str
+    cpu_affinity : str, int or list of int
         CPU list (:func:`parse_cpu_list`); empty: leave it.
 
     Returns
