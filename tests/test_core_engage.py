@@ -10,6 +10,7 @@ from dataclasses import replace
 import math
 from pathlib import Path
 
+from closed_loop import discrete_plant, probe
 import numpy as np
 import pytest
 from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VARIANTS
@@ -210,18 +211,43 @@ def test_engage_starts_the_reference_filter_where_the_measurement_is():
     assert abs(r - p.N * q) > 5.0                          # the lead is there (6 rad)
 
 
-@pytest.mark.parametrize('bad', [dict(measurement=(math.nan, 0.0)),
-                                 dict(velocities=(0.0, math.inf)),
-                                 dict(setpoint=math.nan), dict(ramp_time=-0.1),
-                                 dict(ramp_time=math.inf)])
+@pytest.mark.parametrize('bad', [{'measurement': (math.nan, 0.0)},
+                                 {'velocities': (0.0, math.inf)},
+                                 {'setpoint': math.nan}, {'ramp_time': -0.1},
+                                 {'ramp_time': math.inf}])
 def test_engage_rejects_bad_input_and_changes_nothing(bad):
     controller = make_controller(ControllerConfig.default('force', variant='ladrc'))
     controller.step((0.1, 0.01), 0.5)
     before = controller.state
-    arguments = dict(measurement=(0.2, 0.01), velocities=None, ramp_time=0.1, setpoint=0.5)
+    arguments = {'measurement': (0.2, 0.01), 'velocities': None, 'ramp_time': 0.1,
+                 'setpoint': 0.5}
     arguments.update(bad)
     with pytest.raises(ValueError):
         controller.engage(**arguments)
     np.testing.assert_array_equal(controller.state, before)
     with pytest.raises(ValueError, match='ramp time'):
         controller.disengage(-1.0)
+
+
+@pytest.mark.parametrize('mode, variant', [('force', v) for v in VARIANTS['force']]
+                         + [('position', v) for v in VARIANTS['position']])
+def test_every_frozen_ramp_scale_closes_a_stable_loop(mode, variant):
+    """
+    The ramp scales the command the observers see too: ``u = s (c_z z + c_g g)``.
+
+    Frozen at any scale ``s`` in [0, 1], the loop with the plant (discretized here by
+    ``scipy.signal.cont2discrete``) and the controller's probed maps is stable: a gain
+    reduction does not destabilize any variant. 0.99966 is the load's slow pole.
+    """
+    controller = make_controller(ControllerConfig.default(mode, variant=variant))
+    maps = probe(controller)
+    Phi, Gamma = discrete_plant(controller.config.model, controller.dt)
+    g_u = Gamma[:, [0]]
+    C_y = np.zeros((3, 4))
+    C_y[0, 0] = C_y[1, 1] = 1.0
+    for s in np.linspace(0.0, 1.0, 21):
+        u_x, c_z = s * maps.c_g @ C_y, s * maps.c_z
+        M = np.block([[Phi + g_u @ u_x[None, :], g_u @ c_z[None, :]],
+                      [maps.B_g @ C_y + maps.B_u @ u_x[None, :],
+                       maps.A_z + maps.B_u @ c_z[None, :]]])
+        assert np.max(np.abs(np.linalg.eigvals(M))) < 0.9997, s
