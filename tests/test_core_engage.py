@@ -251,3 +251,12 @@ def test_every_frozen_ramp_scale_closes_a_stable_loop(mode, variant):
                       [maps.B_g @ C_y + maps.B_u @ u_x[None, :],
                        maps.A_z + maps.B_u @ c_z[None, :]]])
         assert np.max(np.abs(np.linalg.eigvals(M))) < 0.9997, s
+
+
+def test_engage_takes_the_velocities_a_message_has():
+    """``pick_joint`` gives None for a joint without velocity: that one starts at 0."""
+    controller = make_controller(ControllerConfig.default('force', variant='model_eso'))
+    controller.engage((1.0, 0.05), (None, 2.0))
+    estimate = controller.physical_estimate()
+    assert estimate['omega_m'] == pytest.approx(0.0, abs=1e-9)
+    assert estimate['omega_l'] == pytest.approx(2.0, abs=1e-9)

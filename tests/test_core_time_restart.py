@@ -6,11 +6,19 @@ classify a sample, store it unless it is old, answer the pair. Control has resum
 from the new timeline is answered; the resume delay is counted in samples and in seconds of
 the new timeline.
 """
+from pathlib import Path
+
+import numpy as np
 import pytest
+from sea_adrc_ros.core.controllers import make_controller
+from sea_adrc_ros.core.plant import SeaPlant
+from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.core.safety import (DEFAULT_JUMP_THRESHOLD, SafetyMonitor, Sample,
                                       stamp_is_time_reset)
+from sea_adrc_ros.core.scenario import load_scenario
 
 MS = 1_000_000
+SCENARIOS = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'
 SECOND = 1_000_000_000
 YEAR_2033 = 1_988_150_400 * SECOND        # 2033-01-01T00:00:00Z [ns]
 
@@ -155,3 +163,64 @@ def test_timer_trigger_detects_a_reset_from_the_held_samples():
 def test_jump_threshold_must_be_finite_and_not_negative(threshold):
     with pytest.raises(ValueError, match='jump threshold'):
         SafetyMonitor('measurement', 0.05, jump_threshold=threshold)
+
+
+def _force_nominal_with_a_driver_restart(variant, restart, outage=0.2, t_restart=3.5,
+                                         ramp_time=0.75):
+    """
+    Close ``force_nominal``'s loop through the monitor; the driver restarts at ``t_restart``.
+
+    The driver is down for ``outage`` [s] (its own watchdog holds zero torque), then comes
+    back with its clock at 0. The node's part: classify each sample, re-engage the
+    controller on a reset (soft engage over ``ramp_time`` [s]), answer each pair.
+
+    Returns
+    -------
+    (error, torque, answered, monitor)
+        Spring-torque error [N m] and torque [N m] per period, whether each period's pair
+        was answered, and the monitor.
+
+    """
+    scenario = load_scenario(SCENARIOS / 'force_nominal.yaml')
+    controller = make_controller(scenario.controller_config(variant))
+    plant = SeaPlant(scenario.plant, controller.dt, load_torque=scenario.load_torque)
+    setpoint = profile_from_spec(scenario.setpoint)
+    node = NodeDouble(SafetyMonitor('measurement', 0.05))
+    down = int(round(t_restart * scenario.rate))
+    back = int(round((t_restart + outage) * scenario.rate))
+    error, torque = np.zeros(scenario.steps), np.zeros(scenario.steps)
+    answered = np.zeros(scenario.steps, dtype=bool)
+    p = scenario.plant
+    for k in range(scenario.steps):
+        y, r = plant.measure(), setpoint.value(plant.t)
+        if not (restart and down <= k < back):
+            stamp = (k - (back if restart and k >= back else 0)) * MS
+            resets, count = len(node.resets), len(node.answered)
+            node.sample('motor', stamp, y[0])
+            node.sample('load', stamp, y[1])
+            if len(node.resets) > resets:
+                controller.engage(y, ramp_time=ramp_time, setpoint=r)
+            answered[k] = len(node.answered) > count
+            torque[k] = controller.step(y, r)
+        error[k] = p.k * (plant.x[0] / p.N - plant.x[1]) - r
+        plant.step(torque[k])
+    return error, torque, answered, node.monitor
+
+
+@pytest.mark.parametrize('variant', ['model_eso', 'tdc'])
+def test_a_driver_restart_in_closed_loop_resumes_at_once_with_a_soft_engage(variant):
+    """
+    0.2 s outage at 3.5 s of force_nominal, then stamps from 0: resumed at the first pair.
+
+    The torque ramps in over 0.75 s (the proposed engage_ramp_time); 1.5 s after the
+    driver came back the spring-torque error is that of the uninterrupted run (2.4e-3 N m
+    apart for model_eso, 2.6e-3 for TDC), against 1.8 N m in the first 0.25 s.
+    """
+    error, torque, answered, monitor = _force_nominal_with_a_driver_restart(variant, True)
+    reference, _, _, _ = _force_nominal_with_a_driver_restart(variant, False)
+    back = 3700
+    assert monitor.time_resets == 1
+    assert answered[back:].all() and torque[back] != 0.0  # the first pair after the restart
+    assert np.max(np.abs(torque[back:back + 250])) < 0.05     # soft: 0.017 N m seen
+    late = slice(back + 1500, None)
+    assert np.max(np.abs(error[late] - reference[late])) < 5e-3

@@ -904,8 +904,9 @@ class SeaController:
         ----------
         measurement : (float, float)
             ``(theta_M, theta_L)`` [rad] now.
-        velocities : (float, float), optional
-            ``(omega_M, omega_L)`` [rad/s] if the driver measures them (else 0).
+        velocities : (float or None, float or None), optional
+            ``(omega_M, omega_L)`` [rad/s] if the driver measures them; None (the pair or
+            either one, as ``ros.msgs.pick_joint`` returns it) is 0.
         ramp_time : float >= 0
             The output rises linearly from 0 to the law's full torque over
             ``round(ramp_time/dt)`` steps [s]; 0: full torque at once.
@@ -928,8 +929,8 @@ class SeaController:
 
         """
         theta_m, theta_l = float(measurement[0]), float(measurement[1])
-        omega_m, omega_l = (0.0, 0.0) if velocities is None else \
-            (float(velocities[0]), float(velocities[1]))
+        omega_m, omega_l = (0.0 if velocities is None or v is None else float(v)
+                            for v in ((None, None) if velocities is None else velocities))
         if setpoint is None:
             setpoint = self._last_input()[2]
         setpoint = float(setpoint)
