@@ -69,3 +69,27 @@ def assert_one_line_error(code, stderr, *words):
     for word in words:
         assert word in lines[0], (word, lines[0])
     return lines[0]
+
+
+def write_run_bag(path, n=60, compression='zstd', chunk_size=2048):
+    """Write a small recorded run: motor/load JointState pairs, setpoint and command."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+    with BagWriter(str(path), chunk_size=chunk_size, compression=compression) as bag:
+        motor = bag.add_topic('/motor/joint_state', 'sensor_msgs/msg/JointState')
+        load = bag.add_topic('/load/joint_state', 'sensor_msgs/msg/JointState')
+        command = bag.add_topic('/motor/torque_command', 'sensor_msgs/msg/JointState')
+        setpoint = bag.add_topic('/setpoint', 'std_msgs/msg/Float64')
+        bag.write(setpoint, serialize_message(Float64(data=0.5)), 0)
+        for k in range(n):
+            t_ns = 1_000_000 * k
+            for channel, name, value in ((motor, 'motor_joint', 0.01 * k),
+                                         (load, 'load_joint', 0.0005 * k)):
+                msg = JointState(name=[name], position=[value])
+                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 10 ** 9)
+                bag.write(channel, serialize_message(msg), t_ns)
+            cmd = JointState(name=['motor_joint'], effort=[1e-3 * k])
+            cmd.header.stamp.sec, cmd.header.stamp.nanosec = divmod(t_ns, 10 ** 9)
+            bag.write(command, serialize_message(cmd), t_ns + 1000)
+    return str(path)

@@ -60,7 +60,7 @@ def main(argv=None):
 def _play(args, ros_args):
     from rclpy.parameter import Parameter
 
-    from sea_adrc_ros.bag.reader import find_mcap
+    from sea_adrc_ros.bag.reader import BagReader
     from sea_adrc_ros.bag.schedule import parse_remaps
     from sea_adrc_ros.nodes.replay_node import play_main
 
@@ -74,7 +74,7 @@ def _play(args, ros_args):
         parse_remaps(args.remap)
     except ValueError as error:
         raise InputError(f'--remap: {error}') from None
-    find_mcap(args.bag)   # a missing bag is said here, before ROS starts
+    BagReader(args.bag)   # a missing or unreadable bag is said here, before ROS starts
     overrides = [Parameter('bag', value=args.bag), Parameter('rate', value=args.rate),
                  Parameter('topics', value=args.topics or ['']),
                  Parameter('remap', value=args.remap or ['']),
