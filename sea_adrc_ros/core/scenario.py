@@ -166,8 +166,8 @@ def _positive(key, value, unit):
     if not _is_number(number):
         raise InputError(f'scenario {key} must be a number > 0 {unit}, got {value!r:.80}')
     if not (math.isfinite(number) and number > 0):
-        raise InputError(f'scenario {key} must be > 0 {unit}, got {float(number)} '
-                         '(a finite number)')
+        finite = '' if math.isfinite(number) else ' (it must be finite)'
+        raise InputError(f'scenario {key} must be > 0 {unit}, got {float(number)}{finite}')
     return float(number)
 
 

@@ -88,7 +88,10 @@ def main(argv=None):
 def _run(args):
     scenario = load_scenario(args.scenario)
     if args.rate is not None:
-        scenario = scenario.with_rate(args.rate)
+        try:
+            scenario = scenario.with_rate(args.rate)
+        except InputError as error:
+            raise InputError(f'--rate: {error}') from None
     variants = check_variants(scenario, args.controller or list(scenario.controllers))
     # outputs are checked before the run, not after it
     for flag, path in (('--csv', args.csv), ('--plot', args.plot)):
