@@ -6,9 +6,12 @@ Written against the mutation run's survivors in ``core/controllers.py`` (docs/te
 ``L_motor``/``L_load``, ``u_d_all``, the DOB's ``omega_q``) are the design's record for a
 reader, and their names are pinned here with what they hold.
 """
+from closed_loop import probe
 import numpy as np
 import pytest
 from sea_adrc_ros.core.controllers import ControllerConfig, make_controller
+from sea_adrc_ros.core.params import SeaParameters
+from sea_adrc_ros.core.plant import SeaPlant
 
 INFO_KEYS = {
     ('force', 'ladrc'): {'b', 'k1', 'k2', 'L'},
@@ -51,3 +54,28 @@ def test_the_dob_block_carries_its_design_with_the_q_filter_cutoff():
     assert block.name == 'dob'
     assert block.eso is not None and block.eso.omega_q == 30.0
     assert controller.design.info['omega_q'] == 30.0
+
+
+@pytest.mark.parametrize('mode,variant', sorted(INFO_KEYS))
+def test_the_reported_linear_maps_are_the_maps_the_step_applies(mode, variant):
+    """``controller.linear`` against the maps found by probing ``step`` (tests/closed_loop)."""
+    controller = make_controller(ControllerConfig.default(mode, variant=variant))
+    probed, reported = probe(controller), controller.linear
+    for name in ('A_z', 'B_g', 'B_u', 'c_z', 'c_g', 'E_z', 'E_g'):
+        np.testing.assert_allclose(getattr(reported, name), getattr(probed, name),
+                                   rtol=1e-9, atol=1e-9, err_msg=name)
+
+
+def test_a_fresh_or_reset_controller_reports_no_torque_and_no_saturation():
+    controller = make_controller(ControllerConfig.default('force', variant='model_eso',
+                                                          torque_limit=0.01))
+    fresh = (controller.last_torque, controller.unsaturated_torque, controller.saturated,
+             controller.steps)
+    assert fresh == (0.0, 0.0, False, 0)
+    plant = SeaPlant(SeaParameters(), controller.dt)
+    for _ in range(20):
+        plant.step(controller.step(plant.measure(), 1.0))   # 1 N m: far beyond the limit
+    assert controller.saturated is True and abs(controller.unsaturated_torque) > 0.01
+    controller.reset()
+    assert (controller.last_torque, controller.unsaturated_torque, controller.saturated,
+            controller.steps) == fresh
