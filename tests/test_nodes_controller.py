@@ -199,10 +199,12 @@ def test_stale_measurements_give_zero_torque_and_error_then_recover(ros_context)
     # fresh data: control resumes, diagnostics back to OK
     tau = rig.send(100, 0.0, -0.01)
     assert tau != 0.0 and not rig.node.stale
-    for k in range(101, 110):
+    # a driver keeps sending (the node goes stale again 50 ms after the last pair)
+    for k in range(101, 2000):
         rig.send(k, 0.0, -0.01)
-    assert spin_until(rig.ex, lambda: diags[-1].status[0].level == DiagnosticStatus.OK,
-                      timeout=5.0), diags[-1].status[0].message
+        if diags[-1].status[0].level == DiagnosticStatus.OK:
+            break
+    assert diags[-1].status[0].level == DiagnosticStatus.OK, diags[-1].status[0].message
     keys = {kv.key for kv in diags[-1].status[0].values}
     assert {'command_rate_hz', 'rejected.motor.non_finite', 'saturated_fraction',
             'stale'} <= keys

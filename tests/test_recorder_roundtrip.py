@@ -34,7 +34,9 @@ def test_default_topics_match_config_yaml():
     with open(Path(__file__).parent.parent / 'config' / 'recorder.yaml') as stream:
         params = yaml.safe_load(stream)['/**']['ros__parameters']
     assert params['topics'] == DEFAULT_TOPICS
-    assert {'/' + t.lstrip('/') for t in DEFAULT_TOPICS} == set(PACKAGE_TOPICS)
+    # every package topic; the emergency stop too (latched, published only on a stop)
+    assert {'/' + t.lstrip('/') for t in DEFAULT_TOPICS} == \
+        set(PACKAGE_TOPICS) | {'/emergency_stop'}
 
 
 def test_round_trip_every_package_type(ros_context, executor, tmp_path):
@@ -42,7 +44,9 @@ def test_round_trip_every_package_type(ros_context, executor, tmp_path):
     pub_node = rclpy.create_node('test_publisher', context=ros_context)
     pubs = {t: pub_node.create_publisher(cls, t, qos)
             for t, (cls, qos) in PACKAGE_TOPICS.items()}
-    recorder = make_recorder(ros_context, out)  # default topic list
+    # the default list without /emergency_stop (nothing publishes it here)
+    topics = [t for t in DEFAULT_TOPICS if t != 'emergency_stop']
+    recorder = make_recorder(ros_context, out, topics=topics)
     executor.add_node(pub_node)
     executor.add_node(recorder)
     assert recorder.wait_until_subscribed(executor, timeout_sec=5.0)

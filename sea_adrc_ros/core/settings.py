@@ -309,7 +309,7 @@ REALTIME_SETTINGS = (
             'limit); a refusal is a WARN', read_only=True),
     Setting('cpu_affinity', 'spec', '', '',
             "CPUs the process may run on: a number, a list [0, 2] or a string '0,2-3' "
-            "(empty: any); a refusal is a WARN", read_only=True),
+            '(empty: any); a refusal is a WARN', read_only=True),
     Setting('gc_control', 'bool', True, '',
             'Freeze the objects built at start (gc.freeze) and run the garbage collector only '
             'at the diagnostics tick, never inside a measurement callback', read_only=True),
