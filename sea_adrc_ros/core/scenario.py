@@ -174,10 +174,12 @@ def _positive(key, value, unit):
 def _numbers(key, value, count, what):
     if not value:   # absent, null or []: the default
         return (0.0,) * count
-    if not isinstance(value, (list, tuple)) or len(value) != count or \
+    if isinstance(value, (list, tuple)) and len(value) != count:
+        raise InputError('noise_std_deg needs 2 values, initial_state 4')
+    if not isinstance(value, (list, tuple)) or \
             not all(_is_number(v) and math.isfinite(v) for v in value):
-        raise InputError(f'noise_std_deg needs 2 values, initial_state 4: {key} must be a list '
-                         f'of {count} finite numbers {what}, got {value!r:.80}')
+        raise InputError(f'{key} must be a list of {count} finite numbers {what}, '
+                         f'got {value!r:.80}')
     return tuple(float(v) for v in value)
 
 
@@ -266,8 +268,7 @@ def scenario_from_dict(data: dict, source=None) -> Scenario:
 
 def _scenario_from_dict(data, source):
     if not isinstance(data, dict):
-        raise InputError(f'a scenario must be a mapping of keys (name, mode, duration, ...), '
-                         f'got {type(data).__name__}')
+        raise InputError('a scenario must be a mapping')
     unknown = [k for k in data if k not in SCENARIO_KEYS]
     if unknown:
         raise InputError(_unknown('scenario key', unknown, list(SCENARIO_KEYS)))
