@@ -59,8 +59,9 @@ def test_sim_cli_prints_metrics_and_writes_csv_and_plot(tmp_path, capsys):
 def test_sim_cli_rejects_a_bad_scenario_with_a_message(tmp_path, capsys):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('name: x\nmode: force\nduration: 1\ncontrollers: [gpio]\n')
-    assert main([str(bad)]) == 2
-    assert 'not a force controller' in capsys.readouterr().err
+    assert main([str(bad)]) == 1                 # bad input: one line, exit code 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'not a force controller' in err[0] and str(bad) in err[0], err
 
 
 def test_scenario_keys_are_validated():
