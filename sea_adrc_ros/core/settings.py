@@ -285,10 +285,11 @@ NODE_SETTINGS = (
             '(and velocities, if sent) and ramp the torque in over engage_ramp_time; false: '
             "start from the zero state at full torque, as the paper's simulations do "
             '(sea_bringup, to equal the offline runner)'),
-    Setting('engage_ramp_time', 'float', 0.1, 's',
-            'Soft engage: on activation (and after a time reset) the observer starts from '
-            'the measured pair and the torque ramps in from 0 over this time', minimum=0.0,
-            maximum=10.0),
+    Setting('engage_ramp_time', 'float', lambda mode: {'force': 0.1, 'position': 0.75}[mode],
+            's', 'Soft engage: on activation (and after a time reset) the observer starts from '
+            'the measured pair and the torque ramps in from 0 over this time. Against a moving '
+            'load the first 0.25 s then peak at <= 0.13x (force, 0.1 s) and <= 2.6x (position, '
+            '0.75 s) the steady RMS torque (docs/controllers.md)', minimum=0.0, maximum=10.0),
     Setting('stop_ramp_time', 'float', 0.2, 's',
             'Deactivation ramps the torque to 0 over this time, then answers every pair with '
             'zero torque', minimum=0.0, maximum=10.0),
