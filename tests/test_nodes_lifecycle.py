@@ -18,7 +18,7 @@ from sea_adrc_ros.core.scenario import load_scenario
 from sea_adrc_ros.nodes.controller_node import ControllerNode
 from sea_adrc_ros.nodes.plant_node import PlantNode
 from sea_adrc_ros.ros.msgs import stamp_to_ns
-from sea_adrc_ros.ros.qos import COMMAND_QOS, EMERGENCY_STOP_QOS
+from sea_adrc_ros.ros.qos import COMMAND_QOS, EMERGENCY_STOP_QOS, SETPOINT_QOS
 from sea_adrc_ros.tools.bringup import plant_parameters
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
@@ -181,3 +181,52 @@ def test_engaging_against_a_moving_load_is_soft(ros_context, variant):
           f'{rms:.4f} N m, ratio {ratio:.2f}')
     assert np.all(tau[stamps < engaged_at - 1e-9] == 0.0)       # inactive: zero torque
     assert ratio <= 3.0
+
+
+@pytest.mark.parametrize('mode, old, new', [('position', 'model_eso', 'eladrc'),
+                                            ('position', 'eladrc', 'gpio'),
+                                            ('force', 'model_eso', 'dob'),
+                                            ('force', 'ladrc', 'tdc')])
+def test_a_variant_switch_by_parameter_is_bumpless_in_a_closed_loop(ros_context, mode, old,
+                                                                    new):
+    """
+    Issue 8 item 5 through the node: ``ros2 param set controller`` mid-run (lockstep plant).
+
+    The torque change at the switch must be <= the largest step-to-step change of the 100
+    steps before it + 1e-3 N m.
+    """
+    scenario = load_scenario(f'config/scenarios/{mode}_nominal.yaml')
+    switch_at = 0.15          # [s] in the response to the setpoint step: the loop is moving
+    plant = PlantNode(context=ros_context, parameter_overrides=plant_parameters(
+        scenario, duration=switch_at + 0.3))
+    controller = ControllerNode(context=ros_context, parameter_overrides=[
+        Parameter('use_sim_time', value=True), Parameter('mode', value=mode),
+        Parameter('controller', value=old), Parameter('measurement_timeout', value=60.0),
+        Parameter('soft_engage', value=False)])
+    probe = Probe(ros_context)
+    probe.listen('motor/torque_command', JointState, COMMAND_QOS)
+    probe.setpoint = probe.publisher('setpoint', Float64, SETPOINT_QOS)
+    probe.setpoint.publish(Float64(data=0.5))
+    ex = make_executor(ros_context)
+    for n in (plant, controller, probe):
+        ex.add_node(n)
+    try:
+        assert spin_until(ex, lambda: plant.controller_connected() and
+                          controller.has_setpoint, timeout=10.0)
+        plant.start()
+        assert spin_until(ex, lambda: plant.plant.t >= switch_at, timeout=60.0)
+        assert controller.set_parameters([Parameter('controller', value=new)])[0].successful
+        switched_at = plant.plant.t
+        assert spin_until(ex, lambda: plant.finished, timeout=60.0)
+    finally:
+        ex.shutdown()
+        for n in (plant, controller, probe):
+            n.destroy_node()
+    commands = probe.received['motor/torque_command']
+    stamps = np.array([stamp_to_ns(c.header.stamp) * 1e-9 for c in commands])
+    tau = np.array([c.effort[0] for c in commands])
+    k = int(np.searchsorted(stamps, switched_at - 1e-9))   # the first step of the new law
+    before = np.max(np.abs(np.diff(tau[k - 101:k])))
+    jump = abs(tau[k] - tau[k - 1])
+    print(f'{mode} {old} -> {new}: jump {jump:.2e} N m, largest step before {before:.2e} N m')
+    assert jump <= before + 1e-3
