@@ -47,7 +47,8 @@ so that the acceleration at ``t - L`` is the one-step prediction error, ``alpha 
 - theta_m) / dt^2`` (the same second difference), and the states are named like an ESO's
 ``x[k|k-1]`` (``theta_m``, ``omega_m``): a bumpless swap from an ESO variant takes them over
 instead of starting from zero angles (a zero memory at ``theta_M = 2.5 rad`` commands about
--13 N m in ``force_nominal``). ``tau_m[k-1]`` has no counterpart in an ESO: a swap takes the last applied torque.
+-13 N m in ``force_nominal``). ``tau_m[k-1]`` has no counterpart in an ESO: a swap takes the
+last applied torque.
 
 References
 ----------
