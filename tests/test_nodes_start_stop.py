@@ -50,9 +50,21 @@ def _stop(process, log, sig):
     return code, log.read()
 
 
+@pytest.fixture(scope='module')
+def recorded_bag(tmp_path_factory):
+    """A short lockstep run recorded with the recorder (for replay_node)."""
+    from conftest import next_domain_id
+    from sea_adrc_ros.core.scenario import load_scenario
+    from sea_adrc_ros.tools.bringup import run_ros_scenario
+    bag = tmp_path_factory.mktemp('bag') / 'run.mcap'
+    run_ros_scenario(load_scenario('config/scenarios/force_nominal.yaml'), 'ladrc',
+                     duration=0.5, record=str(bag), domain_id=next_domain_id())
+    return bag
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_every_node_logs_its_configuration_and_stops_cleanly_while_working(tmp_path, ros_env,
-                                                                           sig):
+                                                                           sig, recorded_bag):
     commands = {
         'plant_node': [f'{BIN}/plant_node', '--ros-args', '-p', 'timing:=realtime',
                        '-p', 'rate:=200.0', '-p',
@@ -63,11 +75,14 @@ def test_every_node_logs_its_configuration_and_stops_cleanly_while_working(tmp_p
                           "profile:='{type: step, time: 0.5, initial: 0.0, final: 0.5}'"],
         'recorder_node': [f'{BIN}/recorder_node', '--ros-args', '-p',
                           f'output:={tmp_path / "run.mcap"}'],
+        'replay_node': [f'{BIN}/replay_node', '--ros-args', '-p', f'bag:={recorded_bag}',
+                        '-p', 'loop:=true', '-p', 'topics:=[/setpoint, /diagnostics]'],
     }
     first_lines = {'plant_node': 'realtime SEA plant at 200 Hz',
                    'controller_node': 'force controller at 200 Hz',
                    'setpoint_node': 'setpoint profile',
-                   'recorder_node': 'record'}
+                   'recorder_node': 'record',
+                   'replay_node': 'replay'}
     started = {}
     try:
         for name, argv in commands.items():
