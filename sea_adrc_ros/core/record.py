@@ -10,6 +10,8 @@ its disturbance events. Everything a tool derives from a run is defined here onc
   (:func:`load_torque_estimate`);
 - the metric window (:meth:`RunRecord.metric_window`): one rule for every producer;
 - the truth-to-column mapping (:data:`TRUTH_COLUMNS`);
+- the control noise ``RMS(u - u_clean)`` (:func:`control_noise_rms`) when the record holds the
+  torque of its noise-free twin (:attr:`RunRecord.clean_torque`);
 - the CSV (:func:`write_csv`), so ``sea_sim`` and ``sea_bringup`` write the same header.
 
 Designed for ``K`` actuators per node: a record is one actuator's run; a node with several
@@ -27,7 +29,10 @@ from .params import SeaParameters
 
 __all__ = ['Column', 'COLUMNS', 'COLUMN_NAMES', 'TRUTH_COLUMNS', 'CSV_HEADER', 'RunRecord',
            'load_torque_estimate', 'controlled_output', 'metric_window', 'write_csv',
-           'empty_columns']
+           'empty_columns', 'control_noise_rms', 'CONTROL_NOISE_METRIC']
+
+CONTROL_NOISE_METRIC = 'control_noise_rms'
+"""Metric key of ``RMS(u - u_clean)`` [N m]: the noise part of the motor torque."""
 
 
 class Column(NamedTuple):
@@ -87,6 +92,44 @@ def load_torque_estimate(estimate_names: Sequence[str], estimates, model: SeaPar
     if 'f2' in names and model is not None:
         return model.I_L * estimates[:, names.index('f2')]
     return np.full(estimates.shape[0], np.nan)
+
+
+def control_noise_rms(torque, clean_torque) -> float:
+    """
+    Return ``RMS(u - u_clean)`` [N m]: the part of the motor torque due to measurement noise.
+
+    ``clean_torque`` is the torque of the same run without measurement noise (its twin).
+    Below the torque limits the loop is linear, so the difference is exactly the noise's
+    contribution; unlike the step-to-step change ``RMS(diff(u))`` it contains no transient
+    of the setpoint or disturbance responses. Samples where either torque is missing (a
+    lost command, a diverged run) are left out; NaN if none remain.
+
+    Parameters
+    ----------
+    torque : array_like
+        Motor torque of the run with noise [N m], one value per sample.
+    clean_torque : array_like
+        Motor torque of the noise-free twin [N m], same samples.
+
+    Returns
+    -------
+    float
+        The RMS difference [N m].
+
+    Raises
+    ------
+    ValueError
+        If the two series differ in length.
+
+    """
+    u = np.asarray(torque, float)
+    u_clean = np.asarray(clean_torque, float)
+    if u.shape != u_clean.shape:
+        raise ValueError(f'the clean twin has {u_clean.size} torque samples, the run {u.size}')
+    both = np.isfinite(u) & np.isfinite(u_clean)
+    if not both.any():
+        return math.nan
+    return float(np.sqrt(np.mean((u[both] - u_clean[both]) ** 2)))
 
 
 def controlled_output(mode: str, columns: Dict[str, np.ndarray], has_truth: bool,
@@ -153,6 +196,12 @@ class RunRecord:
         Wall-clock time of the run [s].
     configuration : dict
         Whatever else describes the run (the controller's and plant's settings).
+    metrics : dict
+        The last :meth:`compute_metrics` result.
+    clean_torque : ndarray, optional
+        Motor torque [N m] of the same run without measurement noise (the twin the offline
+        runner makes when the scenario has noise); with it, :meth:`compute_metrics` adds
+        :data:`CONTROL_NOISE_METRIC`.
 
     """
 
@@ -171,6 +220,7 @@ class RunRecord:
     wall_time: float = 0.0
     configuration: dict = field(default_factory=dict)
     metrics: dict = field(default_factory=dict)
+    clean_torque: Optional[np.ndarray] = None
 
     def __post_init__(self):
         missing = [n for n in COLUMN_NAMES if n not in self.columns]
@@ -213,7 +263,12 @@ class RunRecord:
         return metric_window(self.columns['t'], self.columns['setpoint'], self.events)
 
     def compute_metrics(self) -> dict:
-        """Compute, store and return the closed-loop metrics (samples with a torque only)."""
+        """
+        Compute, store and return the closed-loop metrics (samples with a torque only).
+
+        With :attr:`clean_torque` the metrics include :data:`CONTROL_NOISE_METRIC`,
+        ``RMS(u - u_clean)`` [N m] (:func:`control_noise_rms`).
+        """
         c = self.columns
         # a sample without a torque (a lost command, or the rows after a divergence) is not
         # part of the loop; a run with none at all still reports that it diverged
@@ -224,6 +279,9 @@ class RunRecord:
         self.metrics = compute_metrics(c['t'][valid], self.output[valid],
                                        c['setpoint'][valid], c['tau_m'][valid],
                                        window_end=end, disturbance_time=end)
+        if self.clean_torque is not None:
+            self.metrics[CONTROL_NOISE_METRIC] = control_noise_rms(c['tau_m'],
+                                                                   self.clean_torque)
         return self.metrics
 
 

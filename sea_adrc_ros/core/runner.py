@@ -1,4 +1,11 @@
-"""Offline closed-loop runner: plant + controller stepped in lockstep, no ROS."""
+"""
+Offline closed-loop runner: plant + controller stepped in lockstep, no ROS.
+
+A scenario with measurement noise is run twice, the second time without noise (its twin),
+so the record knows ``RMS(u - u_clean)``, the control noise
+(:func:`~sea_adrc_ros.core.record.control_noise_rms`).
+"""
+from dataclasses import replace
 import time
 
 import numpy as np
@@ -10,7 +17,7 @@ from .record import COLUMN_NAMES, RunRecord
 from .scenario import check_run_size, MAX_STEPS, Scenario
 
 __all__ = ['RunResult', 'run_scenario', 'run_closed_loop', 'CSV_COLUMNS', 'scenario_record',
-           'metrics_of']
+           'metrics_of', 'has_noise']
 
 CSV_COLUMNS = COLUMN_NAMES
 """Per-step columns (:data:`sea_adrc_ros.core.record.COLUMNS` has their units)."""
@@ -63,14 +70,21 @@ def run_closed_loop(plant: SeaPlant, controller: SeaController, setpoint, steps,
     return {name: data[:, i] for i, name in enumerate(CSV_COLUMNS)}, estimates
 
 
+def has_noise(scenario: Scenario) -> bool:
+    """Return whether ``scenario`` has measurement noise on either angle."""
+    return any(float(s) > 0.0 for s in scenario.noise_std_deg)
+
+
 def scenario_record(scenario: Scenario, variant: str, columns, estimate_names=(),
                     estimates=None, source='offline', wall_time=0.0,
-                    rate=None) -> RunRecord:
+                    rate=None, clean_torque=None) -> RunRecord:
     """
     Wrap one run of ``scenario``'s ``variant`` as a :class:`RunRecord` with its metrics.
 
     The record knows the controller's configuration (rate, model) and the scenario's
     disturbance events, so every producer (offline, ROS) gets the same metric window.
+    ``clean_torque`` [N m], the torque of the noise-free twin, adds the control-noise
+    metric ``RMS(u - u_clean)``.
     """
     config = scenario.controller_config(variant, rate=rate)
     record = RunRecord(label=variant, mode=scenario.mode, columns=columns, rate=config.rate,
@@ -78,26 +92,58 @@ def scenario_record(scenario: Scenario, variant: str, columns, estimate_names=()
                        estimates=estimates, model=config.model,
                        events=scenario.disturbance_events(), has_truth=True,
                        scenario=scenario.name, source=source, wall_time=wall_time,
-                       configuration={'controller': config, 'plant': scenario.plant})
+                       configuration={'controller': config, 'plant': scenario.plant},
+                       clean_torque=None if clean_torque is None
+                       else np.asarray(clean_torque, float))
     record.compute_metrics()
     return record
 
 
-def run_scenario(scenario: Scenario, variant: str, rate=None, seed=None) -> RunRecord:
-    """Run one controller of ``scenario`` offline; return its record with metrics."""
-    if rate is not None:
-        scenario = scenario.with_rate(rate)
-    check_run_size(scenario.duration, scenario.rate)   # before the plant's arrays exist
+def _run_columns(scenario: Scenario, variant: str, seed):
     config = scenario.controller_config(variant)
     controller = SeaController(config)
     plant = SeaPlant(scenario.plant, config.dt, load_torque=scenario.load_torque,
                      motor_torque=scenario.motor_torque, noise_std_deg=scenario.noise_std_deg,
                      seed=scenario.seed if seed is None else seed, x0=scenario.initial_state)
-    start = time.perf_counter()
     columns, estimates = run_closed_loop(plant, controller, scenario.setpoint, scenario.steps)
+    return columns, estimates, controller.estimate_names
+
+
+def run_scenario(scenario: Scenario, variant: str, rate=None, seed=None,
+                 clean_twin=None) -> RunRecord:
+    """
+    Run one controller of ``scenario`` offline; return its record with metrics.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The case: plant, disturbances, setpoint, noise and the controllers' settings.
+    variant : str
+        Controller variant of the scenario's mode.
+    rate : float, optional
+        Control rate [Hz] instead of the scenario's.
+    seed : int, optional
+        Noise seed instead of the scenario's.
+    clean_twin : bool, optional
+        Also run the scenario without measurement noise and record the control noise
+        ``RMS(u - u_clean)`` [N m] (metric ``control_noise_rms``). Default: whenever the
+        scenario has noise. The twin doubles the run time; ``wall_time`` is the noisy run's.
+
+    """
+    if rate is not None:
+        scenario = scenario.with_rate(rate)
+    check_run_size(scenario.duration, scenario.rate)   # before the plant's arrays exist
+    if clean_twin is None:
+        clean_twin = has_noise(scenario)
+    start = time.perf_counter()
+    columns, estimates, names = _run_columns(scenario, variant, seed)
     wall = time.perf_counter() - start
-    return scenario_record(scenario, variant, columns, controller.estimate_names, estimates,
-                           wall_time=wall)
+    clean_torque = None
+    if clean_twin:
+        clean = replace(scenario, noise_std_deg=(0.0, 0.0))
+        clean_torque = _run_columns(clean, variant, seed)[0]['tau_m']
+    return scenario_record(scenario, variant, columns, names, estimates,
+                           wall_time=wall, clean_torque=clean_torque)
 
 
 def metrics_of(result: RunRecord, scenario: Scenario) -> dict:

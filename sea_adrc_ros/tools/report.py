@@ -23,6 +23,7 @@ import numpy as np
 
 from sea_adrc_ros.core.errors import add_version_argument, InputError, run_cli
 from sea_adrc_ros.core.metrics import format_metric, METRIC_LABELS, METRIC_UNITS
+from sea_adrc_ros.core.record import CONTROL_NOISE_METRIC
 from sea_adrc_ros.tools.analysis import (CLOCK, load_recorded_run, run_metrics, TIME_ORIGIN,
                                          WALL_CLOCK)
 from sea_adrc_ros.tools.plotting import plot_runs
@@ -32,6 +33,15 @@ __all__ = ['make_report', 'main', 'build_parser', 'check_output_folder', 'DESCRI
 DESCRIPTION = ('Write paper-style figures and a metrics table (report.md, metrics.json) '
                'from recorded bags.')
 """The one-line description of ``sea_report --help`` (plain text, no reST)."""
+
+
+REPORT_LABELS = tuple(METRIC_LABELS) + tuple(
+    (key, label) for key, label in ((CONTROL_NOISE_METRIC, 'u noise RMS'),)
+    if key not in dict(METRIC_LABELS))
+"""The report's columns: the metrics tools print, then the control noise RMS(u - u_clean)."""
+
+REPORT_UNITS = dict({CONTROL_NOISE_METRIC: 'N m'}, **METRIC_UNITS)
+"""Units of :data:`REPORT_LABELS`' keys."""
 
 
 def _folder(path: Path) -> str:
@@ -134,7 +144,7 @@ def _file_name(group: str) -> str:
 
 def _column_title(key, label, mode):
     """Return a table column title with its unit, e.g. ``RMS err [N m]``."""
-    unit = METRIC_UNITS.get(key, '')
+    unit = REPORT_UNITS.get(key, '')
     if unit == 'N m | rad':
         unit = 'N m' if mode == 'force' else 'rad'
     if unit and label.endswith(' ' + unit):
@@ -202,7 +212,10 @@ def make_report(bags, out_dir, mode=None, progress=print):
              'at the next load step; "dist peak" is the largest error after that load step. '
              'A run is judged after its start transient (until the first sample with both an '
              'output and a command); it diverged where its output first leaves ±1e3 '
-             '(docs/reports.md).', '']
+             '(docs/reports.md). dτ RMS is the step-to-step torque change, which mixes '
+             'transients with noise; "u noise RMS" is the control noise RMS(u - u_clean) '
+             "against the run's noise-free twin where the record has one (an offline run), "
+             'and the frequency-domain section predicts it for every controller.', '']
     for group, runs in _groups(loaded).items():
         rows = []
         for label, run in zip(_labels(runs), runs):
@@ -218,13 +231,13 @@ def make_report(bags, out_dir, mode=None, progress=print):
         lines += [f'## {group}', '', f'![{group}](figures/{figure.name})', '',
                   _time_axis(runs), '',
                   '| controller | '
-                  + ' | '.join(_column_title(key, lbl, group_mode) for key, lbl in METRIC_LABELS)
+                  + ' | '.join(_column_title(key, lbl, group_mode) for key, lbl in REPORT_LABELS)
                   + ' |',
-                  '|---|' + '---|' * len(METRIC_LABELS)]
+                  '|---|' + '---|' * len(REPORT_LABELS)]
         for label, metrics in rows:
             cells = [f'at {metrics["divergence_time"]:.3f} s'
                      if key == 'diverged' and metrics['divergence_time'] is not None
-                     else format_metric(metrics.get(key)) for key, _ in METRIC_LABELS]
+                     else format_metric(metrics.get(key)) for key, _ in REPORT_LABELS]
             lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
         lines.append('')
         if progress:
