@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from sea_adrc_ros.core.record import control_noise_rms, CONTROL_NOISE_METRIC
+from sea_adrc_ros.core.record import CONTROL_NOISE_METRIC, control_noise_rms
 from sea_adrc_ros.core.runner import run_scenario
 from sea_adrc_ros.core.scenario import load_scenario, scenario_from_dict
 
