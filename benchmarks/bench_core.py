@@ -1,7 +1,10 @@
 """
-Benchmark: microseconds per controller step and the offline runner's real-time factor.
+Benchmark: microseconds per controller step, the batched bank for K actuators, the runner.
 
 Every variant's step is measured against a bare numpy matrix-vector product of the same size.
+The bank (``core/bank.py``, issue 12) steps K controllers (a mix of variants, cycling through
+every mode and variant) as one computation per group; its time is printed for K = 1, 3, 12,
+48 against K single steps measured in the same run (target: K = 12 <= 3x one single step).
 
 Run: ``.venv/bin/python benchmarks/bench_core.py [--repeats 7] [--steps 20000]``.
 Prints medians of repeats; the baseline is measured in the same run.
@@ -17,6 +20,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from sea_adrc_ros.core.bank import ControllerBank  # noqa
 from sea_adrc_ros.core.controllers import ControllerConfig, VARIANTS, make_controller  # noqa
 from sea_adrc_ros.core.runner import run_scenario  # noqa
 from sea_adrc_ros.core.scenario import load_scenario  # noqa
@@ -61,6 +65,44 @@ def main():
             base = time_per_call(run_baseline, args.steps, args.repeats)
             print(f'{mode + " " + variant:<22}{len(controller.state_names):>7}{us:>10.2f}'
                   f'{base:>13.2f}{us / base:>8.2f}   (W {n}x{controller._W.shape[1]})')
+    print()
+    mix = [(mode, variant) for mode, variants in VARIANTS.items() for variant in variants]
+    single_controller = make_controller(ControllerConfig.default('force', variant='model_eso'))
+
+    def run_single(steps, c=single_controller):
+        step = c.step
+        for i in range(steps):
+            y, r = inputs[i % 1000]
+            step(y, r)
+    single = time_per_call(run_single, args.steps, args.repeats)
+    print(f'{"bank of K":<14}{"us/step":>10}{"K single steps us":>19}{"vs 1 single":>13}'
+          f'{"vs K singles":>14}   (single force model_eso step: {single:.2f} us)')
+    for k in (1, 3, 12, 48):
+        controllers = [make_controller(ControllerConfig.default(*mix[i % len(mix)][:1],
+                                                                variant=mix[i % len(mix)][1]))
+                       for i in range(k)]
+        bank = ControllerBank(controllers)
+        ys = rng.normal(0, 0.1, (1000, k, 2))
+        rs = rng.normal(0, 0.1, (1000, k))
+
+        def run_bank(steps, bank=bank, ys=ys, rs=rs):
+            step = bank.step
+            for i in range(steps):
+                step(ys[i % 1000], rs[i % 1000])
+        loose = [make_controller(ControllerConfig.default(*mix[i % len(mix)][:1],
+                                                          variant=mix[i % len(mix)][1]))
+                 for i in range(k)]
+
+        def run_loose(steps, loose=loose):
+            for i in range(steps):
+                y, r = inputs[i % 1000]
+                for c in loose:
+                    c.step(y, r)
+        steps = max(200, args.steps // k)
+        us = time_per_call(run_bank, steps, args.repeats)
+        k_singles = time_per_call(run_loose, steps, args.repeats)
+        print(f'K = {k:<10}{us:>10.2f}{k_singles:>19.2f}{us / single:>12.2f}x'
+              f'{us / k_singles:>13.2f}x')
     print()
     print(f'{"offline runner":<32}{"steps":>8}{"wall s":>9}{"real-time factor":>18}')
     for name, variant in (('force_nominal', 'model_eso'), ('position_nominal', 'gpio')):

@@ -583,11 +583,11 @@ class SeaController:
     # -- runtime ------------------------------------------------------------------------------
     def reset(self):
         """Zero every observer and filter state and the torque history; engaged, full torque."""
-        self._buf = np.zeros(self._n_z + 4)          # [z, theta_M, theta_L, setpoint, u]
-        self._out = np.zeros(self._n_e + self._n_z)  # [xhat, z+], written in place by step
-        self._head = self._buf[:self._n_z + 3]       # [z, g]: what u depends on
-        self._stored = self._buf[:self._n_z]
-        self._next = self._out[self._n_e:]
+        if getattr(self, '_buf', None) is None:
+            self.bind_storage(np.zeros(self._n_z + 4), np.zeros(self._n_e + self._n_z))
+        else:                                        # in place: a ControllerBank's views stay
+            self._buf[:] = 0.0
+            self._out[:] = 0.0
         self.last_torque = 0.0
         self.unsaturated_torque = 0.0
         self.saturated = False
@@ -595,6 +595,37 @@ class SeaController:
         self._ramp.start(1.0, 1.0, 0)
         self.engaged = True
         self._pending_match = None
+
+    def bind_storage(self, buf: np.ndarray, out: np.ndarray):
+        """
+        Keep the step's state in ``buf`` (``n_z + 4``) and ``out`` (``n_e + n_z``) from now on.
+
+        The current contents are copied in. :class:`~sea_adrc_ros.core.bank.ControllerBank`
+        passes rows of its stacked arrays, so that K controllers step as one batched product
+        while each keeps its own methods (engage, transfer, estimates) on the same numbers.
+        ``buf`` is ``[z, theta_M, theta_L, setpoint, u]``, ``out`` is ``[xhat, z+]``.
+        """
+        if buf.shape != (self._n_z + 4,) or out.shape != (self._n_e + self._n_z,):
+            raise ValueError(f'storage must have shapes ({self._n_z + 4},) and '
+                             f'({self._n_e + self._n_z},), got {buf.shape} and {out.shape}')
+        old_buf, old_out = getattr(self, '_buf', None), getattr(self, '_out', None)
+        if old_buf is not None:
+            buf[:] = old_buf
+            out[:] = old_out
+        self._buf, self._out = buf, out
+        self._head = buf[:self._n_z + 3]       # [z, g]: what u depends on
+        self._stored = buf[:self._n_z]
+        self._next = out[self._n_e:]
+
+    @property
+    def batchable(self) -> bool:
+        """Whether this step is the plain linear one (no torque match pending after a swap)."""
+        return self._pending_match is None
+
+    def advance_ramp(self) -> float:
+        """Return this step's output scale and move the engage/stop ramp on (batched steps)."""
+        ramp = self._ramp
+        return ramp.advance() if ramp.active else ramp.scale
 
     def step(self, measurement, setpoint, applied=None) -> float:
         """
@@ -641,7 +672,7 @@ class SeaController:
         if self._pending_match is not None:
             u = self._match_torque(u)
         ramp = self._ramp
-        scale = ramp.advance() if ramp.active else ramp.scale
+        scale = self.advance_ramp()
         if scale != 1.0:
             u *= scale
         self.unsaturated_torque = u

@@ -1,0 +1,113 @@
+"""
+The batched core (issue 12 item 6): K controllers stepped as one computation per group.
+
+The oracle is K independent :class:`SeaController` s stepped one by one on the same inputs,
+each in its own closed loop with its own plant: the bank must give the same torques (to
+1e-12 N m) through engages, stops, limits, rate limits and a variant swap, whatever the mix
+of modes and variants.
+"""
+import math
+
+import numpy as np
+import pytest
+from sea_adrc_ros.core.bank import ControllerBank
+from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VARIANTS
+from sea_adrc_ros.core.params import SeaParameters
+from sea_adrc_ros.core.plant import SeaPlant
+
+MIX = [(mode, variant) for mode in ('force', 'position') for variant in VARIANTS[mode]]
+
+
+def _config(mode, variant, k):
+    """A different configuration per actuator: inertia, limits and bandwidth vary."""
+    changes = {'variant': variant}
+    if k % 3 == 1:
+        changes['torque_limit'] = 0.3
+    if k % 3 == 2:
+        changes['torque_rate_limit'] = 50.0
+    return ControllerConfig.default(mode, **changes)
+
+
+def _plant(config, k):
+    params = SeaParameters.from_mapping({'I_L': SeaParameters().I_L * (1.0 + 0.2 * k)})
+    load = {'type': 'sine', 'amplitude': 0.5 + 0.1 * k, 'frequency': 3.0}
+    return SeaPlant(params, config.dt, load_torque=load)
+
+
+def _setpoint(mode, t):
+    return (0.5 if mode == 'force' else 0.3) * (t >= 0.05) + 0.1 * math.sin(5.0 * t)
+
+
+def test_the_bank_steps_every_variant_like_its_own_controller():
+    configs = [_config(mode, variant, k) for k, (mode, variant) in enumerate(MIX)]
+    modes = [c.mode for c in configs]
+    alone = [make_controller(c) for c in configs]
+    banked = [make_controller(c) for c in configs]
+    bank = ControllerBank(banked)
+    assert len({c.linear.A_z.shape for c in banked}) >= 2     # mixed state sizes
+    plants_alone = [_plant(c, k) for k, c in enumerate(configs)]
+    plants_bank = [_plant(c, k) for k, c in enumerate(configs)]
+    worst = 0.0
+    for step in range(1500):
+        t = step * configs[0].dt
+        if step == 300:                             # a soft engage of some actuators
+            for k in (0, 3, 6):
+                for c, p in ((alone[k], plants_alone[k]), (banked[k], plants_bank[k])):
+                    c.engage(p.measure(), ramp_time=0.05, setpoint=_setpoint(modes[k], t))
+        if step == 700:                             # a stop ramp of others
+            for k in (1, 5):
+                alone[k].disengage(0.03)
+                banked[k].disengage(0.03)
+        setpoints = [_setpoint(m, t) for m in modes]
+        expected = np.array([c.step(p.measure(), r) for c, p, r in
+                             zip(alone, plants_alone, setpoints)])
+        got = bank.step([p.measure() for p in plants_bank], setpoints)
+        worst = max(worst, float(np.max(np.abs(got - expected))))
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12, err_msg=f'{step}')
+        np.testing.assert_array_equal(bank.saturated, [c.saturated for c in alone])
+        for p, tau in zip(plants_alone, expected):
+            p.step(tau)
+        for p, tau in zip(plants_bank, got):
+            p.step(tau)
+    for k in range(len(MIX)):                       # estimates come from the same numbers
+        np.testing.assert_allclose(bank.estimates(k), alone[k].estimates(), rtol=1e-9,
+                                   atol=1e-12)
+    assert banked[1].engaged is False and alone[1].engaged is False
+    assert worst < 1e-12
+
+
+def test_a_variant_swap_in_the_bank_is_the_controllers_own_swap():
+    configs = [ControllerConfig.default('position', variant='model_eso'),
+               ControllerConfig.default('force', variant='ladrc'),
+               ControllerConfig.default('position', variant='eladrc')]
+    alone = [make_controller(c) for c in configs]
+    bank = ControllerBank([make_controller(c) for c in configs])
+    plants = [[_plant(c, k) for k, c in enumerate(configs)] for _ in range(2)]
+    for step in range(600):
+        t = step * configs[0].dt
+        if step == 250:                             # model_eso -> eladrc on actuator 0
+            new_alone = make_controller(configs[0].replace(variant='eladrc'))
+            new_alone.transfer_state_from(alone[0])
+            alone[0] = new_alone
+            bank.replace(0, make_controller(configs[0].replace(variant='eladrc')))
+        setpoints = [_setpoint(c.mode, t) for c in configs]
+        expected = np.array([c.step(p.measure(), r)
+                             for c, p, r in zip(alone, plants[0], setpoints)])
+        got = bank.step([p.measure() for p in plants[1]], setpoints)
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12, err_msg=f'{step}')
+        for group, taus in zip(plants, (expected, got)):
+            for p, tau in zip(group, taus):
+                p.step(tau)
+
+
+def test_bad_input_changes_nothing():
+    bank = ControllerBank([make_controller(), make_controller(variant='model_eso')])
+    before = [c.state.copy() for c in bank.controllers]
+    with pytest.raises(ValueError, match='finite'):
+        bank.step([[0.0, math.nan], [0.0, 0.0]], [0.0, 0.0])
+    with pytest.raises(ValueError, match=r'\(2, 2\)'):
+        bank.step([[0.0, 0.0]], [0.0])
+    for c, state in zip(bank.controllers, before):
+        np.testing.assert_array_equal(c.state, state)
+    with pytest.raises(ValueError, match='at least one'):
+        ControllerBank([])
