@@ -19,7 +19,7 @@ MIX = [(mode, variant) for mode in ('force', 'position') for variant in VARIANTS
 
 
 def _config(mode, variant, k):
-    """A different configuration per actuator: inertia, limits and bandwidth vary."""
+    """Return a different configuration per actuator (limits and rate limits vary)."""
     changes = {'variant': variant}
     if k % 3 == 1:
         changes['torque_limit'] = 0.3
