@@ -42,19 +42,40 @@ class SeaPlant:
         Initial state ``[theta_M, theta_L, dtheta_M, dtheta_L]`` [rad, rad/s].
     t0 : float
         Initial time [s].
+    coulomb_friction : float >= 0
+        Coulomb friction on the motor shaft [N m] (motor side of the gearbox; 0: none). A
+        Karnopp model held over each (sub)period: ``-F_c sign(omega_M)`` while the motor
+        moves faster than ``F_c dt/I_M`` (what one period of friction can stop), else the
+        net motor torque clipped to ``+/-F_c`` (sticking). Not in the controllers' linear
+        model: an identification test of unmodelled dynamics.
+    command_delay : float >= 0
+        Transport delay of the motor torque [s]: a command given at ``t_k`` acts from
+        ``t_k + command_delay`` (before the first one acts, the torque is 0). The period is
+        split at that instant, so a delay that is not a multiple of ``dt`` is exact too.
 
     """
 
     def __init__(self, params: SeaParameters, dt: float, load_torque=None, motor_torque=None,
                  noise_std_deg: Sequence[float] = (0.0, 0.0), seed: Optional[int] = None,
-                 x0=None, t0: float = 0.0):
+                 x0=None, t0: float = 0.0, coulomb_friction: float = 0.0,
+                 command_delay: float = 0.0):
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise ValueError(f'plant dt must be a finite number > 0 s, got {dt!r}')
         noise = tuple(float(s) for s in noise_std_deg)
         if len(noise) != 2 or any(not math.isfinite(s) or s < 0 for s in noise):
             raise ValueError(f'noise_std_deg must be two finite values >= 0, got {noise_std_deg}')
+        for name, value in (('coulomb_friction', coulomb_friction),
+                            ('command_delay', command_delay)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                    not math.isfinite(value) or value < 0:
+                raise ValueError(f'plant {name} must be a finite number >= 0, got {value!r}')
         self.params = params
         self.dt = float(dt)
+        self.coulomb_friction = float(coulomb_friction)   # [N m]
+        self.command_delay = float(command_delay)         # [s]
+        self._commands = []                               # [(time it acts [s], torque [N m])]
+        self._acting = 0.0                                # torque acting now (delayed) [N m]
+        self._transitions = {}
         self.load_torque = (load_torque if isinstance(load_torque, Profile)
                             else profile_from_spec(load_torque))
         self.motor_torque = (motor_torque if isinstance(motor_torque, Profile)
@@ -114,6 +135,34 @@ class SeaPlant:
                              self.motor_torque.constant_part(mid)]])
         self.x = transition[:4] @ z
 
+    def _transition(self, h):
+        """Return ``expm(F h)``, cached per sub-period length ``h`` [s]."""
+        if abs(h - self.dt) < 1e-12:
+            return self._transition_dt
+        key = round(h, 13)
+        if key not in self._transitions:
+            if len(self._transitions) > 64:
+                self._transitions.clear()
+            self._transitions[key] = expm(self._F * h)
+        return self._transitions[key]
+
+    def _friction(self, tau_m, t):
+        """Return the Karnopp Coulomb friction torque [N m] on the motor now (state ``x``)."""
+        friction = self.coulomb_friction
+        p = self.params
+        omega_m = self.x[2]
+        if abs(omega_m) > friction * self.dt / p.I_M:
+            return -math.copysign(friction, omega_m)
+        net = (tau_m + self.motor_torque.value(t) - p.k / p.N * (self.x[0] / p.N - self.x[1])
+               - p.C_M * omega_m)
+        return -min(max(net, -friction), friction)
+
+    def _torque_at(self, t):
+        """Return the (delayed) command acting at ``t`` [s] and drop the older ones."""
+        while self._commands and self._commands[0][0] <= t + 1e-12:
+            self._acting = self._commands.pop(0)[1]
+        return self._acting
+
     def step(self, tau_m: float) -> None:
         """Advance one period ``dt`` holding the motor torque ``tau_m`` [N m]."""
         tau_m = float(tau_m)
@@ -123,13 +172,21 @@ class SeaPlant:
         t_b = self._t0 + (self._steps + 1) * self.dt  # no drift from repeated additions
         inside = self._breakpoints[(self._breakpoints > t_a + 1e-12)
                                    & (self._breakpoints < t_b - 1e-12)]
-        if inside.size == 0:
+        if self.command_delay > 0:
+            self._commands.append((t_a + self.command_delay, tau_m))
+            acts = [c[0] for c in self._commands if t_a + 1e-12 < c[0] < t_b - 1e-12]
+            if acts:
+                inside = np.union1d(inside, acts)
+        if inside.size == 0 and self.command_delay == 0 and self.coulomb_friction == 0:
             self._advance(tau_m, t_a, t_b - t_a,
                           self._transition_dt if abs(t_b - t_a - self.dt) < 1e-12 else None)
         else:
-            edges = [t_a, *inside.tolist(), t_b]
+            edges = [t_a, *np.asarray(inside).tolist(), t_b]
             for lo, hi in zip(edges, edges[1:]):
-                self._advance(tau_m, lo, hi - lo)
+                torque = self._torque_at(lo) if self.command_delay > 0 else tau_m
+                if self.coulomb_friction > 0:
+                    torque += self._friction(torque, lo)
+                self._advance(torque, lo, hi - lo, self._transition(hi - lo))
         self._steps += 1
         self.t = t_b
 
