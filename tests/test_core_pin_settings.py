@@ -261,3 +261,15 @@ def test_main_rewrites_the_given_files_and_defaults_to_docs_ros_md(tmp_path, mon
     monkeypatch.setattr('sys.argv', ['settings', str(second)])
     assert main() == 0
     assert capsys.readouterr().out == f'updated {second}\n'
+
+
+def test_a_node_default_differs_from_the_design_default_only_where_set():
+    limit = setting('torque_limit')
+    assert (limit.default_for(), limit.node_default_for()) == (math.inf, 1.0)
+    assert setting('torque_rate_limit').node_default_for('position') == 100.0
+    # without a node default a node declares the design default of its mode
+    assert setting('controller').node_default_for() == 'ladrc'
+    assert setting('controller').node_default_for('position') == 'eladrc'
+    assert setting('rate').node_default_for() == 1000.0
+    row = markdown_table([Setting('cap', 'float', math.inf, 'N m', 'Cap', node_default=2.0)])
+    assert row.endswith('| `cap` | 2.0 (node); .inf (core, scenarios) | N m | any | no | Cap |')
