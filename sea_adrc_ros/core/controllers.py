@@ -33,7 +33,9 @@ from .laws import (chain_gains, design_dob, discretize_filter, disturbance_compe
 from .model import canonical_form, STATE_NAMES, state_space
 from .observers import design_eso, extend, split_channel
 from .params import SeaParameters
-from .settings import CONTROLLER_SETTINGS, PAPER_BANDWIDTHS, SettingError, VARIANTS
+from .profiles import Profile, profile_from_spec
+from .settings import (ALL_VARIANTS, CONTROLLER_SETTINGS, EXCITATION_VARIANTS, PAPER_BANDWIDTHS,
+                       SettingError, VARIANTS)
 
 __all__ = ['ControllerConfig', 'SeaController', 'make_controller', 'VARIANTS', 'DesignError',
            'Design', 'ReferenceFilter', 'LinearMaps', 'estimate_physics', 'MATCHING_STATES',
@@ -52,7 +54,7 @@ class ControllerConfig:
     ----------
     mode : {'force', 'position'}
     variant : str
-        One of ``VARIANTS[mode]``.
+        One of ``VARIANTS[mode]``, or ``'open_loop'`` (the setpoint is the motor torque).
     rate : float > 0
         Control rate [Hz]; the period is ``1/rate``.
     observer_bandwidth : float > 0
@@ -72,6 +74,11 @@ class ControllerConfig:
         Largest torque change [N m/s] (``inf`` for none).
     eso_form : {'current', 'predictor'}
         Discrete ESO form (see :mod:`~sea_adrc_ros.core.observers`).
+    torque_excitation : str or profile spec
+        A profile [N m] added to the law's torque before the limits (YAML/JSON text or a
+        spec for :func:`~sea_adrc_ros.core.profiles.profile_from_spec`; ``''``: none), on the
+        controller's own time ``steps * dt`` since its reset or engage: identification in
+        closed loop (docs/identification.md).
     model : SeaParameters
         The controller's model of the plant (separate from the plant: mismatch is a change
         here).
@@ -89,6 +96,7 @@ class ControllerConfig:
     torque_limit: float = math.inf
     torque_rate_limit: float = math.inf
     eso_form: str = 'current'
+    torque_excitation: object = ''
     model: SeaParameters = field(default_factory=SeaParameters)
 
     @classmethod
@@ -150,11 +158,12 @@ class ControllerConfig:
         """
         if self.mode not in VARIANTS:
             raise DesignError(f'mode must be one of {sorted(VARIANTS)}, got {self.mode!r}')
-        if self.variant not in VARIANTS[self.mode]:
+        if self.variant not in ALL_VARIANTS[self.mode]:
             raise DesignError(f'controller {self.variant!r} is not a {self.mode} controller; '
                               f'choose one of {list(VARIANTS[self.mode])}')
         if not isinstance(self.model, SeaParameters):
             raise DesignError('model must be SeaParameters')
+        excitation_profile(self.torque_excitation)      # DesignError if it is no profile
         table = [s for s in CONTROLLER_SETTINGS if not s.field.startswith('model.')]
         for setting in table:
             try:
@@ -169,6 +178,32 @@ class ControllerConfig:
                 raise DesignError(f'{setting.field} {value:g} rad/s is at or beyond the '
                                   f'Nyquist frequency {nyquist:.1f} rad/s of the '
                                   f'{self.rate:g} Hz rate')
+
+
+def excitation_profile(spec):
+    """
+    Return the torque excitation profile of a ``torque_excitation`` value (None for none).
+
+    Parameters
+    ----------
+    spec : str, number, mapping, list or Profile
+        YAML/JSON text (``''`` or ``'none'``: none) or a profile spec [N m].
+
+    Raises
+    ------
+    DesignError
+        If it is not valid YAML or not a profile (the message names ``torque_excitation``).
+
+    """
+    import yaml                                   # only parsed once, at design time
+
+    if spec is None or (isinstance(spec, str) and spec.strip().lower() in ('', 'none')):
+        return None
+    try:
+        value = yaml.safe_load(spec) if isinstance(spec, str) else spec
+        return value if isinstance(value, Profile) else profile_from_spec(value)
+    except (yaml.YAMLError, TypeError, ValueError) as error:
+        raise DesignError(f'torque_excitation: {str(error).splitlines()[0]}') from None
 
 
 @dataclass
@@ -402,7 +437,15 @@ def _design_position_generalized(cfg, orders, steady):
                         'L': eso.L_pred})
 
 
+def _design_open_loop(cfg):
+    """No observer and no law: the setpoint is the motor torque [N m] (identification)."""
+    return Design(observers=[], K_est=np.zeros(0), K_g=np.array([0.0, 0.0, 1.0]),
+                  info={'open_loop': True})
+
+
 DESIGNS: Dict[Tuple[str, str], Callable] = {
+    ('force', 'open_loop'): _design_open_loop,
+    ('position', 'open_loop'): _design_open_loop,
     ('force', 'ladrc'): _design_force_ladrc,
     ('force', 'model_eso'): _design_force_model_eso,
     ('force', 'split_eso'): _design_force_split_eso,
@@ -481,6 +524,8 @@ def estimate_physics(config: ControllerConfig, estimate_names, physics: Physical
         else:
             raise DesignError(f'estimate {name!r} has no physical meaning')
         rows.append((row, u))
+    if not rows:                                               # open_loop: no estimates
+        return np.zeros((0, len(PHYSICAL_NAMES))), np.zeros(0)
     return np.array([r for r, _ in rows]), np.array([u for _, u in rows])
 
 
@@ -508,7 +553,9 @@ class SeaController:
         design = DESIGNS[(config.mode, config.variant)](config)
         self.design = design
         self._compile(design)
-        self._check_nominal_stability()
+        self.excitation = excitation_profile(config.torque_excitation)
+        if config.variant not in EXCITATION_VARIANTS:   # open loop has no loop to check
+            self._check_nominal_stability()
         self.physics = PhysicalModel(config.model)
         self._phys_rows, self._phys_u = estimate_physics(config, self.estimate_names,
                                                          self.physics)
@@ -619,8 +666,8 @@ class SeaController:
 
     @property
     def batchable(self) -> bool:
-        """Whether this step is the plain linear one (no torque match pending after a swap)."""
-        return self._pending_match is None
+        """Whether this step is the plain linear one (no torque match pending, no excitation)."""
+        return self._pending_match is None and self.excitation is None
 
     def advance_ramp(self) -> float:
         """Return this step's output scale and move the engage/stop ramp on (batched steps)."""
@@ -645,8 +692,9 @@ class SeaController:
         Returns
         -------
         float
-            The law's torque times :attr:`ramp_scale` (an engage or stop ramp), then
-            saturated and rate limited [N m]; exactly 0.0 once disengaged.
+            The law's torque plus the ``torque_excitation`` at ``steps * dt``, times
+            :attr:`ramp_scale` (an engage or stop ramp), then saturated and rate limited
+            [N m]; exactly 0.0 once disengaged. ``open_loop``'s law is the setpoint.
 
         Raises
         ------
@@ -671,6 +719,8 @@ class SeaController:
         u = float(self._u_row @ self._head)
         if self._pending_match is not None:
             u = self._match_torque(u)
+        if self.excitation is not None:              # torque_excitation, on steps * dt
+            u += self.excitation.value(self.steps * self.dt)
         ramp = self._ramp
         scale = self.advance_ramp()
         if scale != 1.0:

@@ -7,6 +7,7 @@ closest known one), a run larger than :data:`MAX_STEPS`.
 """
 from dataclasses import dataclass, field, fields, replace
 import difflib
+import json
 import math
 from pathlib import Path
 from typing import Optional
@@ -17,6 +18,7 @@ from .controllers import ControllerConfig, DesignError, VARIANTS
 from .errors import InputError
 from .params import SeaParameters
 from .profiles import profile_from_spec
+from .settings import ALL_VARIANTS
 
 __all__ = ['BYTES_PER_STEP', 'MAX_STEPS', 'Scenario', 'SCENARIO_KEYS', 'check_run_size',
            'load_scenario', 'scenario_from_dict']
@@ -46,6 +48,8 @@ SCENARIO_KEYS = {
     'load_torque': 'profile spec of the external load torque [N m]',
     'motor_torque': 'profile spec of an external motor-side torque [N m]',
     'noise_std_deg': '[motor, load] measurement noise std [deg]',
+    'plant_coulomb_friction': "Coulomb friction on the plant's motor [N m] (not in the model)",
+    'plant_command_delay': 'transport delay of the torque command on the plant [s]',
     'initial_state': '[theta_m, theta_l, omega_m, omega_l]',
     'controllers': 'controller variants compared',
 }
@@ -68,6 +72,8 @@ class Scenario:
     load_torque: object = None
     motor_torque: object = None
     noise_std_deg: tuple = (0.0, 0.0)
+    coulomb_friction: float = 0.0
+    command_delay: float = 0.0
     initial_state: tuple = (0.0, 0.0, 0.0, 0.0)
     controllers: tuple = ()
     source: Optional[str] = None
@@ -83,6 +89,16 @@ class Scenario:
         settings.update(variant=variant, model=self.controller_model,
                         rate=float(rate or self.rate))
         return ControllerConfig.default(self.mode, **settings)
+
+    def plant_options(self) -> dict:
+        """
+        Return the keyword arguments of :class:`~sea_adrc_ros.core.plant.SeaPlant` beyond
+        the parameters and ``dt``: torques, noise, seed, initial state, friction, delay.
+        """
+        return {'load_torque': self.load_torque, 'motor_torque': self.motor_torque,
+                'noise_std_deg': self.noise_std_deg, 'seed': self.seed,
+                'x0': self.initial_state, 'coulomb_friction': self.coulomb_friction,
+                'command_delay': self.command_delay}
 
     def disturbance_events(self) -> tuple:
         """Return the times [s] where an external torque profile steps or starts."""
@@ -171,6 +187,13 @@ def _positive(key, value, unit):
     return float(number)
 
 
+def _non_negative(key, value, unit):
+    if not _is_number(value) or not (math.isfinite(value) and value >= 0):
+        raise InputError(f'scenario {key} must be a finite number >= 0 {unit}, '
+                         f'got {value!r:.80}')
+    return float(value)
+
+
 def _numbers(key, value, count, what):
     if not value:   # absent, null or []: the default
         return (0.0,) * count
@@ -212,11 +235,15 @@ def _unknown(what, names, known):
 
 
 def _controller_settings(value):
-    settings = _mapping('controller', value)
+    settings = dict(_mapping('controller', value))
     unknown = [k for k in settings if k not in _CONTROLLER_FIELDS]
     if unknown:
         raise InputError(_unknown('controller setting', unknown, list(_CONTROLLER_FIELDS)))
     for key, item in settings.items():
+        if key == 'torque_excitation':
+            if not isinstance(item, str):     # a profile spec written as YAML: keep its text
+                settings[key] = json.dumps(item)
+            continue
         if isinstance(_CONTROLLER_FIELDS[key].default, str):
             if not isinstance(item, str):
                 raise InputError(f'controller {key} must be a string, got {item!r:.80}')
@@ -244,9 +271,9 @@ def _controllers(mode, value):
         raise InputError(f'controllers must be a non-empty list of controller names, '
                          f'got {value!r:.80}')
     for variant in value:
-        if variant not in VARIANTS[mode]:
+        if variant not in ALL_VARIANTS[mode]:
             raise InputError(f'controller {variant!r} is not a {mode} controller; '
-                             f'choose from {list(VARIANTS[mode])}')
+                             f'choose from {list(VARIANTS[mode])} (or open_loop)')
     return tuple(value)
 
 
@@ -294,6 +321,9 @@ def _scenario_from_dict(data, source):
     noise = _numbers('noise_std_deg', data.get('noise_std_deg'), 2, '[motor, load] in deg')
     if min(noise) < 0:
         raise InputError(f'noise_std_deg must be >= 0 deg, got {list(noise)}')
+    friction = _non_negative('plant_coulomb_friction', data.get('plant_coulomb_friction', 0.0),
+                             'N m')
+    delay = _non_negative('plant_command_delay', data.get('plant_command_delay', 0.0), 's')
     x0 = _numbers('initial_state', data.get('initial_state'), 4,
                   '[theta_m rad, theta_l rad, omega_m rad/s, omega_l rad/s]')
     for key in ('setpoint', 'load_torque', 'motor_torque'):
@@ -306,7 +336,8 @@ def _scenario_from_dict(data, source):
                         plant=plant, controller_model=model, controller=controller,
                         setpoint=data.get('setpoint'), load_torque=data.get('load_torque'),
                         motor_torque=data.get('motor_torque'), noise_std_deg=noise,
-                        initial_state=x0, controllers=controllers, source=source)
+                        coulomb_friction=friction, command_delay=delay, initial_state=x0,
+                        controllers=controllers, source=source)
     for variant in controllers:
         try:
             scenario.controller_config(variant).validate()

@@ -28,7 +28,8 @@ __all__ = ['Setting', 'CONTROLLER_SETTINGS', 'NODE_SETTINGS', 'REALTIME_SETTINGS
            'RECORDER_SETTINGS',
            'REPLAY_SETTINGS', 'PLANT_SETTINGS', 'SETPOINT_SETTINGS', 'check_values',
            'MODEL_PREFIX', 'setting',
-           'markdown_table', 'SettingError', 'POSITIVE_MINIMUM', 'VARIANTS', 'PAPER_BANDWIDTHS']
+           'markdown_table', 'SettingError', 'POSITIVE_MINIMUM', 'VARIANTS', 'PAPER_BANDWIDTHS',
+           'EXCITATION_VARIANTS', 'ALL_VARIANTS']
 
 MODEL_PREFIX = 'model.'
 """Parameter prefix of the controller's model fields (``model.I_L``)."""
@@ -41,6 +42,13 @@ VARIANTS = {
     'position': ('eladrc', 'gpio', 'gpio_steady', 'model_eso'),
 }
 """The core's variant table: controller names per mode (their designs: ``controllers``)."""
+
+EXCITATION_VARIANTS = ('open_loop',)
+"""Variants that are no feedback law, in both modes: ``open_loop`` sends the setpoint as the
+motor torque [N m] (identification, docs/identification.md); not compared in scenarios."""
+
+ALL_VARIANTS = {mode: names + EXCITATION_VARIANTS for mode, names in VARIANTS.items()}
+"""Every variant a controller accepts per mode: :data:`VARIANTS` and the excitation ones."""
 
 PAPER_BANDWIDTHS = {
     'force': {'observer_bandwidth': 40.0, 'control_bandwidth': 10.0},
@@ -90,6 +98,9 @@ class Setting:
         What a ROS node declares when it differs from ``default``, the design (paper) value:
         the torque limits are finite on a node, to protect hardware, and unlimited in the core
         and the paper's scenarios (which set them explicitly).
+    also_accepts : tuple
+        Strings accepted beyond ``choices`` (``controller``: :data:`EXCITATION_VARIANTS`,
+        which the paper's comparisons do not list).
 
     """
 
@@ -108,6 +119,7 @@ class Setting:
     below_nyquist: bool = False
     used_by: str = ''
     node_default: object = None
+    also_accepts: tuple = ()
 
     def applies(self, mode: str, variant: str) -> bool:
         """Whether this setting matters for ``variant`` in ``mode`` (see ``used_by``)."""
@@ -172,7 +184,7 @@ class Setting:
             if not isinstance(value, str):
                 raise SettingError(f'{self.name} must be a string, got {value!r}')
             choices = self.choices_for(mode)
-            if choices is not None and value not in choices:
+            if choices is not None and value not in choices and value not in self.also_accepts:
                 raise SettingError(f'{self.name} must be one of {list(choices)}, got {value!r}')
 
     def _range_text(self):
@@ -211,8 +223,10 @@ CONTROLLER_SETTINGS = (
             "'force' (setpoint: spring torque tau_d [N m]) or 'position' (setpoint: load "
             'angle [rad])', choices=tuple(_VARIANTS), read_only=True, field='mode'),
     Setting('controller', 'str', lambda mode: _VARIANTS[mode][0], '',
-            'Controller variant (changeable at runtime, bumpless)',
-            choices=lambda mode: _VARIANTS[mode], field='variant'),
+            'Controller variant (changeable at runtime, bumpless); also open_loop: the setpoint '
+            'is the motor torque [N m] (identification)',
+            choices=lambda mode: _VARIANTS[mode], field='variant',
+            also_accepts=EXCITATION_VARIANTS),
     Setting('rate', 'float', 1000.0, 'Hz',
             'Control rate; the design period is 1/rate. With trigger=measurement it must '
             'equal the measurement rate', minimum=1.0, maximum=100000.0, read_only=True,
@@ -250,6 +264,12 @@ CONTROLLER_SETTINGS = (
     Setting('eso_form', 'str', 'current', '',
             "Discrete ESO form: 'current' (x[k|k], corrects with this sample) or 'predictor' "
             '(x[k|k-1])', choices=FORMS, field='eso_form'),
+    Setting('torque_excitation', 'spec', '', 'N m',
+            'Profile added to the torque of the controller before the limits, on the time since '
+            'the controller started (steps x period), e.g. "{type: multisine, amplitude: '
+            '0.02, f_min: 0.5, f_max: 50, lines: 100, period: 20}"; types as load_torque '
+            'plus chirp|multisine|prbs; empty = none (identification in closed loop)',
+            field='torque_excitation'),
 ) + tuple(_model_setting(f) for f in SEA_FIELDS)
 """Every setting of a controller's design (``ControllerConfig``), in table order."""
 
@@ -379,11 +399,18 @@ PLANT_SETTINGS = (
     Setting('load_joint', 'str', 'load_joint', '', 'Joint name of the load', read_only=True),
     Setting('load_torque', 'spec', '', 'N m',
             'External load torque tau_L(t): a number or a YAML/JSON profile such as '
-            '"{type: step, time: 1.0, final: 0.1}"; types constant|step|sine|piecewise, a list '
-            'is a sum; empty = none', read_only=True),
+            '"{type: step, time: 1.0, final: 0.1}"; types constant|step|sine|piecewise|'
+            'chirp|multisine|prbs, a list is a sum; empty = none', read_only=True),
     Setting('motor_torque', 'spec', '', 'N m',
             'External disturbance torque on the motor shaft; same format as load_torque',
             read_only=True),
+    Setting('coulomb_friction', 'float', 0.0, 'N m',
+            'Coulomb friction on the motor shaft (Karnopp model; not in the model of the '
+            'controllers): an unmodelled effect for identification tests', minimum=0.0,
+            read_only=True),
+    Setting('command_delay', 'float', 0.0, 's',
+            'Transport delay of the motor torque command (0: none)', minimum=0.0,
+            maximum=1.0, read_only=True),
     Setting('noise_std_deg', 'floats', [0.0, 0.0], 'deg',
             'Measurement noise standard deviation on [motor, load] angles', read_only=True),
     Setting('seed', 'int', 0, '', 'Noise seed (-1: nondeterministic)', minimum=-1,

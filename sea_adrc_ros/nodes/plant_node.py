@@ -70,7 +70,9 @@ class PlantNode(Node):
             motor_torque=profile_from_spec(parse_spec(gp('motor_torque').value)),
             noise_std_deg=tuple(gp('noise_std_deg').value),
             seed=None if gp('seed').value < 0 else int(gp('seed').value),
-            x0=list(gp('initial_state').value), t0=0.0)
+            x0=list(gp('initial_state').value), t0=0.0,
+            coulomb_friction=float(gp('coulomb_friction').value),
+            command_delay=float(gp('command_delay').value))
         duration = float(gp('duration').value)
         self.n_steps = int(round(duration * self.rate)) if duration > 0 else None
         self.timeout = float(gp('lockstep_timeout').value)
@@ -140,7 +142,8 @@ class PlantNode(Node):
         """Return what this plant simulates: its parameters, torques, noise and timing."""
         gp = self.get_parameter
         values = {name: gp(name).value for name in (
-            'timing', 'rate', 'duration', 'motor_joint', 'load_joint', 'seed')}
+            'timing', 'rate', 'duration', 'motor_joint', 'load_joint', 'seed',
+            'coulomb_friction', 'command_delay')}
         values.update({'sea.' + f: getattr(self.plant.params, f) for f in SEA_FIELDS})
         values['load_torque'] = parse_spec(gp('load_torque').value)
         values['motor_torque'] = parse_spec(gp('motor_torque').value)
