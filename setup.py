@@ -38,6 +38,8 @@ setup(
             'sea_report = sea_adrc_ros.tools.report:main',
             'sea_reeval = sea_adrc_ros.tools.reeval:main',
             'sea_demo = sea_adrc_ros.tools.demo:main',
+            'sea_analyze = sea_adrc_ros.tools.analyze:main',
+            'sea_identify = sea_adrc_ros.tools.identify:main',
         ],
     },
 )
