@@ -52,7 +52,7 @@ def test_recorder_node_bad_output_is_one_line(tmp_path, ros_env, output, words):
     done = run_console('recorder_node', '--ros-args', '-p',
                        'output:=' + output.format(tmp=tmp_path), env=ros_env)
     assert done.returncode == 1
-    assert_one_line_error(1, done.stderr, '[recorder_node] error:', words.format(tmp=tmp_path))
+    assert_one_line_error(1, done.stderr, 'recorder_node: error:', words.format(tmp=tmp_path))
     assert (tmp_path / 'old.mcap').read_bytes() == b'keep me'
 
 

@@ -87,3 +87,14 @@ def test_the_demo_picks_a_free_locked_domain_beside_the_foreign_graph(foreign, t
     assert out[1] == 'LOCALHOST'
     assert chosen != foreign.domain_id and chosen >= 102
     assert chosen not in conftest._pool           # this session's ids are locked
+
+
+@pytest.mark.parametrize('duration', [0.0, -1.0, float('inf'), float('nan')])
+def test_a_run_needs_a_positive_duration(duration, capsys):
+    from sea_adrc_ros.core.errors import InputError
+    from sea_adrc_ros.tools.demo import main as demo_main
+    with pytest.raises(InputError, match='duration must be a positive'):
+        run_ros_scenario(load_scenario(SCENARIO), 'ladrc', duration=duration)
+    assert demo_main(['--duration', str(duration), '--out', '/nonexistent/x']) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and '--duration must be a positive' in err[0]

@@ -27,4 +27,4 @@ def test_a_real_error_is_one_line_and_exit_code_one(capfd):
         raise ValueError('bag not found: x.mcap')
     assert run_main(_node, args=[], body=body, sigterm=False) == 1
     err = capfd.readouterr().err
-    assert err.strip() == '[run_main_probe] error: bag not found: x.mcap'
+    assert err.strip() == 'run_main_probe: error: bag not found: x.mcap'

@@ -10,6 +10,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rcl_interfaces.msg import ParameterType
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from sea_adrc_ros.core.errors import one_line
 import yaml
 
 __all__ = ['float_descriptor', 'int_descriptor', 'plain_descriptor', 'parse_spec',
@@ -355,7 +356,7 @@ def run_main(make_node: Callable, args=None, executor_kind: str = 'events',
         overrides = check_ros_args(args)
         rclpy.init(args=args, signal_handler_options=handlers)
     except (ValueError, RuntimeError) as exc:    # rclpy's RCLError is a RuntimeError
-        print(f'[{program}] error: {" ".join(str(exc).split())}', file=sys.stderr, flush=True)
+        print(f'{program}: error: {one_line(exc)}', file=sys.stderr, flush=True)
         return 1
     node = None
     code = 0
@@ -380,7 +381,7 @@ def run_main(make_node: Callable, args=None, executor_kind: str = 'events',
         else:
             # the node's name, or the executable's when the node could not be built
             name = node.get_name() if node is not None else program
-            print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
+            print(f'{name}: error: {one_line(exc)}', file=sys.stderr, flush=True)
             code = 1
     finally:
         if node is not None:

@@ -372,7 +372,7 @@ class RecorderNode(Node):
             self.failed = RecordingStopped(
                 f'could not finish {self.output}: {error.strerror or error}; the file keeps '
                 'every message up to its last complete chunk (sea_bag recover)')
-            print(f'[recorder] error: {self.failed}', file=sys.stderr, flush=True)
+            print(f'recorder_node: error: {self.failed}', file=sys.stderr, flush=True)
             return
         text = f'closed {self.output}: {self._writer.message_count} messages'
         if self.context.ok():

@@ -54,7 +54,8 @@ def plant_parameters(scenario, duration=None, publish_truth=True) -> List[Parame
     return [Parameter('timing', value='lockstep'),
             Parameter('publish_truth', value=bool(publish_truth)),
             Parameter('rate', value=float(scenario.rate)),
-            Parameter('duration', value=float(duration or scenario.duration)),
+            Parameter('duration', value=float(scenario.duration if duration is None
+                                              else duration)),
             Parameter('load_torque', value=_spec(scenario.load_torque)),
             Parameter('motor_torque', value=_spec(scenario.motor_torque)),
             Parameter('noise_std_deg', value=[float(v) for v in scenario.noise_std_deg]),
@@ -305,6 +306,9 @@ def run_ros_scenario(scenario, variant: str, *, duration: Optional[float] = None
     context is created (and shut down) unless one is given; ``log_level`` (``'warn'`` ...)
     is rcl's ``--log-level`` for it (process wide, as rcl's default severity is).
     """
+    if duration is not None and not (isinstance(duration, (int, float)) and duration > 0
+                                     and duration < float('inf')):
+        raise InputError(f'duration must be a positive number of seconds, got {duration!r}')
     own = context is None
     if own:
         domain = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) if domain_id is None \

@@ -41,6 +41,10 @@ def main(argv=None):
     parser.add_argument('--duration', type=float, default=None,
                         help="simulated time per run [s] (default: the scenario's)")
     args = parser.parse_args(argv)
+    if args.duration is not None and not 0.0 < args.duration < float('inf'):
+        print(f'sea_demo: error: --duration must be a positive number of seconds, got '
+              f'{args.duration:g}', file=sys.stderr)
+        return 1
 
     from sea_adrc_ros.ros.domain import DomainIdError, isolate_environment
     try:
