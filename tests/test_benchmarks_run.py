@@ -19,6 +19,8 @@ CASES = {
     'bench_realtime.py': ([], {'BENCH_REPEATS': '1', 'BENCH_SECONDS': '0.3'}, 'bare timer'),
     'bench_recorder.py': (['--seconds', '1', '--repeats', '1', '--messages', '2000'], {},
                           'file size:'),
+    'bench_analyze.py': (['--configurations', '12', '--baseline', '2', '--jobs', '2'], {},
+                         'per configuration'),
 }
 # bench_recorder exits 1 when its loss target (0 lost) is missed; in a 1 s run a best-effort
 # sample or two can go before discovery settles, so only a crash fails the smoke test there.

@@ -22,7 +22,9 @@ from sea_adrc_ros.core.runner import run_closed_loop, run_scenario
 from sea_adrc_ros.core.scenario import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'
-PAPER = sorted(p.stem for p in SCENARIOS.glob('*.yaml'))
+PAPER = ('force_nominal', 'force_dob_comparison', 'force_inertia_mismatch', 'force_noise',
+         'position_nominal', 'position_inertia_mismatch', 'position_noise')
+"""The paper's scenarios (config/scenarios also holds others, e.g. identification runs)."""
 CASES = [(name, variant) for name in PAPER
          for variant in load_scenario(SCENARIOS / f'{name}.yaml').controllers]
 

@@ -47,7 +47,7 @@ from .params import SeaParameters
 
 __all__ = ['ClosedLoop', 'closed_loop', 'analyze', 'frequency_responses', 'FACTOR_RANGE',
            'SCALAR_KEYS', 'FORCE_KEYS', 'spectral_radius', 'frequency_grid',
-           'stable_factor_range', 'margins', 'profile_load_frequency', 'impedance',
+           'stable_factor_range', 'factor_radii', 'margins', 'profile_load_frequency', 'impedance',
            'analyze_scenario',
            'torque_response', 'design_or_none']
 
@@ -102,12 +102,14 @@ class ClosedLoop:
         sampled at the instants ``t_k`` (exact: the plant integrates it over each period).
         """
         omega = np.atleast_1d(np.asarray(omega, float))
-        rows = slice(None) if rows is None else rows
-        cols = slice(None) if cols is None else cols
-        B = np.broadcast_to(self.B, (omega.size,) + self.B.shape).astype(complex)
-        B[:, :4, LOAD_TORQUE] = sine_phasor(self.A_plant, self.b_load, self.dt, omega)
-        return _resolvent(self.M, omega, self.dt, B[:, :, cols], self.C[rows]) \
-            + self.D[rows][:, cols]
+        rows = list(range(3)) if rows is None else list(rows)
+        cols = list(range(4)) if cols is None else list(cols)
+        shape = (omega.size, self.B.shape[0], len(cols))
+        B = np.array(np.broadcast_to(self.B[:, cols], shape), complex)
+        if LOAD_TORQUE in cols:
+            B[:, :4, cols.index(LOAD_TORQUE)] = sine_phasor(self.A_plant, self.b_load,
+                                                            self.dt, omega)
+        return _resolvent(self.M, omega, self.dt, B, self.C[rows]) + self.D[rows][:, cols]
 
     def loop_gain(self, omega):
         """Return ``L(exp(j omega dt))``, the loop broken at the motor-torque input."""
@@ -132,17 +134,20 @@ def sine_phasor(A, b, dt, omega):
     ``g = (j omega I - A)^-1 (exp(j omega dt) I - exp(A dt)) b`` (at ``omega = 0`` the ZOH
     column ``int_0^dt exp(A s) ds b``).
     """
+    omega = np.atleast_1d(np.asarray(omega, float))
     n = A.shape[0]
-    Phi = expm(A * dt)
-    out = np.empty((len(omega), n), complex)
-    for i, w in enumerate(omega):
-        if w == 0.0:
-            block = np.zeros((n + 1, n + 1))
-            block[:n, :n], block[:n, n] = A, b
-            out[i] = expm(block * dt)[:n, n]
-        else:
-            out[i] = np.linalg.solve(1j * w * np.eye(n) - A,
-                                     (np.exp(1j * w * dt) * np.eye(n) - Phi) @ b)
+    block = np.zeros((n + 1, n + 1))
+    block[:n, :n], block[:n, n] = A, b
+    E = expm(block * dt)
+    Phi, zoh_column = E[:n, :n], E[:n, n]
+    out = np.empty((omega.size, n), complex)
+    zero = omega == 0.0
+    out[zero] = zoh_column
+    w = omega[~zero]
+    if w.size:
+        lhs = 1j * w[:, None, None] * np.eye(n) - A
+        rhs = (np.exp(1j * w * dt)[:, None, None] * np.eye(n) - Phi) @ b
+        out[~zero] = np.linalg.solve(lhs, rhs[..., None])[..., 0]
     return out
 
 
@@ -243,7 +248,7 @@ def spectral_radius(M) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(M))))
 
 
-def frequency_grid(dt, points=400, lowest=1e-2):
+def frequency_grid(dt, points=300, lowest=1e-2):
     """Return ``points`` log-spaced frequencies [rad/s] from ``lowest`` to just below Nyquist."""
     return np.logspace(math.log10(lowest), math.log10(math.pi / dt * 0.999), points)
 
@@ -253,7 +258,7 @@ def _crossings(f, grid, values):
     out = []
     sign = np.sign(values)
     for i in np.flatnonzero(sign[:-1] * sign[1:] < 0):
-        out.append(brentq(f, grid[i], grid[i + 1], xtol=1e-12, rtol=1e-12))
+        out.append(brentq(f, grid[i], grid[i + 1], xtol=1e-9, rtol=1e-10))
     return out
 
 
@@ -356,11 +361,70 @@ def _stationary_rms(M, B_n, C, D_n, std):
     return np.sqrt(np.maximum(var, 0.0))
 
 
-def _factor_stable(controller, plant, name, factor):
-    """Whether the loop is stable with ``plant.<name> = model.<name> / factor``."""
-    value = getattr(controller.config.model, name) / factor
-    loop = closed_loop(controller, plant.replace(**{name: value}))
-    return spectral_radius(loop.M) < 1.0
+def _zoh_stack(A, b, dt):
+    """
+    Return the exact ZOH ``(Phi, Gamma)`` of a stack of ``x' = A x + b u`` (``A``: (n, 4, 4)).
+
+    From ``A = V diag(lambda) V^-1``: ``Phi = V exp(lambda dt) V^-1``,
+    ``Gamma = V diag((exp(lambda dt) - 1)/lambda) V^-1 b`` (``dt`` where ``lambda dt`` is
+    tiny), for the whole stack in one LAPACK call; a matrix whose ``V`` is badly conditioned
+    (a nearly defective plant) takes :func:`_zoh` instead.
+    """
+    values, V = np.linalg.eig(A)
+    x = values * dt
+    small = np.abs(x) < 1e-8
+    ratio = np.where(small, dt * (1.0 + x / 2.0),
+                     np.expm1(np.where(small, 1.0, x)) / np.where(small, 1.0, values))
+    V_inv = np.linalg.inv(V)
+    Phi = ((V * np.exp(x)[:, None, :]) @ V_inv).real
+    Gamma = np.einsum('nij,nj->ni', V * ratio[:, None, :], V_inv @ b).real
+    for i in np.flatnonzero(np.linalg.cond(V) > 1e6):
+        Phi[i], Gamma[i] = _zoh(A[i], b[:, None], dt)[0], _zoh(A[i], b[:, None], dt)[1][:, 0]
+    return Phi, Gamma
+
+
+def _plant_stack(plant: SeaParameters, name: str, values):
+    """Return ``A`` (n, 4, 4) of ``plant`` with ``name`` (``I_L`` or ``k``) set to ``values``."""
+    p = plant
+    A = np.repeat(state_space(p).A[None], len(values), axis=0)
+    if name == 'I_L':
+        A[:, 3, :] = state_space(p).A[3] * (p.I_L / values)[:, None]
+    elif name == 'k':
+        A[:, 2, 0] = -values / p.N ** 2 / p.I_M
+        A[:, 2, 1] = values / p.N / p.I_M
+        A[:, 3, 0] = values / p.N / p.I_L
+        A[:, 3, 1] = -(p.K_L + values) / p.I_L
+    else:
+        raise ValueError(f'robustness factor of {name!r}: I_L or k')
+    return A
+
+
+def factor_radii(controller: SeaController, plant: SeaParameters, name: str, factors):
+    """
+    Return the loop's spectral radius for each factor, ``plant.<name> = model.<name>/factor``.
+
+    The controller is kept; only the plant blocks of ``M`` change, so the whole set is one
+    stack of ZOHs and one stacked eigenvalue call.
+    """
+    factors = np.asarray(factors, float)
+    lin = controller.linear
+    values = getattr(controller.config.model, name) / factors
+    A = _plant_stack(plant, name, values)
+    b_u = state_space(plant).B_u[:, 0]
+    Phi, g_u = _zoh_stack(A, b_u, controller.dt)
+    n_z = lin.A_z.shape[0]
+    M = np.zeros((len(factors), 4 + n_z, 4 + n_z))
+    u_x = np.zeros(4)
+    u_x[:2] = lin.c_g[:2]
+    M[:, :4, :4] = Phi + g_u[:, :, None] * u_x[None, None, :]
+    M[:, :4, 4:] = g_u[:, :, None] * lin.c_z[None, None, :]
+    M[:, 4:, :2] = lin.B_g[:, :2] + lin.B_u @ lin.c_g[None, :2]
+    M[:, 4:, 4:] = lin.A_z + lin.B_u @ lin.c_z[None, :]
+    bad = ~np.all(np.isfinite(M), axis=(1, 2))
+    M[bad] = 0.0
+    radii = np.max(np.abs(np.linalg.eigvals(M)), axis=1)
+    radii[bad] = np.inf
+    return radii
 
 
 def stable_factor_range(controller: SeaController, plant: SeaParameters, name: str,
@@ -370,9 +434,10 @@ def stable_factor_range(controller: SeaController, plant: SeaParameters, name: s
 
     The controller is kept as designed (with its model) and the true plant's ``name``
     (``I_L`` or ``k``) is ``model.<name> / factor``; the factor is scanned outward from 1
-    on a log grid and each boundary refined by bisection to ``rtol``. A side without a
-    boundary reports the search limit; ``[None, None]`` if the loop is unstable at factor 1
-    (model equal to the plant in ``name``).
+    on a log grid and each boundary refined by nested grids to ``rtol`` (each boundary is
+    the last stable factor found). A side without a boundary reports the search limit;
+    ``[None, None]`` if the loop is unstable at factor 1 (model equal to the plant in
+    ``name``).
 
     Parameters
     ----------
@@ -385,32 +450,47 @@ def stable_factor_range(controller: SeaController, plant: SeaParameters, name: s
     search : (float, float)
         Search range of the factor.
     steps_per_decade : int
-        Scan density (a stability island narrower than a step is missed).
+        Scan density (an unstable island narrower than a step is missed).
     rtol : float
         Relative precision of each boundary.
 
     """
-    if not _factor_stable(controller, plant, name, 1.0):
-        return [None, None]
-    bounds = []
-    for limit in (search[0], search[1]):
+    sides = []
+    for limit in search:
         n = max(1, int(math.ceil(abs(math.log10(limit)) * steps_per_decade)))
-        previous = 1.0
-        found = limit
-        for factor in np.geomspace(1.0, limit, n + 1)[1:]:
-            if not _factor_stable(controller, plant, name, factor):
-                lo, hi = previous, factor               # stable at lo, unstable at hi
-                while abs(math.log(hi / lo)) > rtol:
-                    mid = math.sqrt(lo * hi)
-                    if _factor_stable(controller, plant, name, mid):
-                        lo = mid
-                    else:
-                        hi = mid
-                found = lo
-                break
-            previous = factor
-        bounds.append(float(found))
-    return bounds
+        sides.append(np.geomspace(1.0, limit, n + 1))
+    scan = np.concatenate(sides)
+    stable = factor_radii(controller, plant, name, scan) < 1.0
+    if not stable[0]:
+        return [None, None]
+    brackets, bounds = [], []
+    offset = 0
+    for side in sides:
+        ok = stable[offset:offset + side.size]
+        offset += side.size
+        first_bad = int(np.argmin(ok)) if not ok.all() else None
+        if first_bad is None:
+            bounds.append(float(side[-1]))
+            brackets.append(None)
+        else:
+            bounds.append(None)
+            brackets.append([float(side[first_bad - 1]), float(side[first_bad])])
+    points = 24
+    while any(b is not None and abs(math.log(b[1] / b[0])) > rtol for b in brackets):
+        grids = [np.geomspace(b[0], b[1], points + 2)[1:-1] if b is not None else np.zeros(0)
+                 for b in brackets]
+        ok = factor_radii(controller, plant, name, np.concatenate(grids)) < 1.0
+        offset = 0
+        for i, grid in enumerate(grids):
+            part = ok[offset:offset + grid.size]
+            offset += grid.size
+            if brackets[i] is None:
+                continue
+            edges = [brackets[i][0]] + list(grid) + [brackets[i][1]]
+            flags = [True] + list(part) + [False]
+            j = flags.index(False)                   # first unstable, outward from 1
+            brackets[i] = [edges[j - 1], edges[j]]
+    return [bounds[i] if brackets[i] is None else float(brackets[i][0]) for i in range(2)]
 
 
 def profile_load_frequency(load_torque_spec) -> float:

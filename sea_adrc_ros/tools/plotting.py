@@ -3,7 +3,7 @@ import numpy as np
 
 from sea_adrc_ros.tools.analysis import CLOCK, divergence_time
 
-__all__ = ['plot_runs', 'divergence_time']
+__all__ = ['plot_runs', 'divergence_time', 'plot_bode', 'plot_sweep']
 
 
 def plot_runs(runs, path, title=None):
@@ -119,3 +119,140 @@ def _limits(ax, series, robust):
             lo, hi = p_lo, p_hi
     margin = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1.0) * 0.1
     ax.set_ylim(lo - margin, hi + margin)
+
+
+def _db(values):
+    return 20.0 * np.log10(np.maximum(np.abs(values), 1e-300))
+
+
+def plot_bode(curves, path, title=None, mode='force'):
+    """
+    Draw the predicted loops' Bode plots and save a PNG.
+
+    Parameters
+    ----------
+    curves : dict of str -> dict
+        Per variant, :func:`~sea_adrc_ros.core.lti.frequency_responses`: ``omega`` [rad/s],
+        ``loop_gain``, ``sensitivity``, ``complementary``, ``noise_to_torque_m``/``_l``
+        [N m/rad] and, in force mode, ``impedance`` [N m/rad].
+    path : str or Path
+        Output PNG.
+    title : str, optional
+        Figure title.
+    mode : {'force', 'position'}
+        Force mode adds the impedance magnitude and phase.
+
+    Returns
+    -------
+    list of str
+        The panel titles, top to bottom.
+
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    panels = ['|L| [dB], loop broken at the motor torque', 'phase of L [deg]',
+              '|S| and |T| [dB] (S solid, T dashed)',
+              '|noise -> torque| [dB re 1 N m/rad] (θM solid, θL dashed)']
+    if mode == 'force':
+        panels += ['|Z| = |τ_spring / θL| [dB re 1 N m/rad], τ_d = 0', 'phase of Z [deg]']
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 2.3 * len(panels)), sharex=True)
+    colors = plt.rcParams['axes.prop_cycle'].by_key()['color']
+    for i, (variant, c) in enumerate(curves.items()):
+        color = colors[i % len(colors)]
+        w = c['omega']
+        axes[0].semilogx(w, _db(c['loop_gain']), color=color, label=variant)
+        axes[1].semilogx(w, np.degrees(np.unwrap(np.angle(c['loop_gain']))), color=color)
+        axes[2].semilogx(w, _db(c['sensitivity']), color=color)
+        axes[2].semilogx(w, _db(c['complementary']), '--', color=color)
+        axes[3].semilogx(w, _db(c['noise_to_torque_m']), color=color)
+        axes[3].semilogx(w, _db(c['noise_to_torque_l']), '--', color=color)
+        if mode == 'force' and 'impedance' in c:
+            axes[4].semilogx(w, _db(c['impedance']), color=color)
+            axes[5].semilogx(w, np.degrees(np.angle(c['impedance'])), color=color)
+    axes[0].axhline(0.0, color='k', lw=0.6)
+    for ax, name in zip(axes, panels):
+        ax.set_title(name, fontsize=9)
+        ax.grid(True, which='both', alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel('frequency [rad/s] (up to Nyquist)')
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return panels
+
+
+def plot_sweep(rows, sweeps, variants, keys, path, title=None):
+    """
+    Draw heat maps (two swept names) or lines (one) of ``keys`` per variant; save a PNG.
+
+    Parameters
+    ----------
+    rows : list of dict
+        One per combination and variant: the swept names, ``variant`` and the flat result
+        keys (:func:`~sea_adrc_ros.tools.analyze.flat_row`).
+    sweeps : list of (str, list)
+        The swept names and values; the first two are the axes, further ones are fixed at
+        their first value.
+    variants : list of str
+        One column of panels each.
+    keys : list of str
+        One row of panels each.
+    path : str or Path
+        Output PNG.
+    title : str, optional
+        Figure title.
+
+    Returns
+    -------
+    int
+        The number of panels drawn.
+
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    def number(value):
+        """Return a cell as a float: a bool as 0/1, None or text as NaN."""
+        return float(value) if isinstance(value, (bool, int, float)) else np.nan
+
+    fixed = {name: values[0] for name, values in sweeps[2:]}
+    rows = [r for r in rows if all(r[n] == v for n, v in fixed.items())]
+    fig, axes = plt.subplots(len(keys), len(variants), squeeze=False,
+                             figsize=(4.2 * len(variants), 3.2 * len(keys)))
+    x_name, x_values = sweeps[0]
+    for j, variant in enumerate(variants):
+        mine = [r for r in rows if r['variant'] == variant]
+        for i, key in enumerate(keys):
+            ax = axes[i][j]
+            if len(sweeps) == 1:
+                ax.plot([r[x_name] for r in mine], [number(r.get(key)) for r in mine], 'o-')
+                ax.set_xlabel(x_name)
+                ax.set_ylabel(key)
+            else:
+                y_name, y_values = sweeps[1]
+                table = np.full((len(y_values), len(x_values)), np.nan)
+                for r in mine:
+                    table[y_values.index(r[y_name]), x_values.index(r[x_name])] = \
+                        number(r.get(key))
+                image = ax.imshow(table, origin='lower', aspect='auto', cmap='viridis')
+                ax.set_xticks(range(len(x_values)))
+                ax.set_xticklabels([f'{v:g}' if isinstance(v, float) else v
+                                    for v in x_values], rotation=90, fontsize=6)
+                ax.set_yticks(range(len(y_values)))
+                ax.set_yticklabels([f'{v:g}' if isinstance(v, float) else v
+                                    for v in y_values], fontsize=6)
+                ax.set_xlabel(x_name)
+                ax.set_ylabel(y_name)
+                fig.colorbar(image, ax=ax)
+            ax.set_title(f'{variant}: {key}', fontsize=9)
+    if title:
+        fig.suptitle(title + (f' ({fixed})' if fixed else ''))
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return len(keys) * len(variants)
