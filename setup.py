@@ -39,6 +39,7 @@ setup(
             'sea_reeval = sea_adrc_ros.tools.reeval:main',
             'sea_demo = sea_adrc_ros.tools.demo:main',
             'sea_analyze = sea_adrc_ros.tools.analyze:main',
+            'sea_tune = sea_adrc_ros.tools.tune:main',
             'sea_identify = sea_adrc_ros.tools.identify:main',
         ],
     },
