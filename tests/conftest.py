@@ -17,7 +17,7 @@ on this host when first taken:
 * an id is only taken if no DDS participant of any other program is on it: Fast DDS binds
   the well-known UDP ports ``7400 + 250 * domain + {0, 1}`` (multicast) and
   ``7400 + 250 * domain + {10, 11} + 2 * participant`` (unicast), so an id with one of the
-  first of these bound (multicast, participants 0..2: ``ros/domain.py: PROBED_OFFSETS``) is
+  first of these bound (multicast, participants 0..9: ``ros/domain.py: PROBED_OFFSETS``) is
   skipped;
 * by default ids are tried from the top of the range, away from the 0..101 that robots
   usually use: first those whose ports lie above the kernel's ephemeral port range (on

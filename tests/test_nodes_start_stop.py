@@ -52,7 +52,7 @@ def _stop(process, log, sig):
 
 @pytest.fixture(scope='module')
 def recorded_bag(tmp_path_factory):
-    """A short lockstep run recorded with the recorder (for replay_node)."""
+    """Record a short lockstep run with the recorder (for replay_node)."""
     from conftest import next_domain_id
     from sea_adrc_ros.core.scenario import load_scenario
     from sea_adrc_ros.tools.bringup import run_ros_scenario

@@ -4,7 +4,7 @@ ROS domain ids that no other program uses: probed, validated and locked (no rclp
 Fast DDS derives its UDP ports from the domain id (``7400 + 250 * domain + {0, 1}``
 multicast, ``+ {10, 11} + 2 * participant`` unicast), so a domain with one of its first
 ports bound (:data:`PROBED_OFFSETS`: the multicast pair and the unicast pairs of participants
-0..2, which the first participants on a host take) has a participant on this host. Not the
+0..9, which the first participants on a host take) has a participant on this host. Not the
 whole 250-port block: for domains 102..214 the block lies in the kernel's ephemeral range,
 where any program's sockets land, and on a busy machine most of those ids would look taken.
 An id is taken only if it is free that way AND its lock file (``fcntl.flock`` on
@@ -126,8 +126,10 @@ def candidate_ids(base=None):
 
 
 #: Offsets (from ``7400 + 250 * domain``) whose binding marks a DDS participant: metatraffic
-#: and user multicast, and the metatraffic/user unicast ports of participant ids 0, 1, 2.
-PROBED_OFFSETS = (0, 1, 10, 11, 12, 13, 14, 15)
+#: and user multicast, and the metatraffic/user unicast ports of participant ids 0..9 (a
+#: participant takes the lowest id whose two ports are free, so one whose first ports another
+#: program's ephemeral sockets hold moves up a few ids).
+PROBED_OFFSETS = (0, 1) + tuple(range(10, 30))
 
 
 def domain_in_use(domain_id, bound_ports):

@@ -154,6 +154,9 @@ WATCHED_TOPICS = (topics.MOTOR_STATE, topics.LOAD_STATE, topics.SETPOINT, topics
                   topics.CLOCK, topics.EMERGENCY_STOP, topics.ESTIMATES, topics.TRUE_STATE)
 
 
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'   # rmw's name for an endpoint whose node is unknown
+
+
 class ForeignGraphError(RuntimeError):
     """Another ROS graph publishes on a run's topics (same domain)."""
 
@@ -210,6 +213,11 @@ class Composition:
         for topic in WATCHED_TOPICS:
             name = probe.resolve_topic_name(topic)
             for info in probe.get_publishers_info_by_topic(name):
+                # an endpoint whose node is not (or no longer) known: a node of this process
+                # destroyed a moment ago, or one still being discovered (the participant
+                # probe before the run catches another process on this host)
+                if info.node_name == UNKNOWN_NODE:
+                    continue
                 if (info.node_namespace, info.node_name) not in ours:
                     ns = info.node_namespace.rstrip('/')
                     found.append(f'{name} <- {ns}/{info.node_name}')
