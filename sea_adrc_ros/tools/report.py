@@ -6,6 +6,9 @@ bag folder counts as the file, its parent is the group), and within a folder by 
 mode: bags stamped on sim time and on a wall clock never share a time axis. Each group gets
 one PNG with every controller on shared axes (tracking, control signal, load disturbance
 against its estimate), and ``report.md`` / ``metrics.json`` hold the metrics of every bag.
+Each group also gets a frequency-domain section: the predicted loop of every recorded
+controller (:mod:`sea_adrc_ros.core.lti`: margins, bandwidth, rejection, noise, robustness)
+as a table, a Bode figure and ``frequency_domain.json``.
 
 How the bags are read (docs/reports.md): time from each bag's first sample, labels from the
 recorded configuration (else the bag's topics, never the file name), divergence judged after
@@ -21,12 +24,15 @@ import sys
 
 import numpy as np
 
+from sea_adrc_ros.core import lti
 from sea_adrc_ros.core.errors import add_version_argument, InputError, run_cli
 from sea_adrc_ros.core.metrics import format_metric, METRIC_LABELS, METRIC_UNITS
+from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.record import CONTROL_NOISE_METRIC
 from sea_adrc_ros.tools.analysis import (CLOCK, load_recorded_run, run_metrics, TIME_ORIGIN,
                                          WALL_CLOCK)
-from sea_adrc_ros.tools.plotting import plot_runs
+from sea_adrc_ros.tools.analyze import result_table
+from sea_adrc_ros.tools.plotting import plot_bode, plot_runs
 
 __all__ = ['make_report', 'main', 'build_parser', 'check_output_folder', 'DESCRIPTION']
 
@@ -165,9 +171,62 @@ def _time_axis(runs) -> str:
             + ', '.join(f'{o:.3f} s' for o in origins) + ').')
 
 
+def _recorded_plant(run):
+    """Return ``(plant, noise_std_deg, load_frequency)`` of the bag's plant configuration."""
+    config = run.configuration.get('controller_config')
+    plants = run.configuration.get('plant') or []
+    recorded = plants[0] if plants and isinstance(plants[0], dict) else {}
+    values = {n: recorded['sea.' + n] for n in SEA_FIELDS if 'sea.' + n in recorded}
+    try:
+        plant = SeaParameters.from_mapping(values, base=config.model) if values \
+            else config.model
+        noise = tuple(float(v) for v in recorded.get('noise_std_deg', (0.0, 0.0)))
+        frequency = lti.profile_load_frequency(recorded.get('load_torque'))
+    except (TypeError, ValueError):
+        return config.model, (0.0, 0.0), 0.0
+    return plant, noise if len(noise) == 2 else (0.0, 0.0), frequency
+
+
+def frequency_domain(group, labels, runs, figure):
+    """
+    Return ``(markdown lines, {label: analysis})``: the group's predicted loops.
+
+    Each run with a recorded controller configuration is analysed (:func:`~sea_adrc_ros.
+    core.lti.analyze`) with the recorded plant (its ``sea.*`` parameters, else the
+    controller's model), measurement noise and load frequency; the Bode plots of their
+    loops go to ``figure``. Runs without a configuration are named as skipped.
+    """
+    results, curves, skipped = {}, {}, []
+    for label, run in zip(labels, runs):
+        config = run.configuration.get('controller_config')
+        if config is None:
+            skipped.append(label)
+            continue
+        plant, noise, frequency = _recorded_plant(run)
+        try:
+            results[label] = lti.analyze(config, plant, noise, frequency)
+            curves[label] = lti.frequency_responses(config, plant)
+        except ValueError as error:                  # a design the core refuses
+            results[label] = {'design_error': ' '.join(str(error).split())}
+    lines = [f'### {group}: frequency domain (predicted)', '']
+    if results:
+        lines += ['The discrete closed loop of the exact-ZOH plant and each recorded '
+                  'controller, limits off (docs/analysis.md): margins with the loop broken '
+                  'at the motor torque, noise RMS from the recorded measurement noise, the '
+                  'stable controller-model/plant ratios of I_L and k.', '',
+                  result_table(results), '']
+    if curves:
+        plot_bode(curves, figure, title=f'{group}: predicted loops', mode=runs[0].mode)
+        lines += [f'![{group} Bode](figures/{figure.name})', '']
+    if skipped:
+        lines += ['No recorded controller configuration (not analysed): '
+                  + ', '.join(skipped) + '.', '']
+    return lines, results
+
+
 def make_report(bags, out_dir, mode=None, progress=print):
     """
-    Write figures, ``report.md`` and ``metrics.json`` for ``bags`` into ``out_dir``.
+    Write figures, ``report.md``, ``metrics.json`` and ``frequency_domain.json`` for ``bags``.
 
     Every bag is read before anything is written: a bad bag leaves no partial report.
 
@@ -204,7 +263,7 @@ def make_report(bags, out_dir, mode=None, progress=print):
         loaded.append((_folder(bag), run))
     out_dir = Path(out_dir)
     (out_dir / 'figures').mkdir(parents=True, exist_ok=True)
-    results = {}
+    results, analyses = {}, {}
     lines = ['# SEA ADRC report', '',
              'Metrics of the controlled quantity (spring torque [N m] in force mode, load angle '
              '[rad] in position mode) against the setpoint; effort and dτ are motor torque '
@@ -240,10 +299,18 @@ def make_report(bags, out_dir, mode=None, progress=print):
                      else format_metric(metrics.get(key)) for key, _ in REPORT_LABELS]
             lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
         lines.append('')
+        section, predicted = frequency_domain(
+            group, [label for label, _ in rows], runs,
+            out_dir / 'figures' / _file_name(group).replace('.png', '_bode.png'))
+        lines += section
+        analyses[group] = {label: {k: _clean(v) for k, v in r.items()}
+                           for label, r in predicted.items()}
         if progress:
             progress(f'report: {group}: {len(runs)} bag(s) -> {figure}')
     (out_dir / 'report.md').write_text('\n'.join(lines) + '\n')
     (out_dir / 'metrics.json').write_text(json.dumps(results, indent=2, sort_keys=True) + '\n')
+    (out_dir / 'frequency_domain.json').write_text(
+        json.dumps(analyses, indent=2, sort_keys=True) + '\n')
     return results
 
 
