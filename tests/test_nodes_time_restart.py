@@ -199,3 +199,30 @@ def test_a_second_publisher_on_a_state_topic_or_clock_is_a_warn_and_a_diagnostic
         r.probe.destroy_publisher(intruder)
         for c in clocks:
             r.probe.destroy_publisher(c)
+
+
+def test_the_plant_publishes_its_own_status_under_its_full_name(ros_context):
+    """Issue 8 item 8: plant_node's DiagnosticStatus, distinct across namespaces."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from node_helpers import Probe
+    from sea_adrc_ros.ros.qos import DIAGNOSTICS_QOS
+    plant = PlantNode(context=ros_context, namespace='left_leg', parameter_overrides=[
+        Parameter('timing', value='realtime'), Parameter('rate', value=100.0),
+        Parameter('diagnostics_period', value=0.1)])
+    probe = Probe(ros_context)
+    probe.listen('/diagnostics', DiagnosticArray, DIAGNOSTICS_QOS)
+    ex = make_executor(ros_context)
+    ex.add_node(plant)
+    ex.add_node(probe)
+    try:
+        received = probe.received['/diagnostics']
+        assert spin_until(ex, lambda: len(received) >= 2, timeout=10.0)
+    finally:
+        ex.shutdown()
+        plant.destroy_node()
+        probe.destroy_node()
+    status = received[-1].status[0]
+    assert status.name == '/left_leg/plant_node: simulated SEA'
+    values = {kv.key: kv.value for kv in status.values}
+    assert values['timing'] == 'realtime' and int(values['k']) > 0
+    assert values['publishers./clock'] == '0'
