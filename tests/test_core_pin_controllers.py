@@ -79,3 +79,29 @@ def test_a_fresh_or_reset_controller_reports_no_torque_and_no_saturation():
     controller.reset()
     assert (controller.last_torque, controller.unsaturated_torque, controller.saturated,
             controller.steps) == fresh
+
+
+def test_the_physical_estimate_names_every_documented_quantity_as_a_float():
+    controller = make_controller(ControllerConfig.default('force', variant='model_eso'))
+    plant = SeaPlant(SeaParameters(), controller.dt, load_torque=0.2, motor_torque=1e-4)
+    for _ in range(3000):
+        plant.step(controller.step(plant.measure(), 0.0))
+    estimate = controller.physical_estimate()
+    assert set(estimate) == {'theta_m', 'theta_l', 'omega_m', 'omega_l', 'f1', 'f2', "f2'",
+                             "f2''", "theta_l''", "theta_l'''", 'tau_load',
+                             'tau_motor_disturbance', 'tau_m[k-1]'}
+    assert all(isinstance(v, float) for v in estimate.values())
+    I_M, I_L = 5.25e-6, 0.0225                                # Table 1 [kg m^2]
+    assert estimate['tau_load'] == I_L * estimate['f2']
+    assert estimate['tau_motor_disturbance'] == I_M * estimate['f1']
+    # settled against constant torques: the load torque is estimated, nothing moves
+    assert estimate['tau_load'] == pytest.approx(0.2, rel=1e-3)
+    assert abs(estimate["theta_l'''"]) < 1e-6
+
+
+def test_disengage_without_a_ramp_stops_at_once():
+    controller = make_controller(ControllerConfig.default('force', variant='ladrc'))
+    controller.step((0.0, 0.0), 0.5)
+    controller.disengage()
+    assert controller.engaged is False
+    assert controller.step((0.0, 0.0), 0.5) == 0.0
