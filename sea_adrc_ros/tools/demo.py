@@ -3,9 +3,13 @@ The closed-loop demo (``make demo``): every paper scenario through the ROS nodes
 
 For each scenario in ``config/scenarios/`` and each controller it lists, the plant, controller,
 setpoint and recorder nodes run in one executor in lockstep (``sea_adrc_ros.tools.bringup``)
-and the run is recorded to ``OUT/bags/<scenario>/<controller>.mcap``. Then ``sea_report`` turns the
-bags into ``OUT/report/report.md`` with one paper-style figure per scenario, whose path is
-printed last.
+and the run is recorded to ``OUT/bags/<scenario>/<controller>.mcap``. The identification step
+(issue 10, docs/identification.md) then fits the plant of ``identify_open_loop`` from its bag
+(``OUT/identified.yaml``, a controller_node params file) and runs ``model_eso`` on
+``force_nominal``'s task against that plant twice, with Table 1 and with the identified model
+(scenarios ``identified_table_1`` and ``identified_model``). Then ``sea_report`` turns the bags
+into ``OUT/report/report.md`` with one paper-style figure per scenario, whose path is printed
+last.
 
 Usage: ``python -m sea_adrc_ros.tools.demo [--out out/demo] [--scenario NAME]...
 [--duration S]``
@@ -19,7 +23,7 @@ import time
 
 from sea_adrc_ros.core.errors import add_version_argument, help_line
 
-__all__ = ['main', 'scenario_dir']
+__all__ = ['main', 'scenario_dir', 'identification_step']
 
 
 def scenario_dir() -> Path:
@@ -29,6 +33,71 @@ def scenario_dir() -> Path:
         return here
     from ament_index_python.packages import get_package_share_directory
     return Path(get_package_share_directory('sea_adrc_ros')) / 'config' / 'scenarios'
+
+
+def identification_step(bag, bags_dir, out, duration=None, run=None):
+    """
+    Identify ``identify_open_loop``'s plant from ``bag``, then run model_eso on it twice.
+
+    Parameters
+    ----------
+    bag : Path
+        The recorded ``identify_open_loop`` run.
+    bags_dir : Path
+        Where the two model_eso runs are recorded (``<scenario>/model_eso.mcap``).
+    out : Path
+        Folder of ``identified.yaml``.
+    duration : float, optional
+        Simulated time of each model_eso run [s] (default force_nominal's).
+    run : callable, optional
+        ``run(scenario, variant, duration=, record=)`` (default
+        :func:`~sea_adrc_ros.tools.bringup.run_ros_scenario`).
+
+    Returns
+    -------
+    list of Path
+        The two bags (none when the recording is too short to identify: a line says so).
+
+    """
+    from dataclasses import replace
+
+    from sea_adrc_ros.core.errors import InputError
+    from sea_adrc_ros.core.identify import identify
+    from sea_adrc_ros.core.params import SeaParameters
+    from sea_adrc_ros.core.scenario import load_scenario
+    from sea_adrc_ros.tools.identify import load_segments, params_file_text
+
+    if run is None:
+        from sea_adrc_ros.tools.bringup import run_ros_scenario as run
+    try:
+        segments, _ = load_segments(bag)
+        fit = identify(segments, initial=SeaParameters())
+    except InputError as error:
+        print(f'identification skipped: {error}', flush=True)
+        return []
+    (out / 'identified.yaml').write_text(params_file_text(fit, [bag]))
+    truth = load_scenario(scenario_dir() / 'identify_open_loop.yaml').plant
+    cells = []
+    for n in fit.free:
+        value = getattr(fit.params, n)
+        cells.append(f'{n} {value:.4g} ({100 * (value / getattr(truth, n) - 1):+.2f} %, '
+                     f'se {100 * fit.standard_errors[n] / value:.2g} %)')
+    print(f'identified from {bag}: {", ".join(cells)}; {out / "identified.yaml"}', flush=True)
+    task = load_scenario(scenario_dir() / 'force_nominal.yaml')
+    bags, parts = [], []
+    for name, model in (('identified_table_1', SeaParameters()),
+                        ('identified_model', fit.params)):
+        scenario = replace(task, name=name, plant=truth, controller_model=model,
+                           controllers=('model_eso',),
+                           description='force_nominal on the identify_open_loop plant, '
+                           f'model_eso with {"Table 1" if "table" in name else "its fit"}')
+        path = bags_dir / name / 'model_eso.mcap'
+        result = run(scenario, 'model_eso', duration=duration, record=str(path),
+                     log_level='warn')
+        parts.append(f'{name} rms {result.metrics["rms_error"]:.4g}')
+        bags.append(path)
+    print('model_eso on the identified plant: ' + '; '.join(parts), flush=True)
+    return bags
 
 
 def main(argv=None):
@@ -95,6 +164,13 @@ def main(argv=None):
             bags.append(bag)
         print(f'[{i}/{len(scenarios)}] {scenario.name} ({scenario.mode}): ' + '; '.join(parts),
               flush=True)
+    identified = bags_dir / 'identify_open_loop' / 'open_loop.mcap'
+    if identified in bags:
+        try:
+            bags += identification_step(identified, bags_dir, out, duration=args.duration)
+        except Exception as error:   # report which step failed, keep the exit code
+            print(f'sea_demo: identification step failed: {error}', file=sys.stderr)
+            return 1
     report_dir = out / 'report'
     make_report(bags, report_dir, progress=None)
     print(f'{total} runs in {time.monotonic() - started:.0f} s; report: '
