@@ -21,6 +21,7 @@ CASES = {
                           'file size:'),
     'bench_analyze.py': (['--configurations', '12', '--baseline', '2', '--jobs', '2'], {},
                          'per configuration'),
+    'bench_identify.py': (['--repeats', '1', '--seconds', '4'], {}, 'scipy.signal.dlsim'),
 }
 # bench_recorder exits 1 when its loss target (0 lost) is missed; in a 1 s run a best-effort
 # sample or two can go before discovery settles, so only a crash fails the smoke test there.
