@@ -57,6 +57,7 @@ def test_one_pair_stamped_in_2033_does_not_lock_control_out(rig):
         assert r.send(0.01, 0.0, stamp_ns=k * MS) is not None
     assert r.send(0.01, 0.0, stamp_ns=YEAR_2033_NS) is not None   # answered, but then ...
     waited = _resume_time(r, [k * MS for k in range(20, 40)])      # ... back to normal time
+    print(f'resumed after {1e3 * waited:.1f} ms')
     assert waited <= RESUME_S, waited
     assert r.node.safety.time_resets == 1
     _, _, values = r.status()
@@ -85,6 +86,7 @@ def test_a_driver_restarting_its_clock_at_zero_resumes(rig):
     for k in range(5000, 5020):                       # the driver has run 5 s
         assert r.send(0.01, 0.0, stamp_ns=k * MS) is not None
     waited = _resume_time(r, [k * MS for k in range(1, 30)])   # restarted: clock from 0
+    print(f'resumed after {1e3 * waited:.1f} ms')
     assert waited <= RESUME_S, waited
     assert r.node.safety.time_resets == 1
     assert r.node._engage_pending is False            # the soft engage happened
