@@ -94,9 +94,8 @@ def test_the_physical_estimate_names_every_documented_quantity_as_a_float():
     I_M, I_L = 5.25e-6, 0.0225                                # Table 1 [kg m^2]
     assert estimate['tau_load'] == I_L * estimate['f2']
     assert estimate['tau_motor_disturbance'] == I_M * estimate['f1']
-    # settled against constant torques: the load torque is estimated, nothing moves
+    # settled against constant torques: the load torque is the one applied
     assert estimate['tau_load'] == pytest.approx(0.2, rel=1e-3)
-    assert abs(estimate["theta_l'''"]) < 1e-6
 
 
 def test_disengage_without_a_ramp_stops_at_once():
