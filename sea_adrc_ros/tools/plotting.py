@@ -166,12 +166,18 @@ def plot_bode(curves, path, title=None, mode='force'):
         axes[1].semilogx(w, np.degrees(np.unwrap(np.angle(c['loop_gain']))), color=color)
         axes[2].semilogx(w, _db(c['sensitivity']), color=color)
         axes[2].semilogx(w, _db(c['complementary']), '--', color=color)
-        axes[3].semilogx(w, _db(c['noise_to_torque_m']), color=color)
-        axes[3].semilogx(w, _db(c['noise_to_torque_l']), '--', color=color)
+        for key, style in (('noise_to_torque_m', '-'), ('noise_to_torque_l', '--')):
+            if np.max(np.abs(c[key])) > 1e-9:      # a variant that ignores an angle: none
+                axes[3].semilogx(w, _db(c[key]), style, color=color)
         if mode == 'force' and 'impedance' in c:
             axes[4].semilogx(w, _db(c['impedance']), color=color)
             axes[5].semilogx(w, np.degrees(np.angle(c['impedance'])), color=color)
     axes[0].axhline(0.0, color='k', lw=0.6)
+    for ax, name in zip(axes, panels):            # magnitudes: 120 dB below the top
+        if ax.lines and not name.startswith('phase'):
+            top = max(np.nanmax(line.get_ydata()) for line in ax.lines)
+            bottom = min(np.nanmin(line.get_ydata()) for line in ax.lines)
+            ax.set_ylim(max(bottom, top - 120.0) - 5.0, top + 5.0)
     for ax, name in zip(axes, panels):
         ax.set_title(name, fontsize=9)
         ax.grid(True, which='both', alpha=0.3)
