@@ -30,6 +30,7 @@ def test_load_torque_estimate_of_no_samples_is_empty():
     for nothing in (None, [], np.zeros((0, 2))):
         result = load_torque_estimate(('f1', 'f2'), nothing, SeaParameters())
         assert isinstance(result, np.ndarray) and result.shape == (0,)
+        assert result.dtype == float                   # a float series, even when empty
 
 
 def test_load_torque_estimate_of_one_and_of_integer_samples():

@@ -60,3 +60,10 @@ def test_with_duration_checks_and_copies():
     assert _message(scenario.with_duration, 'long') == \
         "scenario duration must be a number > 0 s, got 'long'"
     assert _message(scenario.with_duration, 1e5).startswith('100000 s at 500 Hz is 5e+07 steps')
+
+
+def test_with_rate_names_the_rate_and_its_unit():
+    scenario = scenario_from_dict(BASE)
+    assert scenario.with_rate(2000).rate == 2000.0
+    assert _message(scenario.with_rate, -1) == 'scenario rate must be > 0 Hz, got -1.0'
+    assert _message(scenario.with_rate, None) == 'scenario rate must be a number > 0 Hz, got None'
