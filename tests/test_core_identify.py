@@ -115,6 +115,7 @@ def test_coulomb_friction_the_model_lacks_stays_within_10_percent_but_shows_in_t
     spectrum = fit.residual_spectrum
     white = noise ** 2 * 2 / RATE                       # flat PSD of the noise [rad^2/Hz]
     assert np.median(spectrum['theta_m'][1:50]) > 100 * white
+    assert any('theta_m is not white' in w for w in fit.warnings), fit.warnings
 
 
 def test_a_0p3_ms_command_delay_the_model_lacks_stays_within_10_percent():
@@ -122,6 +123,7 @@ def test_a_0p3_ms_command_delay_the_model_lacks_stays_within_10_percent():
     errors, _ = errors_and_z(fit)
     assert max(abs(e) for e in errors.values()) < 0.10, errors
     assert fit.noise_std[0] > 3 * np.deg2rad(0.1)      # visible in the residual
+    assert any('theta_m is not white' in w for w in fit.warnings), fit.warnings
 
 
 def test_closed_loop_with_torque_excitation_at_0p1_deg_noise_has_a_bias_below_1_percent():

@@ -31,7 +31,7 @@ from .params import SEA_FIELDS, SeaParameters
 __all__ = ['IdentificationData', 'FitResult', 'identify', 'simulate_angles',
            'equation_error_fit', 'frequency_response', 'model_frequency_response',
            'spring_resonance', 'excitation_band', 'DEFAULT_FIXED', 'MIN_SAMPLES',
-           'CONDITION_WARNING', 'segments_from_columns']
+           'CONDITION_WARNING', 'WHITENESS_WARNING', 'segments_from_columns']
 
 DEFAULT_FIXED = ('N',)
 """Parameters held at their initial value unless asked otherwise (N: the gear datasheet)."""
@@ -41,6 +41,9 @@ MIN_SAMPLES = 500
 
 CONDITION_WARNING = 1e4
 """Condition number of the column-normalised Jacobian above which the fit warns."""
+
+WHITENESS_WARNING = 30.0
+"""Ratio of the residual's low- to high-frequency PSD above which the fit warns."""
 
 MIN_TORQUE_STD = 1e-9
 """Torque standard deviation [N m] below which a recording counts as not excited."""
@@ -427,7 +430,8 @@ class FitResult:
     condition_number : float
         Of the column-normalised Jacobian.
     warnings : list of str
-        Poor excitation (condition number, band vs. the spring resonance), a poor fit.
+        Poor excitation (condition number, band vs. the spring resonance), a residual that
+        is not white (unmodelled dynamics), a poor fit.
     residual_spectrum : dict
         ``{'f': Hz, 'theta_m': rad^2/Hz, 'theta_l': rad^2/Hz}``: Welch PSD of the residuals
         (flat for white measurement noise; a bump shows unmodelled dynamics).
@@ -666,6 +670,17 @@ def identify(datasets: Sequence[IdentificationData], initial: Optional[SeaParame
     if not band[0] <= resonance <= band[1]:
         warnings.append(f'the excitation band {band[0]:.3g}-{band[1]:.3g} Hz does not cover '
                         f'the spring resonance at {resonance:.3g} Hz: excite across it')
+    f = spectrum['f']
+    low, high = (f > 0) & (f <= max(band[1], f[1]) / 10.0), f >= 0.25 / dt
+    for name in ('theta_m', 'theta_l'):
+        if low.any() and high.any():
+            floor = max(float(np.median(spectrum[name][high])), 1e-300)
+            ratio = float(np.median(spectrum[name][low])) / floor
+            if ratio > WHITENESS_WARNING:
+                warnings.append(f'the residual of {name} is not white (its spectrum below '
+                                f'{f[low][-1]:.3g} Hz is {ratio:.3g}x its level above '
+                                f'{0.25 / dt:.3g} Hz): dynamics the model lacks (friction, '
+                                'delay, backlash?)')
     for i, fit in enumerate(vaf):
         for name, value in fit.items():
             if value < 90.0:
