@@ -27,6 +27,9 @@ from sea_adrc_ros.core.lti import profile_load_frequency  # noqa: E402
 from sea_adrc_ros.core.scenario import load_scenario  # noqa: E402
 from sea_adrc_ros.tools.analyze import analyze_configurations, configuration  # noqa: E402
 
+# CPU time rather than wall time is the figure on a shared machine: the wall time of a pool
+# on 2 cores under a load average of 10 says more about the load than about the analysis.
+
 
 def tasks_for(count):
     """Return ``count`` analysis tasks spread over both modes and every variant."""
@@ -64,11 +67,15 @@ def main(argv=None):
     start = time.perf_counter()
     analyze_configurations(serial, jobs=1)
     serial_each = (time.perf_counter() - start) / max(1, len(serial))
-    walls, done = [], None
+    walls, cpus, done = [], [], None
     for _ in range(args.repeats):
+        before = os.times()
         start = time.perf_counter()
         done = analyze_configurations(tasks, jobs=args.jobs)
         walls.append(time.perf_counter() - start)
+        after = os.times()                 # the pool's workers are reaped: their CPU counts
+        cpus.append(sum(getattr(after, f) - getattr(before, f) for f in
+                        ('user', 'system', 'children_user', 'children_system')))
     wall = statistics.median(walls)
     design = [d for _, d, _ in done]
     analysis = [a for _, _, a in done]
@@ -82,6 +89,11 @@ def main(argv=None):
           f' ms (mean {statistics.mean(design) * 1e3:.2f}), analysis median '
           f'{statistics.median(analysis) * 1e3:.2f} ms (mean '
           f'{statistics.mean(analysis) * 1e3:.2f})')
+    cpu = statistics.median(cpus)
+    print(f'CPU time (main + workers, worker start-up included): {cpu:.2f} s = '
+          f'{cpu / len(tasks) * 1e3:.2f} ms per configuration -> {cpu / args.jobs:.2f} s on '
+          f'{args.jobs} idle cores (the wall time above is inflated by other load: '
+          f'load average {os.getloadavg()[0]:.1f})')
     print(f'serial baseline (same run, first {len(serial)}): {serial_each * 1e3:.2f} ms per '
           f'configuration -> {serial_each * len(tasks):.2f} s for all; pool speed-up '
           f'{serial_each * len(tasks) / wall:.2f}x')

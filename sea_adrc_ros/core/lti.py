@@ -39,7 +39,6 @@ from typing import Optional, Sequence
 
 import numpy as np
 from scipy.linalg import expm, matrix_balance, solve_discrete_lyapunov
-from scipy.optimize import brentq, minimize_scalar
 
 from .controllers import ControllerConfig, DesignError, SeaController
 from .model import load_torque_input, state_space
@@ -47,7 +46,7 @@ from .params import SeaParameters
 
 __all__ = ['ClosedLoop', 'closed_loop', 'analyze', 'frequency_responses', 'FACTOR_RANGE',
            'SCALAR_KEYS', 'FORCE_KEYS', 'spectral_radius', 'frequency_grid',
-           'stable_factor_range', 'factor_radii', 'margins', 'profile_load_frequency', 'impedance',
+           'stable_factor_range', 'stable_factor_ranges', 'factor_radii', 'margins', 'profile_load_frequency', 'impedance',
            'analyze_scenario',
            'torque_response', 'design_or_none']
 
@@ -253,13 +252,31 @@ def frequency_grid(dt, points=300, lowest=1e-2):
     return np.logspace(math.log10(lowest), math.log10(math.pi / dt * 0.999), points)
 
 
+def _root(f, lo, hi, rounds=2, points=16):
+    """
+    Return the root of ``f`` (vectorised over frequency) in ``[lo, hi]`` where it changes sign.
+
+    Nested log grids of ``points`` inside the bracket (one batched call each), then linear
+    interpolation: after two rounds the bracket is ``(hi/lo)^(1/17^2)`` (1.5e-4 relative on
+    the default grid), and the interpolation within it is good to about 1e-8.
+    """
+    f_lo = f(np.array([lo]))[0]
+    for _ in range(rounds):
+        grid = np.concatenate([[lo], np.geomspace(lo, hi, points + 2)[1:-1], [hi]])
+        values = f(grid)
+        values[0] = f_lo
+        change = np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) <= 0)
+        i = int(change[0]) if change.size else len(grid) - 2
+        lo, hi, f_lo, f_hi = grid[i], grid[i + 1], values[i], values[i + 1]
+    if f_hi == f_lo:
+        return float(lo)
+    return float(lo + (hi - lo) * f_lo / (f_lo - f_hi))
+
+
 def _crossings(f, grid, values):
-    """Roots of ``f`` where ``values = f(grid)`` changes sign, refined by Brent's method."""
-    out = []
+    """Return the roots of ``f`` where ``values = f(grid)`` changes sign (refined)."""
     sign = np.sign(values)
-    for i in np.flatnonzero(sign[:-1] * sign[1:] < 0):
-        out.append(brentq(f, grid[i], grid[i + 1], xtol=1e-9, rtol=1e-10))
-    return out
+    return [_root(f, grid[i], grid[i + 1]) for i in np.flatnonzero(sign[:-1] * sign[1:] < 0)]
 
 
 def _peak(f, grid, values) -> float:
@@ -267,15 +284,18 @@ def _peak(f, grid, values) -> float:
     Return ``max f`` over ``[grid[0], grid[-1]]``: the grid's maxima refined between neighbours.
 
     A narrow resonance can fall between grid points; each local maximum of ``values`` is
-    refined by a bounded scalar search over log frequency.
+    refined on nested log grids around it (``f`` vectorised over frequency).
     """
     best = float(np.max(values))
     interior = np.flatnonzero((values[1:-1] >= values[:-2]) & (values[1:-1] >= values[2:])) + 1
     for i in interior:
-        found = minimize_scalar(lambda v: -f(math.exp(v)), method='bounded',
-                                bounds=(math.log(grid[i - 1]), math.log(grid[i + 1])),
-                                options={'xatol': 1e-10})
-        best = max(best, -float(found.fun))
+        lo, hi = grid[i - 1], grid[i + 1]
+        for _ in range(3):
+            fine = np.geomspace(lo, hi, 33)
+            y = f(fine)
+            j = int(np.argmax(y))
+            best = max(best, float(y[j]))
+            lo, hi = fine[max(j - 1, 0)], fine[min(j + 1, fine.size - 1)]
     return best
 
 
@@ -302,12 +322,12 @@ def margins(loop: ClosedLoop, grid=None) -> dict:
     L = loop.loop_gain(grid)
 
     def magnitude_minus_one(w):
-        return abs(loop.loop_gain([w])[0]) - 1.0
+        return np.abs(loop.loop_gain(w)) - 1.0
 
     def imaginary(w):
-        return loop.loop_gain([w])[0].imag
+        return loop.loop_gain(w).imag
 
-    out = {'sensitivity_peak': _peak(lambda w: 1.0 / abs(1.0 + loop.loop_gain([w])[0]),
+    out = {'sensitivity_peak': _peak(lambda w: 1.0 / np.abs(1.0 + loop.loop_gain(w)),
                                      grid, 1.0 / np.abs(1.0 + L))}
     phase_cross = [w for w in _crossings(imaginary, grid, L.imag)
                    if loop.loop_gain([w])[0].real < 0]
@@ -344,8 +364,7 @@ def _bandwidth(response, grid):
     i = int(below[0])
     if i == 0:
         return float(grid[0])
-    return float(brentq(lambda w: abs(response(np.array([w]))[0]) - level, grid[i - 1],
-                        grid[i], xtol=1e-10))
+    return _root(lambda w: np.abs(response(w)) - level, grid[i - 1], grid[i])
 
 
 def _stationary_rms(M, B_n, C, D_n, std):
@@ -399,17 +418,22 @@ def _plant_stack(plant: SeaParameters, name: str, values):
     return A
 
 
-def factor_radii(controller: SeaController, plant: SeaParameters, name: str, factors):
+def factor_radii(controller: SeaController, plant: SeaParameters, name, factors):
     """
     Return the loop's spectral radius for each factor, ``plant.<name> = model.<name>/factor``.
 
-    The controller is kept; only the plant blocks of ``M`` change, so the whole set is one
-    stack of ZOHs and one stacked eigenvalue call.
+    ``name`` is ``'I_L'``, ``'k'`` or one of them per factor. The controller is kept; only the
+    plant blocks of ``M`` change, so the whole set is one stack of ZOHs and one stacked
+    eigenvalue call.
     """
     factors = np.asarray(factors, float)
+    names = np.broadcast_to(np.asarray(name), factors.shape)
     lin = controller.linear
-    values = getattr(controller.config.model, name) / factors
-    A = _plant_stack(plant, name, values)
+    A = np.empty((factors.size, 4, 4))
+    for each in set(names.tolist()):
+        rows = names == each
+        A[rows] = _plant_stack(plant, each,
+                               getattr(controller.config.model, each) / factors[rows])
     b_u = state_space(plant).B_u[:, 0]
     Phi, g_u = _zoh_stack(A, b_u, controller.dt)
     n_z = lin.A_z.shape[0]
@@ -427,17 +451,18 @@ def factor_radii(controller: SeaController, plant: SeaParameters, name: str, fac
     return radii
 
 
-def stable_factor_range(controller: SeaController, plant: SeaParameters, name: str,
-                        search=FACTOR_RANGE, steps_per_decade=8, rtol=1e-3):
+def stable_factor_ranges(controller: SeaController, plant: SeaParameters,
+                         names=('I_L', 'k'), search=FACTOR_RANGE, steps_per_decade=8,
+                         rtol=1e-3) -> dict:
     """
-    Return ``[lo, hi]``: the connected range of ``model.<name> / plant.<name>`` around 1.
+    Return ``{name: [lo, hi]}``: the connected range of ``model.<name>/plant.<name>`` around 1.
 
     The controller is kept as designed (with its model) and the true plant's ``name``
-    (``I_L`` or ``k``) is ``model.<name> / factor``; the factor is scanned outward from 1
-    on a log grid and each boundary refined by nested grids to ``rtol`` (each boundary is
-    the last stable factor found). A side without a boundary reports the search limit;
-    ``[None, None]`` if the loop is unstable at factor 1 (model equal to the plant in
-    ``name``).
+    (``I_L`` or ``k``) is ``model.<name> / factor``. The factor is scanned outward from 1 on
+    a log grid, then each boundary is refined (Illinois regula falsi on ``log factor`` and
+    ``radius - 1``, every boundary in one stacked call per iteration) until its bracket is
+    within ``rtol``; the last stable factor is reported. A side without a boundary reports
+    the search limit; ``[None, None]`` if the loop is unstable at factor 1.
 
     Parameters
     ----------
@@ -445,8 +470,8 @@ def stable_factor_range(controller: SeaController, plant: SeaParameters, name: s
         The designed controller, kept fixed.
     plant : SeaParameters
         The plant's other parameters.
-    name : {'I_L', 'k'}
-        The parameter.
+    names : sequence of {'I_L', 'k'}
+        The parameters.
     search : (float, float)
         Search range of the factor.
     steps_per_decade : int
@@ -460,37 +485,57 @@ def stable_factor_range(controller: SeaController, plant: SeaParameters, name: s
         n = max(1, int(math.ceil(abs(math.log10(limit)) * steps_per_decade)))
         sides.append(np.geomspace(1.0, limit, n + 1))
     scan = np.concatenate(sides)
-    stable = factor_radii(controller, plant, name, scan) < 1.0
-    if not stable[0]:
-        return [None, None]
-    brackets, bounds = [], []
-    offset = 0
-    for side in sides:
-        ok = stable[offset:offset + side.size]
-        offset += side.size
-        first_bad = int(np.argmin(ok)) if not ok.all() else None
-        if first_bad is None:
-            bounds.append(float(side[-1]))
-            brackets.append(None)
-        else:
-            bounds.append(None)
-            brackets.append([float(side[first_bad - 1]), float(side[first_bad])])
-    points = 24
-    while any(b is not None and abs(math.log(b[1] / b[0])) > rtol for b in brackets):
-        grids = [np.geomspace(b[0], b[1], points + 2)[1:-1] if b is not None else np.zeros(0)
-                 for b in brackets]
-        ok = factor_radii(controller, plant, name, np.concatenate(grids)) < 1.0
+    radii = factor_radii(controller, plant, np.repeat(names, scan.size),
+                         np.tile(scan, len(names))).reshape(len(names), scan.size)
+    out, brackets = {}, []        # bracket: [name, side, log stable, log unstable, r-1 both]
+    for k, name in enumerate(names):
+        if not radii[k, 0] < 1.0:
+            out[name] = [None, None]
+            continue
+        out[name] = [None, None]
         offset = 0
-        for i, grid in enumerate(grids):
-            part = ok[offset:offset + grid.size]
-            offset += grid.size
-            if brackets[i] is None:
+        for side_index, side in enumerate(sides):
+            r = radii[k, offset:offset + side.size]
+            offset += side.size
+            unstable = np.flatnonzero(~(r < 1.0))
+            if unstable.size == 0:
+                out[name][side_index] = float(side[-1])
                 continue
-            edges = [brackets[i][0]] + list(grid) + [brackets[i][1]]
-            flags = [True] + list(part) + [False]
-            j = flags.index(False)                   # first unstable, outward from 1
-            brackets[i] = [edges[j - 1], edges[j]]
-    return [bounds[i] if brackets[i] is None else float(brackets[i][0]) for i in range(2)]
+            j = int(unstable[0])
+            brackets.append([name, side_index, math.log(side[j - 1]), math.log(side[j]),
+                             r[j - 1] - 1.0, min(r[j] - 1.0, 1.0), 0])
+    for _ in range(60):
+        active = [b for b in brackets if abs(b[3] - b[2]) > rtol]
+        if not active:
+            break
+        trial = []
+        for b in active:
+            _, _, a, c, fa, fc, _ = b
+            x = c - fc * (c - a) / (fc - fa) if fc != fa else 0.5 * (a + c)
+            # keep the trial inside, away from the ends (bisection if regula falsi stalls)
+            width = c - a
+            lo, hi = min(a, c) + 0.01 * abs(width), max(a, c) - 0.01 * abs(width)
+            trial.append(min(max(x, lo), hi))
+        r = factor_radii(controller, plant, [b[0] for b in active], np.exp(trial)) - 1.0
+        for b, x, fx in zip(active, trial, r):
+            fx = min(fx, 1.0)
+            if fx < 0.0:                    # stable: the stable end moves
+                b[2], b[4] = x, fx
+                b[5] = b[5] / 2.0 if b[6] == -1 else b[5]
+                b[6] = -1
+            else:
+                b[3], b[5] = x, fx
+                b[4] = b[4] / 2.0 if b[6] == 1 else b[4]
+                b[6] = 1
+    for name, side_index, a, _, _, _, _ in brackets:
+        out[name][side_index] = float(math.exp(a))
+    return out
+
+
+def stable_factor_range(controller: SeaController, plant: SeaParameters, name: str,
+                        **options):
+    """Return ``[lo, hi]`` of one parameter (see :func:`stable_factor_ranges`)."""
+    return stable_factor_ranges(controller, plant, (name,), **options)[name]
 
 
 def profile_load_frequency(load_torque_spec) -> float:
@@ -515,22 +560,23 @@ def _bands(grid, violated):
     return bands
 
 
-def impedance(controller: SeaController, plant: SeaParameters, omega):
+def impedance(controller: SeaController, plant: SeaParameters, omega, locked=None):
     """
     Return ``Z(j omega) = tau_spring / theta_L`` [N m/rad] with ``tau_d = 0`` (force mode).
 
     The load imposes ``theta_L(t) = exp(j omega t)``; sampled at the instants (exact).
+    ``locked`` is :func:`locked_load_loop`'s result, if already formed.
     """
-    M, B, C, D, A, b = locked_load_loop(controller, plant)
+    M, B, C, D, A, b = locked or locked_load_loop(controller, plant)
     omega = np.atleast_1d(np.asarray(omega, float))
     Bw = np.broadcast_to(B, (omega.size,) + B.shape).astype(complex)[:, :, [1]].copy()
     Bw[:, :2, 0] += sine_phasor(A, b, controller.dt, omega)
     return (_resolvent(M, omega, controller.dt, Bw, C) + D[:, [1]])[:, 0, 0]
 
 
-def torque_response(controller: SeaController, plant: SeaParameters, omega):
+def torque_response(controller: SeaController, plant: SeaParameters, omega, locked=None):
     """Return ``tau_spring / tau_d`` with the load locked (``theta_L = 0``), complex."""
-    M, B, C, D, _, _ = locked_load_loop(controller, plant)
+    M, B, C, D, _, _ = locked or locked_load_loop(controller, plant)
     omega = np.atleast_1d(np.asarray(omega, float))
     Bw = np.broadcast_to(B[:, [0]], (omega.size, B.shape[0], 1))
     return (_resolvent(M, omega, controller.dt, Bw, C) + D[:, [0]])[:, 0, 0]
@@ -600,8 +646,8 @@ def analyze(config: ControllerConfig, plant: Optional[SeaParameters] = None,
                     'noise_torque_rms', 'noise_output_rms'):
             out[key] = None
     if robustness:
-        out['stable_I_L_factor'] = stable_factor_range(controller, plant, 'I_L')
-        out['stable_k_factor'] = stable_factor_range(controller, plant, 'k')
+        ranges = stable_factor_ranges(controller, plant)
+        out['stable_I_L_factor'], out['stable_k_factor'] = ranges['I_L'], ranges['k']
     if config.mode == 'force':
         out.update(_force_criteria(controller, plant, loop, grid, stable, rms if stable
                                    else None))
@@ -610,13 +656,13 @@ def analyze(config: ControllerConfig, plant: Optional[SeaParameters] = None,
 
 def _force_criteria(controller, plant, loop, grid, stable, rms):
     """Torque bandwidth (load locked), passivity of ``Z``, spring-torque noise (force mode)."""
-    M_locked = locked_load_loop(controller, plant)[0]
+    locked = locked_load_loop(controller, plant)
     out = {'noise_spring_torque_rms': None if rms is None else float(rms[SPRING])}
-    if spectral_radius(M_locked) < 1.0:
+    if spectral_radius(locked[0]) < 1.0:
         out['torque_bandwidth_rad_s'] = _bandwidth(
-            lambda w: torque_response(controller, plant, w), grid)
+            lambda w: torque_response(controller, plant, w, locked), grid)
         # passive (torque vs velocity): Re[-Z / (j w)] >= 0, i.e. Im Z(j w) <= 0
-        Z = impedance(controller, plant, grid)
+        Z = impedance(controller, plant, grid, locked)
         violated = Z.imag > 1e-9 * np.maximum(np.abs(Z), 1e-12)
         out['passive'] = bool(not violated.any())
         out['passivity_violation_band_rad_s'] = _bands(grid, violated)
