@@ -46,9 +46,9 @@ from .params import SeaParameters
 
 __all__ = ['ClosedLoop', 'closed_loop', 'analyze', 'frequency_responses', 'FACTOR_RANGE',
            'SCALAR_KEYS', 'FORCE_KEYS', 'spectral_radius', 'frequency_grid',
-           'stable_factor_range', 'stable_factor_ranges', 'factor_radii', 'margins', 'profile_load_frequency', 'impedance',
-           'analyze_scenario',
-           'torque_response', 'design_or_none']
+           'stable_factor_range', 'stable_factor_ranges', 'factor_radii', 'margins',
+           'profile_load_frequency', 'impedance', 'analyze_scenario', 'torque_response',
+           'design_or_none', 'locked_load_loop', 'sine_phasor']
 
 FACTOR_RANGE = (1e-2, 1e3)
 """Search range of the controller-model/plant ratios ``stable_I_L_factor``, ``stable_k_factor``."""
