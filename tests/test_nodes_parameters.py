@@ -105,7 +105,9 @@ def test_a_node_limits_the_torque_by_default_and_the_paper_scenarios_do_not(ros_
         assert (config.torque_limit, config.torque_rate_limit) == (1.0, 100.0)
     finally:
         node.destroy_node()
-    for path in glob.glob('config/scenarios/*.yaml'):
+    # the paper's scenarios (force_*, position_*); an identification scenario limits itself
+    for path in glob.glob('config/scenarios/force_*.yaml') + \
+            glob.glob('config/scenarios/position_*.yaml'):
         scenario = load_scenario(path)
         for variant in scenario.controllers:
             config = scenario.controller_config(variant)
