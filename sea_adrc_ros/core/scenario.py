@@ -92,8 +92,10 @@ class Scenario:
 
     def plant_options(self) -> dict:
         """
-        Return the keyword arguments of :class:`~sea_adrc_ros.core.plant.SeaPlant` beyond
-        the parameters and ``dt``: torques, noise, seed, initial state, friction, delay.
+        Return the keyword arguments of :class:`~sea_adrc_ros.core.plant.SeaPlant`.
+
+        Beyond the parameters and ``dt``: torques, noise, seed, initial state, friction and
+        delay (``SeaPlant(scenario.plant, dt, **scenario.plant_options())``).
         """
         return {'load_torque': self.load_torque, 'motor_torque': self.motor_torque,
                 'noise_std_deg': self.noise_std_deg, 'seed': self.seed,
