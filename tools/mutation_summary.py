@@ -8,8 +8,9 @@ listed there, then the names listed there that are no longer survivors (killed n
 renumbered by a change of their function: mutmut numbers the mutants of a function in order).
 Exits 1 if the score is below the target (90 %).
 
-Usage: ``tools/mutation_summary.py [ROOT]`` (the repository root holding ``mutants/`` and
-``docs/testing.md``; default: the working directory).
+Usage: ``tools/mutation_summary.py [ROOT [DOCS]]``: ROOT holds ``mutants/`` (default: the
+working directory), DOCS is the page with the accepted names (default: ROOT's
+``docs/testing.md``; give this tree's page to summarise a run made in another clone).
 """
 import json
 from pathlib import Path
@@ -22,9 +23,9 @@ KILLED = {1, 3, 36, 24, -24, 152, 255}          # killed, or the tests hung (mut
 NAME = re.compile(r'`(sea_adrc_ros\.[^`\s]+__mutmut_\d+)`')
 
 
-def main(root='.'):
+def main(root='.', docs=None):
     root = Path(root)
-    docs = root / 'docs' / 'testing.md'
+    docs = Path(docs) if docs else root / 'docs' / 'testing.md'
     accepted = set(NAME.findall(docs.read_text())) if docs.exists() else set()
     rows, unexplained, alive_all = [], [], set()
     totals = [0, 0, 0, 0, 0, 0]
@@ -48,8 +49,9 @@ def main(root='.'):
           '| other survivors | kill rate of the non-accepted |')
     print('|---|---:|---:|---:|---:|---:|---:|')
     for module, n, not_run, killed, timeouts, equivalent, scored in rows:
+        rate = f'{100.0 * killed / scored:.1f} %' if scored else '–'      # '–': none run
         print(f'| `{module}` | {n} | {not_run} | {killed} ({timeouts}) | {equivalent} '
-              f'| {scored - killed} | {100.0 * killed / max(scored, 1):.1f} % |')
+              f'| {scored - killed} | {rate} |')
     n, not_run, killed, timeouts, equivalent, scored = totals
     score = 100.0 * killed / max(scored, 1)
     print(f'| **all** | {n} | {not_run} | {killed} ({timeouts}) | {equivalent} '
