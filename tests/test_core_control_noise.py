@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from sea_adrc_ros.core.record import CONTROL_NOISE_METRIC, control_noise_rms
-from sea_adrc_ros.core.runner import run_scenario
+from sea_adrc_ros.core.runner import noise_free_torque, run_scenario
 from sea_adrc_ros.core.scenario import load_scenario, scenario_from_dict
 
 SCENARIOS = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'
@@ -49,6 +49,7 @@ def test_a_noisy_scenario_gets_its_clean_twin_and_the_metric_automatically():
     twin = run_scenario(replace(scenario, noise_std_deg=(0.0, 0.0)), 'model_eso')
     assert CONTROL_NOISE_METRIC not in twin.metrics       # no noise: no twin, no metric
     np.testing.assert_array_equal(record.clean_torque, twin.columns['tau_m'])
+    np.testing.assert_array_equal(noise_free_torque(scenario, 'model_eso'), record.clean_torque)
     expected = math.sqrt(np.mean((record.columns['tau_m'] - twin.columns['tau_m']) ** 2))
     assert record.metrics[CONTROL_NOISE_METRIC] == pytest.approx(expected, rel=1e-12)
     assert 0.0 < record.metrics[CONTROL_NOISE_METRIC] < record.metrics['torque_noise_rms']

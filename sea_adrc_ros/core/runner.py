@@ -17,7 +17,7 @@ from .record import COLUMN_NAMES, RunRecord
 from .scenario import check_run_size, MAX_STEPS, Scenario
 
 __all__ = ['RunResult', 'run_scenario', 'run_closed_loop', 'CSV_COLUMNS', 'scenario_record',
-           'metrics_of', 'has_noise']
+           'metrics_of', 'has_noise', 'noise_free_torque']
 
 CSV_COLUMNS = COLUMN_NAMES
 """Per-step columns (:data:`sea_adrc_ros.core.record.COLUMNS` has their units)."""
@@ -109,6 +109,18 @@ def _run_columns(scenario: Scenario, variant: str, seed):
     return columns, estimates, controller.estimate_names
 
 
+def noise_free_torque(scenario: Scenario, variant: str):
+    """
+    Return the motor torque [N m] per step of ``scenario``'s ``variant`` without any noise.
+
+    The twin of a noisy run (the same plant, disturbances, setpoint and controller with
+    ``noise_std_deg = (0, 0)``); any producer of a record of that run (the ROS run logger
+    too) passes it as ``clean_torque`` to get ``control_noise_rms``.
+    """
+    clean = replace(scenario, noise_std_deg=(0.0, 0.0))
+    return _run_columns(clean, variant, None)[0]['tau_m']
+
+
 def run_scenario(scenario: Scenario, variant: str, rate=None, seed=None,
                  clean_twin=None) -> RunRecord:
     """
@@ -138,10 +150,7 @@ def run_scenario(scenario: Scenario, variant: str, rate=None, seed=None,
     start = time.perf_counter()
     columns, estimates, names = _run_columns(scenario, variant, seed)
     wall = time.perf_counter() - start
-    clean_torque = None
-    if clean_twin:
-        clean = replace(scenario, noise_std_deg=(0.0, 0.0))
-        clean_torque = _run_columns(clean, variant, seed)[0]['tau_m']
+    clean_torque = noise_free_torque(scenario, variant) if clean_twin else None
     return scenario_record(scenario, variant, columns, names, estimates,
                            wall_time=wall, clean_torque=clean_torque)
 
