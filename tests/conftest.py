@@ -38,6 +38,7 @@ import itertools
 import os
 import subprocess
 import sys
+import time
 from typing import List
 
 import pytest
@@ -46,6 +47,7 @@ from sea_adrc_ros.ros.domain import (  # noqa: F401 (re-exported for tests/test_
     DOMAIN_GAIN, domain_in_use, domain_ports, DomainIdError, ephemeral_port_range, LOCK_DIR,
     MAX_DOMAIN_ID, PORT_BASE, ROBOT_IDS)
 
+POOL_WAIT_S = 20.0    # [s] longest wait for a busy pool id to become free (see next_domain_id)
 POOL_SIZE = 6         # ids per session; tests cycle through them (a lingering subprocess of
 #                       one test never shares the next few tests' domain)
 
@@ -116,7 +118,17 @@ def next_domain_id():
     except DomainIdError:
         if not _pool:
             raise
-        return _pool[k % len(_pool)]   # every id busy and none left: the old behaviour
+    # every id of the pool busy and no free id left on the machine (many test sessions at
+    # once): wait for a pool id to be left by its last participant (a subprocess exiting)
+    # rather than share it; only after the wait fall back to one in turn
+    deadline = time.monotonic() + POOL_WAIT_S
+    while time.monotonic() < deadline:
+        ports = bound_udp_ports()
+        for candidate in _pool:
+            if not domain_in_use(candidate, ports):
+                return candidate
+        time.sleep(0.1)
+    return _pool[k % len(_pool)]
 
 
 _BASE = None    # validated SEA_TEST_DOMAIN_BASE (pytest_configure)
