@@ -21,8 +21,8 @@ ISSUE_KEYS = ('stable', 'spectral_radius', 'gain_margin_db', 'phase_margin_deg',
 FORCE_ISSUE_KEYS = ('torque_bandwidth_rad_s', 'passive', 'passivity_violation_band_rad_s')
 
 
-def test_json_holds_every_key_of_the_issue_per_variant_and_the_figure_is_written(tmp_path,
-                                                                                  capsys):
+def test_json_holds_every_key_of_the_issue_per_variant_and_the_figure_is_written(
+        tmp_path, capsys):
     out, png = tmp_path / 'force.json', tmp_path / 'force.png'
     assert main([str(SCENARIOS / 'force_noise.yaml'), '--json', str(out),
                  '--plot', str(png)]) == 0
