@@ -104,3 +104,21 @@ def test_disengage_without_a_ramp_stops_at_once():
     controller.disengage()
     assert controller.engaged is False
     assert controller.step((0.0, 0.0), 0.5) == 0.0
+
+
+def test_a_transfer_takes_over_whether_the_other_was_engaged():
+    running = make_controller(ControllerConfig.default('force', variant='model_eso'))
+    stopped = make_controller(ControllerConfig.default('force', variant='model_eso'))
+    stopped.disengage()
+    for other, engaged in ((running, True), (stopped, False)):
+        new = make_controller(ControllerConfig.default('force', variant='split_eso'))
+        new.transfer_state_from(other)
+        assert new.engaged is engaged
+
+
+def test_load_derivatives_exist_up_to_the_third():
+    physics = make_controller(ControllerConfig.default('position', variant='eladrc')).physics
+    assert physics.load_derivative(3).shape == (8,)
+    with pytest.raises(ValueError) as error:
+        physics.load_derivative(4)
+    assert str(error.value) == 'load derivative order must be 0..3, got 4'
