@@ -556,6 +556,7 @@ _KINDS = {
     'multisine': lambda spec: Multisine(**spec),
     'prbs': lambda spec: Prbs(**spec),
 }
+_EXCITATIONS = ('chirp', 'multisine', 'prbs')
 _FIELDS = {
     'constant': {'value'},
     'step': {'time', 'initial', 'final'},
@@ -590,13 +591,15 @@ def profile_from_spec(spec) -> Profile:
     if isinstance(spec, Mapping):
         kind = spec.get('type')
         if kind not in _KINDS:
-            raise ValueError(f'profile type must be one of {sorted(_KINDS)}, got {kind!r}')
+            basic = sorted(set(_KINDS) - set(_EXCITATIONS))
+            raise ValueError(f'profile type must be one of {basic}, got {kind!r} (or an '
+                             f'excitation: {", ".join(_EXCITATIONS)})')
         unknown = set(spec) - _FIELDS[kind] - {'type'}
         if unknown:
             raise ValueError(f'unknown field(s) {sorted(unknown)} for a {kind} profile; '
                              f'known: {sorted(_FIELDS[kind])}')
         fields_ = {k: v for k, v in spec.items() if k != 'type'}
-        return _KINDS[kind](fields_ if kind in ('chirp', 'multisine', 'prbs') else spec)
+        return _KINDS[kind](fields_ if kind in _EXCITATIONS else spec)
     if isinstance(spec, (list, tuple)):
         return Sum(tuple(profile_from_spec(item) for item in spec))
     raise ValueError(f'cannot build a profile from {spec!r}')
