@@ -69,14 +69,15 @@ def position_noise():
     """Run the §5.2 noise case over 20 seeds, with its noise-free twin, per variant."""
     sc = load_scenario(SCENARIOS / 'position_noise.yaml')
     clean = replace(sc, noise_std_deg=(0.0, 0.0))
-    return sc, {v: ([run_scenario(sc, v, seed=s) for s in SEEDS], run_scenario(clean, v))
-                for v in sc.controllers}
+    return sc, {v: ([run_scenario(sc, v, seed=s, clean_twin=False) for s in SEEDS],
+                    run_scenario(clean, v)) for v in sc.controllers}
 
 
 @pytest.fixture(scope='module')
 def force_noise():
     sc = load_scenario(SCENARIOS / 'force_noise.yaml')
-    return sc, {v: [run_scenario(sc, v, seed=s) for s in SEEDS] for v in sc.controllers}
+    return sc, {v: [run_scenario(sc, v, seed=s, clean_twin=False) for s in SEEDS]
+                for v in sc.controllers}
 
 
 def _loop(sc, variant):

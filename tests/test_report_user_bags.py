@@ -109,6 +109,6 @@ def test_every_metric_column_carries_its_unit(spec, unit, tmp_path):
     titles = [cell.strip() for cell in header.strip('|').split('|')][1:]
     assert titles == [f'RMS err [{unit}]', f'peak err [{unit}]', 'overshoot [%]',
                       'settle [s]', f'ss err [{unit}]', f'dist peak [{unit}]',
-                      'effort RMS [N m]', 'dτ RMS [N m]', 'diverged', 'u noise RMS [N m]']
+                      'effort RMS [N m]', 'dτ RMS [N m]', 'u noise RMS [N m]', 'diverged']
     written = json.loads((tmp_path / 'out' / 'metrics.json').read_text())
     assert set(written['bench']) == {record.variant}

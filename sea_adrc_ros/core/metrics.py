@@ -9,7 +9,7 @@ METRIC_UNITS = {
     'rms_error': 'N m | rad', 'peak_error': 'N m | rad', 'overshoot_pct': '%',
     'settling_time': 's', 'steady_state_error': 'N m | rad', 'effort_rms': 'N m',
     'peak_torque': 'N m', 'torque_noise_rms': 'N m', 'disturbance_peak_error': 'N m | rad',
-    'diverged': '',
+    'control_noise_rms': 'N m', 'diverged': '',
 }
 
 
@@ -17,7 +17,8 @@ METRIC_LABELS = (
     ('rms_error', 'RMS err'), ('peak_error', 'peak err'), ('overshoot_pct', 'overshoot %'),
     ('settling_time', 'settle s'), ('steady_state_error', 'ss err'),
     ('disturbance_peak_error', 'dist peak'), ('effort_rms', 'effort RMS'),
-    ('torque_noise_rms', 'dτ RMS'), ('diverged', 'diverged'))
+    ('torque_noise_rms', 'dτ RMS'), ('control_noise_rms', 'u noise RMS'),
+    ('diverged', 'diverged'))
 """The metrics tools print, in order, with their short column labels."""
 
 
