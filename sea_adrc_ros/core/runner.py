@@ -102,9 +102,10 @@ def scenario_record(scenario: Scenario, variant: str, columns, estimate_names=()
 def _run_columns(scenario: Scenario, variant: str, seed):
     config = scenario.controller_config(variant)
     controller = SeaController(config)
-    plant = SeaPlant(scenario.plant, config.dt, load_torque=scenario.load_torque,
-                     motor_torque=scenario.motor_torque, noise_std_deg=scenario.noise_std_deg,
-                     seed=scenario.seed if seed is None else seed, x0=scenario.initial_state)
+    options = scenario.plant_options()         # torques, noise, initial state, friction, delay
+    if seed is not None:
+        options['seed'] = seed
+    plant = SeaPlant(scenario.plant, config.dt, **options)
     columns, estimates = run_closed_loop(plant, controller, scenario.setpoint, scenario.steps)
     return columns, estimates, controller.estimate_names
 

@@ -61,6 +61,8 @@ def plant_parameters(scenario, duration=None, publish_truth=True) -> List[Parame
             Parameter('noise_std_deg', value=[float(v) for v in scenario.noise_std_deg]),
             Parameter('seed', value=int(scenario.seed)),
             Parameter('initial_state', value=[float(v) for v in scenario.initial_state]),
+            Parameter('coulomb_friction', value=float(scenario.coulomb_friction)),
+            Parameter('command_delay', value=float(scenario.command_delay)),
             Parameter('autostart', value=False)] + \
         [Parameter('sea.' + f, value=float(getattr(p, f))) for f in SEA_FIELDS]
 

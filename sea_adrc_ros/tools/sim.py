@@ -11,13 +11,13 @@ The CSV has one row per control step and controller; the ``controller`` column n
 import argparse
 import sys
 
-from ..core.controllers import VARIANTS
 from ..core.errors import add_version_argument, check_output_file, help_line, InputError
 from ..core.errors import run_cli
 from ..core.metrics import format_metric, METRIC_LABELS
 from ..core.record import write_csv
 from ..core.runner import run_scenario
 from ..core.scenario import load_scenario
+from ..core.settings import ALL_VARIANTS
 
 __all__ = ['build_parser', 'check_variants', 'main', 'format_metrics_table', 'seed_argument']
 
@@ -54,9 +54,9 @@ def check_variants(scenario, variants):
 
     """
     for variant in variants:
-        if variant not in VARIANTS[scenario.mode]:
+        if variant not in ALL_VARIANTS[scenario.mode]:
             raise InputError(f'--controller {variant}: not a {scenario.mode} controller; '
-                             f'choose from {list(VARIANTS[scenario.mode])}')
+                             f'choose from {list(ALL_VARIANTS[scenario.mode])}')
     return list(variants)
 
 
