@@ -66,10 +66,10 @@ def child(loop, rate, on):
 
     ctx = Context()
     rclpy.init(context=ctx)
-    plant_process = None
+    plant_process = ex = None
+    nodes = []
     try:
         times = []
-        nodes = []
         if loop == 'bare':
             node = Node('bare', context=ctx)
             applied = apply_realtime(node.get_logger(), PRIORITY if on else 0, on, '')
@@ -118,6 +118,11 @@ def child(loop, rate, on):
         if plant_process is not None:
             plant_process.terminate()
             plant_process.wait(timeout=10)
+        # the executor before its nodes, the nodes before the context (events executor)
+        if ex is not None:
+            ex.shutdown()
+        for n in nodes:
+            n.destroy_node()
         rclpy.try_shutdown(context=ctx)
 
 

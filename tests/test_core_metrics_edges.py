@@ -12,7 +12,8 @@ T = np.arange(10) * 0.1          # 0.0, 0.1, ..., 0.9 s
 def test_a_run_without_a_finite_error_reports_every_metric_as_nan():
     nan = np.full(4, np.nan)
     metrics = compute_metrics(T[:4], nan, nan, nan)
-    assert set(metrics) == set(METRIC_UNITS)
+    # every metric but the control noise, which the run record adds from its noise-free twin
+    assert set(metrics) == set(METRIC_UNITS) - {'control_noise_rms'}
     assert metrics['diverged'] is True
     assert all(math.isnan(v) for k, v in metrics.items() if k != 'diverged')
 

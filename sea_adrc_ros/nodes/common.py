@@ -358,7 +358,7 @@ def run_main(make_node: Callable, args=None, executor_kind: str = 'events',
     except (ValueError, RuntimeError) as exc:    # rclpy's RCLError is a RuntimeError
         print(f'{program}: error: {one_line(exc)}', file=sys.stderr, flush=True)
         return 1
-    node = None
+    node = executor = None
     code = 0
     try:
         node = make_node()
@@ -384,6 +384,10 @@ def run_main(make_node: Callable, args=None, executor_kind: str = 'events',
             print(f'{name}: error: {one_line(exc)}', file=sys.stderr, flush=True)
             code = 1
     finally:
+        # executor first, then the node, then rclpy: the events executor must not outlive
+        # the entities it waits on (a heap corruption at exit was seen otherwise)
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
