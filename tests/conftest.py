@@ -16,9 +16,8 @@ on this host when first taken:
   ``BENCH_DOMAIN + 1``), so 232 is never handed out;
 * an id is only taken if no DDS participant of any other program is on it: Fast DDS binds
   the well-known UDP ports ``7400 + 250 * domain + {0, 1}`` (multicast) and
-  ``7400 + 250 * domain + {10, 11} + 2 * participant`` (unicast), so an id with one of the
-  first of these bound (multicast, participants 0..9: ``ros/domain.py: PROBED_OFFSETS``) is
-  skipped;
+  ``7400 + 250 * domain + {10, 11} + 2 * participant`` (unicast), so an id with any bound UDP
+  port in ``[7400 + 250 * domain, 7400 + 250 * domain + 250)`` is skipped;
 * by default ids are tried from the top of the range, away from the 0..101 that robots
   usually use: first those whose ports lie above the kernel's ephemeral port range (on
   Linux 32768..60999 these are 215..232), then 102..214. Robots' ids are never chosen unless

@@ -2,14 +2,15 @@
 ROS domain ids that no other program uses: probed, validated and locked (no rclpy needed).
 
 Fast DDS derives its UDP ports from the domain id (``7400 + 250 * domain + {0, 1}``
-multicast, ``+ {10, 11} + 2 * participant`` unicast), so a domain with one of its first
-ports bound (:data:`PROBED_OFFSETS`: the multicast pair and the unicast pairs of participants
-0..9, which the first participants on a host take) has a participant on this host. Not the
-whole 250-port block: for domains 102..214 the block lies in the kernel's ephemeral range,
-where any program's sockets land, and on a busy machine most of those ids would look taken.
-An id is taken only if it is free that way AND its lock file (``fcntl.flock`` on
-``LOCK_DIR/<id>.lock``, released by the kernel when the process ends, even on a crash) could
-be locked, so two programs that use this module never share a domain. The companion id + 1
+multicast, ``+ {10, 11} + 2 * participant`` unicast), so a domain with any port bound in
+``[7400 + 250 * domain, 7400 + 250 * domain + 250)`` may have a participant on this host and
+is skipped. This is conservative: for domains 102..214 the block lies in the kernel's
+ephemeral range, where any program's sockets land, so on a busy machine many of those ids
+look taken (the ids above it, 215..232, are tried first). A narrower probe (only the first
+participants' ports) was tried and handed out domains on which leftover participants of
+failed tests still lived. An id is taken only if it is free that way AND its lock file
+(``fcntl.flock`` on ``LOCK_DIR/<id>.lock``, released by the kernel when the process ends,
+even on a crash) could be locked, so two programs that use this module never share a domain. The companion id + 1
 is locked with it (``benchmarks/bench_latency.py`` runs its second process there).
 
 Ids are tried from the top of the range, away from the 0..101 that robots usually use:
@@ -23,7 +24,7 @@ import os
 
 __all__ = ['MAX_DOMAIN_ID', 'ROBOT_IDS', 'LOCK_DIR', 'DomainIdError', 'check_domain_id',
            'domain_ports', 'bound_udp_ports', 'ephemeral_port_range', 'candidate_ids',
-           'domain_in_use', 'PROBED_OFFSETS', 'foreign_participants', 'acquire_domain_id',
+           'domain_in_use', 'foreign_participants', 'acquire_domain_id',
            'isolate_environment']
 
 MAX_DOMAIN_ID = 232   # Fast DDS: 7400 + 250 * 233 + offsets does not fit a 16-bit UDP port
@@ -125,17 +126,10 @@ def candidate_ids(base=None):
     return clear + [d for d in ids if d not in clear]
 
 
-#: Offsets (from ``7400 + 250 * domain``) whose binding marks a DDS participant: metatraffic
-#: and user multicast, and the metatraffic/user unicast ports of participant ids 0..9 (a
-#: participant takes the lowest id whose two ports are free, so one whose first ports another
-#: program's ephemeral sockets hold moves up a few ids).
-PROBED_OFFSETS = (0, 1) + tuple(range(10, 30))
-
-
 def domain_in_use(domain_id, bound_ports):
-    """Whether ``bound_ports`` holds one of ``domain_id``'s :data:`PROBED_OFFSETS` ports."""
-    first, _ = domain_ports(domain_id)
-    return any(first + offset in bound_ports for offset in PROBED_OFFSETS)
+    """Whether any of ``bound_ports`` lies in ``domain_id``'s 250-port Fast DDS block."""
+    first, last = domain_ports(domain_id)
+    return any(first <= p < last for p in bound_ports)
 
 
 def _try_lock(domain_id):
