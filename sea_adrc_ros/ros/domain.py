@@ -10,8 +10,9 @@ look taken (the ids above it, 215..232, are tried first). A narrower probe (only
 participants' ports) was tried and handed out domains on which leftover participants of
 failed tests still lived. An id is taken only if it is free that way AND its lock file
 (``fcntl.flock`` on ``LOCK_DIR/<id>.lock``, released by the kernel when the process ends,
-even on a crash) could be locked, so two programs that use this module never share a domain. The companion id + 1
-is locked with it (``benchmarks/bench_latency.py`` runs its second process there).
+even on a crash) could be locked, so two programs that use this module never share a
+domain. The companion id + 1 is locked with it (``benchmarks/bench_latency.py`` runs its
+second process there).
 
 Ids are tried from the top of the range, away from the 0..101 that robots usually use:
 first those whose ports lie above the kernel's ephemeral port range (on Linux
