@@ -46,7 +46,7 @@ from sea_adrc_ros.ros.domain import (  # noqa: F401 (re-exported for tests/test_
     DOMAIN_GAIN, domain_in_use, domain_ports, DomainIdError, ephemeral_port_range, LOCK_DIR,
     MAX_DOMAIN_ID, PORT_BASE, ROBOT_IDS)
 
-POOL_WAIT_S = 20.0    # [s] longest wait for a busy pool id to become free (see next_domain_id)
+POOL_WAIT_S = 1.0     # [s] longest wait for a busy pool id to become free (see next_domain_id)
 POOL_SIZE = 6         # ids per session; tests cycle through them (a lingering subprocess of
 #                       one test never shares the next few tests' domain)
 
@@ -118,8 +118,9 @@ def next_domain_id():
         if not _pool:
             raise
     # every id of the pool busy and no free id left on the machine (many test sessions at
-    # once): wait for a pool id to be left by its last participant (a subprocess exiting)
-    # rather than share it; only after the wait fall back to one in turn
+    # once): wait briefly for a pool id to be left by its last participant (a subprocess
+    # exiting) rather than share it; then fall back to one in turn (a longer wait made a quiet
+    # single session crawl: its own ephemeral sockets make ids of 102..214 look busy)
     deadline = time.monotonic() + POOL_WAIT_S
     while time.monotonic() < deadline:
         ports = bound_udp_ports()
