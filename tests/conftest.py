@@ -46,6 +46,8 @@ from sea_adrc_ros.ros.domain import (  # noqa: F401 (re-exported for tests/test_
     DOMAIN_GAIN, domain_in_use, domain_ports, DomainIdError, ephemeral_port_range, LOCK_DIR,
     MAX_DOMAIN_ID, PORT_BASE, ROBOT_IDS)
 
+POOL_MAX = 2 * 6       # the pool grows past POOL_SIZE only this far (ids of 102..214 often
+#                        look busy: other sockets in their port blocks)
 POOL_WAIT_S = 1.0     # [s] longest wait for a busy pool id to become free (see next_domain_id)
 POOL_SIZE = 6         # ids per session; tests cycle through them (a lingering subprocess of
 #                       one test never shares the next few tests' domain)
@@ -111,12 +113,13 @@ def next_domain_id():
             candidate = _pool[(k + i) % len(_pool)]
             if not domain_in_use(candidate, ports):
                 return candidate
-    try:
-        _pool.append(acquire_domain_id(_BASE, ports))
-        return _pool[-1]
-    except DomainIdError:
-        if not _pool:
-            raise
+    if len(_pool) < POOL_MAX:
+        try:
+            _pool.append(acquire_domain_id(_BASE, ports))
+            return _pool[-1]
+        except DomainIdError:
+            if not _pool:
+                raise
     # every id of the pool busy and no free id left on the machine (many test sessions at
     # once): wait briefly for a pool id to be left by its last participant (a subprocess
     # exiting) rather than share it; then fall back to one in turn (a longer wait made a quiet

@@ -94,9 +94,17 @@ def bound_udp_ports(exclude_own: bool = False):
     return ports
 
 
+#: Port offsets (from ``7400 + 250 * domain``) a DDS participant binds: multicast, and the
+#: unicast pairs of participant ids 0..9. :func:`foreign_participants` looks only at these
+#: (another program's ephemeral sockets elsewhere in the block are not a participant).
+PARTICIPANT_OFFSETS = (0, 1) + tuple(range(10, 30))
+
+
 def foreign_participants(domain_id: int) -> bool:
     """Whether another process on this host has a DDS participant on ``domain_id``."""
-    return domain_in_use(domain_id, bound_udp_ports(exclude_own=True))
+    first, _ = domain_ports(domain_id)
+    ports = bound_udp_ports(exclude_own=True)
+    return any(first + offset in ports for offset in PARTICIPANT_OFFSETS)
 
 
 def ephemeral_port_range():
