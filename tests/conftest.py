@@ -14,10 +14,9 @@ on this host when first taken:
   machinery is ``sea_adrc_ros/ros/domain.py``. Its companion
   ``id + 1`` is locked with it (``benchmarks/bench_latency.py`` runs its second process on
   ``BENCH_DOMAIN + 1``), so 232 is never handed out;
-* an id is only taken if no DDS participant of any other program is on it: Fast DDS binds
-  the well-known UDP ports ``7400 + 250 * domain + {0, 1}`` (multicast) and
-  ``7400 + 250 * domain + {10, 11} + 2 * participant`` (unicast), so an id with any bound UDP
-  port in ``[7400 + 250 * domain, 7400 + 250 * domain + 250)`` is skipped;
+* an id is only taken if no DDS participant of any program is on it
+  (:func:`sea_adrc_ros.ros.domain.domain_in_use`: its discovery multicast port, or both ports
+  of a participant's unicast pair ``7400 + 250 * domain + {10, 11} + 2 * p``, are bound);
 * by default ids are tried from the top of the range, away from the 0..101 that robots
   usually use: first those whose ports lie above the kernel's ephemeral port range (on
   Linux 32768..60999 these are 215..232), then 102..214. Robots' ids are never chosen unless
@@ -46,9 +45,8 @@ from sea_adrc_ros.ros.domain import (  # noqa: F401 (re-exported for tests/test_
     DOMAIN_GAIN, domain_in_use, domain_ports, DomainIdError, ephemeral_port_range, LOCK_DIR,
     MAX_DOMAIN_ID, PORT_BASE, ROBOT_IDS)
 
-POOL_MAX = 2 * 6       # the pool grows past POOL_SIZE only this far (ids of 102..214 often
-#                        look busy: other sockets in their port blocks)
-POOL_WAIT_S = 1.0     # [s] longest wait for a busy pool id to become free (see next_domain_id)
+POOL_MAX = 2 * 6       # the pool grows past POOL_SIZE only this far
+POOL_WAIT_S = 20.0    # [s] longest wait for a pool id to be left by its last participant
 POOL_SIZE = 6         # ids per session; tests cycle through them (a lingering subprocess of
 #                       one test never shares the next few tests' domain)
 
@@ -120,18 +118,20 @@ def next_domain_id():
         except DomainIdError:
             if not _pool:
                 raise
-    # every id of the pool busy and no free id left on the machine (many test sessions at
-    # once): wait briefly for a pool id to be left by its last participant (a subprocess
-    # exiting) rather than share it; then fall back to one in turn (a longer wait made a quiet
-    # single session crawl: its own ephemeral sockets make ids of 102..214 look busy)
+    # every id of the pool has a participant and no free id is left on the machine (many
+    # test sessions at once): wait for a pool id to be left by its last participant (a
+    # subprocess exiting) rather than share it; a domain is never shared silently
     deadline = time.monotonic() + POOL_WAIT_S
     while time.monotonic() < deadline:
+        time.sleep(0.1)
         ports = bound_udp_ports()
         for candidate in _pool:
             if not domain_in_use(candidate, ports):
                 return candidate
-        time.sleep(0.1)
-    return _pool[k % len(_pool)]
+    raise DomainIdError(
+        f'tests/conftest.py: every ROS domain of this session ({_pool}) still has a DDS '
+        f'participant after {POOL_WAIT_S:.0f} s and no free id is left: a test leaked nodes '
+        f'or subprocesses')
 
 
 _BASE = None    # validated SEA_TEST_DOMAIN_BASE (pytest_configure)

@@ -127,3 +127,61 @@ def test_a_domain_with_a_leaked_participant_is_not_handed_out_again(ros_context,
         node.destroy_node()
     again = [conftest.next_domain_id() for _ in range(len(conftest._pool))]
     assert domain_id in again   # free again once the participant is gone
+
+
+def _bind_udp(port):
+    import socket
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(('0.0.0.0', port))
+    return sock
+
+
+def test_a_lone_socket_in_a_domains_block_is_not_a_participant_but_a_unicast_pair_is():
+    """Any program's ephemeral socket may land in a block; only Fast DDS's pattern counts."""
+    domain = acquire_domain_id()   # locked and free: nobody binds its ports but us
+    first, _ = domain_ports(domain)
+    sockets = []
+    try:
+        sockets.append(_bind_udp(first + 57))   # an odd, unpaired port (what the kernel hands out)
+        assert not domain_in_use(domain, bound_udp_ports())
+        sockets.append(_bind_udp(first + 14))   # participant 2's metatraffic port only
+        assert not domain_in_use(domain, bound_udp_ports())
+        sockets.append(_bind_udp(first + 15))   # ... and its user-traffic port: a participant
+        assert domain_in_use(domain, bound_udp_ports())
+        for sock in sockets[1:]:
+            sock.close()
+        sockets[1:] = [_bind_udp(first)]        # the discovery multicast port alone
+        assert domain_in_use(domain, bound_udp_ports())
+    finally:
+        for sock in sockets:
+            sock.close()
+        release_domain_id(domain)
+
+
+def test_foreign_participants_counts_other_processes_only():
+    from sea_adrc_ros.ros.domain import foreign_participants
+    domain = acquire_domain_id()
+    first, _ = domain_ports(domain)
+    own = [_bind_udp(first + 10), _bind_udp(first + 11)]
+    child = None
+    try:
+        assert domain_in_use(domain, bound_udp_ports()) and not foreign_participants(domain)
+        for sock in own:
+            sock.close()
+        child = subprocess.Popen(
+            [sys.executable, '-c', textwrap.dedent(f"""
+                import socket, sys
+                socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(2)]
+                for offset, sock in zip((10, 11), socks):
+                    sock.bind(('0.0.0.0', {first} + offset))
+                print('bound', flush=True)
+                sys.stdin.read()
+            """)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        assert child.stdout.readline().strip() == 'bound'
+        assert foreign_participants(domain)
+    finally:
+        for sock in own:
+            sock.close()
+        if child is not None:
+            child.communicate('', timeout=30)
+        release_domain_id(domain)

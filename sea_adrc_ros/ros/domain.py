@@ -1,18 +1,19 @@
 """
 ROS domain ids that no other program uses: probed, validated and locked (no rclpy needed).
 
-Fast DDS derives its UDP ports from the domain id (``7400 + 250 * domain + {0, 1}``
-multicast, ``+ {10, 11} + 2 * participant`` unicast), so a domain with any port bound in
-``[7400 + 250 * domain, 7400 + 250 * domain + 250)`` may have a participant on this host and
-is skipped. This is conservative: for domains 102..214 the block lies in the kernel's
-ephemeral range, where any program's sockets land, so on a busy machine many of those ids
-look taken (the ids above it, 215..232, are tried first). A narrower probe (only the first
-participants' ports) was tried and handed out domains on which leftover participants of
-failed tests still lived. An id is taken only if it is free that way AND its lock file
-(``fcntl.flock`` on ``LOCK_DIR/<id>.lock``, released by the kernel when the process ends,
-even on a crash) could be locked, so two programs that use this module never share a
-domain. The companion id + 1 is locked with it (``benchmarks/bench_latency.py`` runs its
-second process there).
+Fast DDS derives its UDP ports from the domain id: ``7400 + 250 * domain`` (discovery
+multicast, bound by every participant when discovery reaches the subnet) and the unicast pair
+``7400 + 250 * domain + 10 + 2 * p`` / ``+ 11 + 2 * p`` that participant ``p`` of the domain
+binds (every participant, also with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``). One rule,
+:func:`domain_in_use`, says a domain has a participant on this host: its multicast port is
+bound, or both ports of one unicast pair are. Any other port in the block is not a
+participant: for domains 102..214 the block lies in the kernel's ephemeral range, where any
+program's sockets land (DDS participants' own sending sockets among them), and a lone
+ephemeral socket on a pair's port is not counted. An id is taken only if it has no
+participant AND its lock file (``fcntl.flock`` on ``LOCK_DIR/<id>.lock``, released by the
+kernel when the process ends, even on a crash) could be locked, so two programs that use this
+module never share a domain. The companion id + 1 is locked with it
+(``benchmarks/bench_latency.py`` runs its second process there).
 
 Ids are tried from the top of the range, away from the 0..101 that robots usually use:
 first those whose ports lie above the kernel's ephemeral port range (on Linux
@@ -94,17 +95,9 @@ def bound_udp_ports(exclude_own: bool = False):
     return ports
 
 
-#: Port offsets (from ``7400 + 250 * domain``) a DDS participant binds: multicast, and the
-#: unicast pairs of participant ids 0..9. :func:`foreign_participants` looks only at these
-#: (another program's ephemeral sockets elsewhere in the block are not a participant).
-PARTICIPANT_OFFSETS = (0, 1) + tuple(range(10, 30))
-
-
 def foreign_participants(domain_id: int) -> bool:
     """Whether another process on this host has a DDS participant on ``domain_id``."""
-    first, _ = domain_ports(domain_id)
-    ports = bound_udp_ports(exclude_own=True)
-    return any(first + offset in ports for offset in PARTICIPANT_OFFSETS)
+    return domain_in_use(domain_id, bound_udp_ports(exclude_own=True))
 
 
 def ephemeral_port_range():
@@ -136,9 +129,17 @@ def candidate_ids(base=None):
 
 
 def domain_in_use(domain_id, bound_ports):
-    """Whether any of ``bound_ports`` lies in ``domain_id``'s 250-port Fast DDS block."""
+    """
+    Whether ``bound_ports`` show a Fast DDS participant on ``domain_id``.
+
+    A participant binds the domain's discovery multicast port (``7400 + 250 * domain``) or,
+    as participant ``p``, both ports of the unicast pair ``+ 10 + 2 * p`` and ``+ 11 + 2 * p``.
+    """
     first, last = domain_ports(domain_id)
-    return any(first <= p < last for p in bound_ports)
+    if first in bound_ports:
+        return True
+    return any(port in bound_ports and port + 1 in bound_ports
+               for port in range(first + 10, last - 1, 2))
 
 
 def _try_lock(domain_id):
