@@ -153,7 +153,7 @@ def test_installed_plant_and_controller_processes_run_lockstep(install, ros_env,
     # reliable like COMMAND_QOS, but a history deep enough that a busy test process keeps all
     deep = QoSProfile(depth=5000, reliability=COMMAND_QOS.reliability,
                       durability=COMMAND_QOS.durability)
-    probe.listen('motor/torque_command', JointState, deep, commands.append)
+    listener = probe.listen('motor/torque_command', JointState, deep, commands.append)
     ex = make_executor(ros_context)
     ex.add_node(probe)
     controller = _ros2_run(env, 'controller_node', '--ros-args', '--params-file',
@@ -163,8 +163,11 @@ def test_installed_plant_and_controller_processes_run_lockstep(install, ros_env,
                          str(config / 'setpoint.yaml'), '-p', 'profile:=0.2')
     plant = None
     try:
-        assert spin_until(ex, lambda: probe.count_publishers('/motor/torque_command') > 0,
-                          timeout=30.0), 'the probe never discovered the controller'
+        # matched, not only seen in the graph: a reader the writer has not matched yet loses
+        # the reliable, volatile commands (0 of 1500 arrived once when the graph was enough)
+        assert spin_until(ex, lambda: listener.get_publisher_count() > 0,
+                          timeout=30.0), 'the probe never matched the controller'
+        spin_until(ex, lambda: False, timeout=0.2)   # the writer's side of the match
         plant = _ros2_run(env, 'plant_node', '--ros-args', '--params-file',
                           str(config / 'plant.yaml'), '-p', 'duration:=1.5')
     except BaseException:
