@@ -15,8 +15,8 @@ import yaml
 
 __all__ = ['float_descriptor', 'int_descriptor', 'plain_descriptor', 'parse_spec',
            'make_executor', 'spin_until', 'run_main', 'Throttle', 'EXECUTORS',
-           'setting_descriptor', 'declare_settings', 'install_sigterm_handler',
-           'apply_realtime', 'parse_cpu_list', 'GcControl', 'check_ros_args',
+           'setting_descriptor', 'declare_settings', 'declare_actuator_settings',
+           'install_sigterm_handler', 'apply_realtime', 'parse_cpu_list', 'GcControl', 'check_ros_args',
            'check_overrides_declared', 'stop_requested']
 
 INF = math.inf
@@ -90,6 +90,42 @@ def declare_settings(node, settings, mode: str = 'force', defaults=None) -> dict
     values = {s.name: node.get_parameter(s.name).value for s in settings}
     check_values(settings, values, mode)
     return values
+
+
+def declare_actuator_settings(node, actuator: str, settings, mode: str = 'force') -> dict:
+    """
+    Declare ``<actuator>.<setting>`` for every setting: one actuator's own values (K form).
+
+    Each is declared *not set* (dynamically typed, the table's descriptor and range
+    otherwise), so an actuator without its own value takes the node-level one, also after a
+    runtime change of the node-level parameter.
+
+    Returns
+    -------
+    dict
+        ``{setting name: own value}`` for the settings given for this actuator (parameter
+        overrides, ``--params-file``), checked against the table: a bad value raises
+        ``SettingError`` naming ``<actuator>.<setting>``.
+
+    """
+    from sea_adrc_ros.core.settings import SettingError
+    own = {}
+    for s in settings:
+        name = f'{actuator}.{s.name}'
+        descriptor = setting_descriptor(s, mode)
+        descriptor.dynamic_typing = True
+        descriptor.description = f'{actuator}: {descriptor.description} (unset: the ' \
+            f'node-level {s.name})'
+        node.declare_parameter(name, None, descriptor)
+        value = node.get_parameter(name).value
+        if value is None:
+            continue
+        try:
+            s.check(value, mode)
+        except SettingError as exc:
+            raise SettingError(f'{actuator}.{exc}') from None
+        own[s.name] = value
+    return own
 
 
 def parse_spec(value):

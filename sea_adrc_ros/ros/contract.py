@@ -9,7 +9,9 @@ import importlib
 
 __all__ = ['MOTOR_STATE', 'LOAD_STATE', 'SETPOINT', 'TORQUE_COMMAND', 'FORWARD_COMMAND',
            'ESTIMATES', 'CONTROLLER_CONFIGURATION', 'TRUE_STATE', 'PLANT_CONFIGURATION',
-           'CLOCK', 'DIAGNOSTICS', 'EMERGENCY_STOP', 'PACKAGE_TOPICS', 'message_class']
+           'CLOCK', 'DIAGNOSTICS', 'EMERGENCY_STOP', 'PACKAGE_TOPICS', 'JOINT_STATES',
+           'SETPOINTS', 'TORQUE_COMMANDS', 'EFFORT_COMMANDS', 'MULTI_ACTUATOR_TOPICS',
+           'message_class']
 
 MOTOR_STATE = 'motor/joint_state'          # sensor_msgs/JointState, plant/driver -> controller
 LOAD_STATE = 'load/joint_state'            # sensor_msgs/JointState, plant/driver -> controller
@@ -28,6 +30,18 @@ PACKAGE_TOPICS = (MOTOR_STATE, LOAD_STATE, SETPOINT, TORQUE_COMMAND, ESTIMATES, 
                   CLOCK, DIAGNOSTICS, CONTROLLER_CONFIGURATION, PLANT_CONFIGURATION,
                   EMERGENCY_STOP)
 """What the recorder records by default (``config/recorder.yaml`` holds the same list)."""
+
+# The K-actuator form (parameter ``actuators`` non-empty; docs/ros.md, "Many actuators"),
+# ros2_control style: one message per period for all actuators.
+JOINT_STATES = 'joint_states'        # sensor_msgs/JointState, motor and load joints of any SEAs
+SETPOINTS = 'setpoints'              # std_msgs/Float64MultiArray in ``actuators`` order, latched
+TORQUE_COMMANDS = 'torque_commands'  # sensor_msgs/JointState: name = motor joint, effort = tau
+EFFORT_COMMANDS = 'effort_commands'  # std_msgs/Float64MultiArray in ``actuators`` order
+
+MULTI_ACTUATOR_TOPICS = (JOINT_STATES, SETPOINTS, TORQUE_COMMANDS, EFFORT_COMMANDS, ESTIMATES,
+                         TRUE_STATE, CLOCK, DIAGNOSTICS, CONTROLLER_CONFIGURATION,
+                         PLANT_CONFIGURATION, EMERGENCY_STOP)
+"""What a K-actuator run records (the recorder's ``topics`` for such a run)."""
 
 
 def message_class(type_name):
