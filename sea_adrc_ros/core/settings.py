@@ -25,6 +25,7 @@ from .observers import FORMS
 from .params import POSITIVE_FIELDS, SEA_FIELDS, SEA_UNITS, SeaParameters
 
 __all__ = ['Setting', 'CONTROLLER_SETTINGS', 'NODE_SETTINGS', 'REALTIME_SETTINGS',
+           'ACTUATORS_SETTING', 'MULTI_ACTUATOR_SETTINGS', 'ACTUATOR_NODE_SETTINGS',
            'RECORDER_SETTINGS',
            'REPLAY_SETTINGS', 'PLANT_SETTINGS', 'SETPOINT_SETTINGS', 'check_values',
            'MODEL_PREFIX', 'setting',
@@ -442,6 +443,25 @@ PLANT_SETTINGS = (
                   exclusive=f in POSITIVE_FIELDS, read_only=True) for f in SEA_FIELDS)
 """The simulated plant node's settings (its SEA fields range like the controller's model)."""
 
+ACTUATORS_SETTING = Setting(
+    'actuators', 'strings', [], '',
+    'Names of the actuators this node handles (K form: joint_states, setpoints, '
+    'torque_commands, effort_commands; per-actuator settings <name>.<setting>); empty: one '
+    'actuator on the single-actuator topics', read_only=True)
+"""Declared by the controller and plant nodes before anything else: it chooses their form."""
+
+MULTI_ACTUATOR_SETTINGS = (
+    ACTUATORS_SETTING,
+    Setting('stop_all_on_fault', 'bool', True, '',
+            "K form: a fault of one actuator (stale measurements, a non-finite output) zeroes "
+            "every actuator's torque until all are fresh again, then each soft-engages; false: "
+            'only the faulty one is zeroed', read_only=True),
+)
+"""The K-actuator controller node's own settings (docs/ros.md, "Many actuators")."""
+
+ACTUATOR_NODE_SETTINGS = ('motor_joint', 'load_joint')
+"""Node settings that are per actuator in the K form (``<name>.motor_joint``, ...)."""
+
 SETPOINT_SETTINGS = (
     Setting('profile', 'spec', '0.0', 'N m | rad',
             'Setpoint profile: a number, or YAML/JSON such as "{type: step, time: 1.0, final: '
@@ -466,7 +486,8 @@ def check_values(settings, values: dict, mode: str = 'force'):
             s.check(values[s.name], mode)
 
 
-_BY_NAME = {s.name: s for s in CONTROLLER_SETTINGS + NODE_SETTINGS + REALTIME_SETTINGS}
+_BY_NAME = {s.name: s for s in CONTROLLER_SETTINGS + NODE_SETTINGS + REALTIME_SETTINGS
+            + MULTI_ACTUATOR_SETTINGS}
 _BY_FIELD = {s.field: s for s in CONTROLLER_SETTINGS}
 
 
@@ -503,7 +524,7 @@ def markdown_table(settings, mode: str = 'force') -> str:
 
 
 _DOC_TABLES = {'controller': CONTROLLER_SETTINGS, 'node': NODE_SETTINGS,
-               'realtime': REALTIME_SETTINGS,
+               'realtime': REALTIME_SETTINGS, 'multi_actuator': MULTI_ACTUATOR_SETTINGS,
                'recorder': RECORDER_SETTINGS, 'replay': REPLAY_SETTINGS,
                'plant': PLANT_SETTINGS, 'setpoint': SETPOINT_SETTINGS}
 
