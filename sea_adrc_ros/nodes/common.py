@@ -71,6 +71,21 @@ def setting_descriptor(setting, mode: str = 'force') -> ParameterDescriptor:
                             additional_constraints=text if setting.choices else '')
 
 
+def _empty_array(kind):
+    # a statically typed, uninitialised parameter (an override still sets it): rclpy infers
+    # BYTE_ARRAY from [] and refuses a ParameterValue default
+    from rclpy.parameter import Parameter
+    return Parameter.Type.STRING_ARRAY if kind == 'strings' else Parameter.Type.DOUBLE_ARRAY
+
+
+def _value(node, name):
+    from rclpy.exceptions import ParameterUninitializedException
+    try:
+        return node.get_parameter(name).value
+    except ParameterUninitializedException:
+        return None
+
+
 def declare_settings(node, settings, mode: str = 'force', defaults=None) -> dict:
     """
     Declare every setting on ``node`` with its descriptor and default (or ``defaults``).
@@ -82,12 +97,18 @@ def declare_settings(node, settings, mode: str = 'force', defaults=None) -> dict
     from sea_adrc_ros.core.settings import check_values, SettingError
     defaults = defaults or {}
     for s in settings:
+        value = defaults.get(s.name, s.node_default_for(mode))
+        if isinstance(value, (list, tuple)) and not value:
+            # rclpy infers BYTE_ARRAY from an empty list: give the array type instead
+            value = _empty_array(s.kind)
         try:
-            node.declare_parameter(s.name, defaults.get(s.name, s.node_default_for(mode)),
-                                   setting_descriptor(s, mode))
+            node.declare_parameter(s.name, value, setting_descriptor(s, mode))
         except InvalidParameterValueException as exc:   # out of the descriptor's range
             raise SettingError(f'{s.name}: {exc}') from None
-    values = {s.name: node.get_parameter(s.name).value for s in settings}
+    values = {}
+    for s in settings:
+        value = _value(node, s.name)
+        values[s.name] = [] if value is None and s.kind in ('strings', 'floats') else value
     check_values(settings, values, mode)
     return values
 
