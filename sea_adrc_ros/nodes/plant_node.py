@@ -16,7 +16,16 @@ Timing modes
 ``realtime``
     A steady-clock timer at ``rate``: each tick advances one step holding the latest command
     (zero-order hold), then publishes samples stamped with the node clock.
+
+K actuators
+-----------
+With the parameter ``actuators`` non-empty the same node (name ``plant_node``, executable
+``plant_node``) simulates K independent SEAs on the ros2_control-style topics:
+:class:`sea_adrc_ros.nodes.multi_plant.MultiPlantNode`. :class:`PlantNode` re-classes itself
+into it right after declaring the parameters; the loop (lockstep watchdog, timeouts,
+re-publication, diagnostics timer) is this module's, shared.
 """
+import re
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -27,9 +36,10 @@ from sea_adrc_ros.core.health import ERROR, OK, WARN
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import profile_from_spec
-from sea_adrc_ros.core.settings import PLANT_SETTINGS, REALTIME_SETTINGS
+from sea_adrc_ros.core.settings import (PLANT_SETTINGS, REALTIME_SETTINGS, Setting,
+                                        SettingError)
 from sea_adrc_ros.nodes.common import (apply_realtime, declare_settings, GcControl, parse_spec,
-                                       run_main, Throttle)
+                                       run_main, setting_descriptor, Throttle)
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import (configuration_message, joint_state, MessageRejected,
                                    named_values, sec_to_ns, set_stamp, torque_from_command)
@@ -38,41 +48,133 @@ from sea_adrc_ros.ros.qos import (ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, CONFIGUR
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-__all__ = ['PlantNode', 'LockstepTimeout', 'TRUTH_NAMES', 'main']
+__all__ = ['PlantNode', 'LockstepTimeout', 'TRUTH_NAMES', 'ACTUATORS_SETTING',
+           'ACTUATOR_PLANT_SETTINGS', 'declare_actuators', 'build_plant',
+           'plant_configuration', 'main']
 
 #: Names (in order) of the values in ``plant/true_state``.
 TRUTH_NAMES = ('theta_m', 'theta_l', 'omega_m', 'omega_l', 'tau_spring', 'tau_load',
                'tau_motor_disturbance', 'f1', 'f2', 'tau_m')
 
 
+#: The K-actuator switch (string array, read-only; empty: one actuator, today's topics).
+ACTUATORS_SETTING = Setting(
+    'actuators', 'strings', [], '',
+    'Names of the K simulated actuators, in the order of effort_commands and of the '
+    'joint_states joints (empty: one actuator on motor/joint_state and load/joint_state)',
+    read_only=True)
+
+#: The plant settings each actuator may set as ``<actuator>.<setting>`` (the K form); the
+#: other plant settings (timing, rate, duration, timeouts, ...) belong to the node.
+ACTUATOR_PLANT_SETTINGS = tuple(
+    s for s in PLANT_SETTINGS
+    if s.name.startswith('sea.') or s.name in (
+        'motor_joint', 'load_joint', 'load_torque', 'motor_torque', 'coulomb_friction',
+        'command_delay', 'noise_std_deg', 'seed', 'initial_state'))
+
+
 class LockstepTimeout(RuntimeError):
     """The lockstep plant got no command answering its sample in time."""
+
+
+def declare_actuators(node) -> list:
+    """
+    Declare ``actuators`` on ``node`` and return its value, checked.
+
+    Declared dynamically typed (an empty default would otherwise fix the type to a byte
+    array and refuse ``-p actuators:="[a, b]"``), then checked against
+    :data:`ACTUATORS_SETTING`.
+
+    Raises
+    ------
+    SettingError
+        Not a list of strings, an empty or repeated name, or a name that cannot prefix a ROS
+        parameter (letters, digits and ``_``, starting with a letter).
+
+    """
+    descriptor = setting_descriptor(ACTUATORS_SETTING)
+    descriptor.dynamic_typing = True
+    node.declare_parameter(ACTUATORS_SETTING.name, [], descriptor)
+    names = node.get_parameter(ACTUATORS_SETTING.name).value
+    names = [] if names is None or len(names) == 0 else list(names)
+    ACTUATORS_SETTING.check(names)
+    for name in names:
+        if not re.fullmatch(r'[A-Za-z][A-Za-z0-9_]*', name):
+            raise SettingError(f'actuators: {name!r} is not a valid actuator name (letters, '
+                               'digits and _, starting with a letter)')
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise SettingError(f'actuators: {", ".join(repeated)} given more than once')
+    return names
+
+
+def build_plant(values: dict, dt: float) -> SeaPlant:
+    """
+    Build the simulated SEA from its settings.
+
+    Parameters
+    ----------
+    values : dict
+        ``{setting name: value}`` for :data:`ACTUATOR_PLANT_SETTINGS` (``sea.*`` model,
+        profiles as parameter values, ``seed`` -1 for a nondeterministic one).
+    dt : float > 0
+        Step [s].
+
+    Raises
+    ------
+    ValueError
+        A value the plant refuses (the message names the setting).
+
+    """
+    params = SeaParameters.from_mapping({f: values['sea.' + f] for f in SEA_FIELDS})
+    profiles = {}
+    for name in ('load_torque', 'motor_torque'):
+        try:
+            profiles[name] = profile_from_spec(parse_spec(values[name]))
+        except ValueError as exc:
+            raise ValueError(f'{name}: {exc}') from None
+    return SeaPlant(
+        params, dt, load_torque=profiles['load_torque'], motor_torque=profiles['motor_torque'],
+        noise_std_deg=tuple(values['noise_std_deg']),
+        seed=None if values['seed'] < 0 else int(values['seed']),
+        x0=list(values['initial_state']), t0=0.0,
+        coulomb_friction=float(values['coulomb_friction']),
+        command_delay=float(values['command_delay']))
+
+
+def plant_configuration(values: dict, plant: SeaPlant) -> dict:
+    """Return what one simulated SEA is: its settings, true parameters and torque events."""
+    config = {name: values[name] for name in ('motor_joint', 'load_joint', 'seed',
+                                              'coulomb_friction', 'command_delay')}
+    config.update({'sea.' + f: getattr(plant.params, f) for f in SEA_FIELDS})
+    config['load_torque'] = parse_spec(values['load_torque'])
+    config['motor_torque'] = parse_spec(values['motor_torque'])
+    config['noise_std_deg'] = list(values['noise_std_deg'])
+    config['initial_state'] = list(values['initial_state'])
+    config['events'] = sorted(set(plant.load_torque.breakpoints())
+                              | set(plant.motor_torque.breakpoints()))
+    return config
 
 
 class PlantNode(Node):
     """Simulated series elastic actuator node (see the module docstring for timing)."""
 
+    #: Topics on which a second publisher is a WARN (a second plant, controller or replay).
+    single_publisher_topics = (topics.CLOCK, topics.TORQUE_COMMAND)
+
     def __init__(self, **kwargs):
         super().__init__('plant_node', **kwargs)
+        actuators = declare_actuators(self)
         self._declare()
+        if actuators:
+            from sea_adrc_ros.nodes.multi_plant import MultiPlantNode
+            self.__class__ = MultiPlantNode      # the K form: same node, same name
         gp = self.get_parameter
         self.timing = gp('timing').value
         if self.timing not in ('lockstep', 'realtime'):
             raise ValueError(f"timing must be 'lockstep' or 'realtime', got {self.timing!r}")
         self.rate = float(gp('rate').value)
         self.dt = 1.0 / self.rate
-        self.motor_joint = gp('motor_joint').value
-        self.load_joint = gp('load_joint').value
-        params = SeaParameters.from_mapping({f: gp('sea.' + f).value for f in SEA_FIELDS})
-        self.plant = SeaPlant(
-            params, self.dt,
-            load_torque=profile_from_spec(parse_spec(gp('load_torque').value)),
-            motor_torque=profile_from_spec(parse_spec(gp('motor_torque').value)),
-            noise_std_deg=tuple(gp('noise_std_deg').value),
-            seed=None if gp('seed').value < 0 else int(gp('seed').value),
-            x0=list(gp('initial_state').value), t0=0.0,
-            coulomb_friction=float(gp('coulomb_friction').value),
-            command_delay=float(gp('command_delay').value))
         duration = float(gp('duration').value)
         self.n_steps = int(round(duration * self.rate)) if duration > 0 else None
         self.timeout = float(gp('lockstep_timeout').value)
@@ -83,8 +185,7 @@ class PlantNode(Node):
         # (their descriptor ranges validate them; everything else is read-only)
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
-        self._pub_motor = self.create_publisher(JointState, topics.MOTOR_STATE, SENSOR_QOS)
-        self._pub_load = self.create_publisher(JointState, topics.LOAD_STATE, SENSOR_QOS)
+        self._build(actuators)
         self._pub_truth = self.create_publisher(JointState, topics.TRUE_STATE, ANALYSIS_QOS)
         # what is simulated, latched: a bag of this run says which plant and torques ran
         self._pub_config = self.create_publisher(String, topics.PLANT_CONFIGURATION,
@@ -92,12 +193,7 @@ class PlantNode(Node):
         self._pub_config.publish(configuration_message(self.configuration()))
         self._pub_clock = (self.create_publisher(Clock, topics.CLOCK, CLOCK_QOS)
                            if self.timing == 'lockstep' and gp('publish_clock').value else None)
-        self.create_subscription(JointState, topics.TORQUE_COMMAND, self._on_command,
-                                 COMMAND_QOS)
-        self._msg_motor = joint_state(0, self.motor_joint, 0.0, 0.0)
-        self._msg_load = joint_state(0, self.load_joint, 0.0, 0.0)
         self._clock_msg = Clock()
-        self._truth_msg = named_values(0, names=TRUTH_NAMES, data=[0.0] * len(TRUTH_NAMES))
 
         # state of the loop
         self.k = 0                    # index of the sample published last
@@ -122,7 +218,7 @@ class PlantNode(Node):
             self._watchdog = self.create_timer(0.02, self._on_watchdog, clock=steady)
         else:
             self._timer = self.create_timer(self.dt, self._on_tick, clock=steady)
-        self.publisher_counts = {topics.CLOCK: 0, topics.TORQUE_COMMAND: 0}
+        self.publisher_counts = dict.fromkeys(self.single_publisher_topics, 0)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                DIAGNOSTICS_QOS)
         self._diag_timer = self.create_timer(float(gp('diagnostics_period').value),
@@ -132,25 +228,37 @@ class PlantNode(Node):
         self._gc = GcControl(gp('gc_control').value)
         duration_text = f'{duration:g} s' if self.n_steps else 'unbounded'
         self.get_logger().info(
-            f'{self.timing} SEA plant at {self.rate:g} Hz, duration {duration_text}, joints '
-            f'{self.motor_joint!r}/{self.load_joint!r}, load torque '
-            f'{gp("load_torque").value or "none"}, noise {list(gp("noise_std_deg").value)} deg, '
-            f'real time {self.realtime}')
+            f'{self.timing} SEA plant at {self.rate:g} Hz, duration {duration_text}, '
+            f'{self._summary()}, real time {self.realtime}')
         self._gc.start()
+
+    def _build(self, actuators):
+        """Build the simulated SEA, its joint-state publishers and command subscription."""
+        gp = self.get_parameter
+        self.motor_joint = gp('motor_joint').value
+        self.load_joint = gp('load_joint').value
+        self._plant_values = {s.name: gp(s.name).value for s in ACTUATOR_PLANT_SETTINGS}
+        self.plant = build_plant(self._plant_values, self.dt)
+        self._pub_motor = self.create_publisher(JointState, topics.MOTOR_STATE, SENSOR_QOS)
+        self._pub_load = self.create_publisher(JointState, topics.LOAD_STATE, SENSOR_QOS)
+        self.create_subscription(JointState, topics.TORQUE_COMMAND, self._on_command,
+                                 COMMAND_QOS)
+        self._msg_motor = joint_state(0, self.motor_joint, 0.0, 0.0)
+        self._msg_load = joint_state(0, self.load_joint, 0.0, 0.0)
+        self._truth_msg = named_values(0, names=TRUTH_NAMES, data=[0.0] * len(TRUTH_NAMES))
+
+    def _summary(self) -> str:
+        """Describe the simulated SEA in the start-up log line."""
+        gp = self.get_parameter
+        return (f'joints {self.motor_joint!r}/{self.load_joint!r}, load torque '
+                f'{gp("load_torque").value or "none"}, noise '
+                f'{list(gp("noise_std_deg").value)} deg')
 
     def configuration(self) -> dict:
         """Return what this plant simulates: its parameters, torques, noise and timing."""
-        gp = self.get_parameter
-        values = {name: gp(name).value for name in (
-            'timing', 'rate', 'duration', 'motor_joint', 'load_joint', 'seed',
-            'coulomb_friction', 'command_delay')}
-        values.update({'sea.' + f: getattr(self.plant.params, f) for f in SEA_FIELDS})
-        values['load_torque'] = parse_spec(gp('load_torque').value)
-        values['motor_torque'] = parse_spec(gp('motor_torque').value)
-        values['noise_std_deg'] = list(gp('noise_std_deg').value)
-        values['initial_state'] = list(gp('initial_state').value)
-        values['events'] = sorted(set(self.plant.load_torque.breakpoints())
-                                  | set(self.plant.motor_torque.breakpoints()))
+        values = {name: self.get_parameter(name).value
+                  for name in ('timing', 'rate', 'duration')}
+        values.update(plant_configuration(self._plant_values, self.plant))
         values['node'] = self.get_fully_qualified_name()
         return values
 
@@ -181,21 +289,32 @@ class PlantNode(Node):
                 and self.count_publishers(self.resolve_topic_name(topics.TORQUE_COMMAND)) > 0)
 
     def _sample_and_publish(self):
-        stamp_ns = sec_to_ns(self.plant.t)
-        theta_m, theta_l = self.plant.measure()
-        truth = self.plant.truth() if self.publish_truth else None
-        self._sample = (stamp_ns, theta_m, theta_l, truth)
+        """Sample the plant at its time t_k (lockstep) and publish the sample."""
+        self._sample = self._take_sample(sec_to_ns(self.simulated_time()))
         self._republished_k = False
         self._publish_sample()
 
+    def simulated_time(self) -> float:
+        """Return the plant's time [s] (simulated: ``steps / rate``)."""
+        return self.plant.t
+
+    def _take_sample(self, stamp_ns: int) -> tuple:
+        """Measure now: ``(stamp [ns], theta_m [rad], theta_l [rad], truth or None)``."""
+        theta_m, theta_l = self.plant.measure()
+        truth = self.plant.truth() if self.publish_truth else None
+        return stamp_ns, theta_m, theta_l, truth
+
     def _publish_sample(self):
-        stamp_ns, theta_m, theta_l, truth = self._sample
-        x = self.plant.x
+        """Publish ``/clock`` (lockstep) and the stored sample (again, on a re-publication)."""
         if self._pub_clock is not None:
-            set_stamp(self._clock_msg.clock, stamp_ns)
+            set_stamp(self._clock_msg.clock, self._sample[0])
             self._pub_clock.publish(self._clock_msg)
-        self._publish_joints(stamp_ns, theta_m, theta_l, x)
+        self._publish_measurements(self._sample)
         self._last_publish = time.monotonic()
+
+    def _publish_measurements(self, sample):
+        stamp_ns, theta_m, theta_l, truth = sample
+        self._publish_joints(stamp_ns, theta_m, theta_l, self.plant.x)
         if truth is not None:
             self._publish_truth(stamp_ns, truth)
 
@@ -227,12 +346,20 @@ class PlantNode(Node):
             self.tau = tau
             self.commands += 1
             return
-        if self.finished or self._sample is None or stamp_ns != self._sample[0]:
+        if not self._answers_sample(stamp_ns):
             self.ignored_commands += 1
             return
         self.tau = tau
+        self._answer_sample()
+
+    def _answers_sample(self, stamp_ns: int) -> bool:
+        """Whether a command stamped ``stamp_ns`` answers the unanswered sample k."""
+        return not self.finished and self._sample is not None and stamp_ns == self._sample[0]
+
+    def _answer_sample(self):
+        """Sample k is answered: step with the held torque, publish sample k+1 (or finish)."""
         self.commands += 1
-        self.plant.step(tau)
+        self._step_plants()
         self.k += 1
         if self.n_steps is not None and self.k >= self.n_steps:
             self._sample = None
@@ -240,6 +367,10 @@ class PlantNode(Node):
             return
         self._published_at = time.monotonic()
         self._sample_and_publish()
+
+    def _step_plants(self):
+        """Advance the simulated SEA one period holding the torque ``tau``."""
+        self.plant.step(self.tau)
 
     def _on_watchdog(self):
         if self.finished:
@@ -251,8 +382,7 @@ class PlantNode(Node):
             elif now - self._created_at > self.startup_timeout:
                 self._fail(LockstepTimeout(
                     f'no controller connected within startup_timeout={self.startup_timeout} s '
-                    f'(need subscribers on {self._pub_motor.topic_name} and '
-                    f'{self._pub_load.topic_name} and a publisher on motor/torque_command)'))
+                    f'({self._connection_needs()})'))
             return
         waited = now - self._published_at
         first = self.commands == 0
@@ -260,9 +390,10 @@ class PlantNode(Node):
         if waited > limit:
             t_k = self._sample[0] * 1e-9
             self._fail(LockstepTimeout(
-                f'lockstep: no motor/torque_command stamped t={t_k:.9f} s (sample {self.k}) '
-                f'within {limit} s; the controller is not answering (ignored commands with '
-                f'other stamps: {self.ignored_commands}, rejected: {self.rejected_commands})'))
+                f'lockstep: no {self._missing_answer()} stamped t={t_k:.9f} s (sample '
+                f'{self.k}) within {limit} s; the controller is not answering (ignored '
+                f'commands with other stamps: {self.ignored_commands}, rejected: '
+                f'{self.rejected_commands})'))
             return
         since_last = now - self._last_publish
         if first and since_last > self.republish_after or \
@@ -272,6 +403,15 @@ class PlantNode(Node):
             self._republished_k = True
             self.republished += 1
             self._publish_sample()
+
+    def _connection_needs(self) -> str:
+        """Say what :meth:`controller_connected` waits for (the start-up timeout's text)."""
+        return (f'need subscribers on {self._pub_motor.topic_name} and '
+                f'{self._pub_load.topic_name} and a publisher on {topics.TORQUE_COMMAND}')
+
+    def _missing_answer(self) -> str:
+        """Name the command the lockstep loop waits for (the timeout's text)."""
+        return topics.TORQUE_COMMAND
 
     def _fail(self, error: LockstepTimeout):
         """Raise ``error`` (in-process use) or record it and finish (``main``: one line)."""
@@ -283,20 +423,17 @@ class PlantNode(Node):
     # -- realtime ----------------------------------------------------------------------------
     def _on_tick(self):
         if self.started:
-            self.plant.step(self.tau)
+            self._step_plants()
             self.k += 1
         self.started = True
-        stamp_ns = self.get_clock().now().nanoseconds
-        theta_m, theta_l = self.plant.measure()
-        self._publish_joints(stamp_ns, theta_m, theta_l, self.plant.x)
-        if self.publish_truth:
-            self._publish_truth(stamp_ns, self.plant.truth())
+        self._sample = self._take_sample(self.get_clock().now().nanoseconds)
+        self._publish_measurements(self._sample)
         if self.n_steps is not None and self.k >= self.n_steps:
             self.finished = True
 
     # -- diagnostics -------------------------------------------------------------------------
     def _count_publishers(self):
-        """Count /clock and command publishers; WARN when a second one appears."""
+        """Count the publishers of :attr:`single_publisher_topics`; WARN on a second one."""
         for topic in self.publisher_counts:
             n = self.count_publishers(topic)
             if n > 1 and n != self.publisher_counts[topic]:
@@ -330,11 +467,15 @@ class PlantNode(Node):
             message=message, hardware_id=f'{self.motor_joint}+{self.load_joint}',
             values=[KeyValue(key=k, value=v) for k, v in values.items()])
 
+    def diagnostic_statuses(self) -> list:
+        """Return the statuses published on /diagnostics (one: this SEA)."""
+        return [self.diagnostic_status()]
+
     def _on_diagnostics_tick(self):
         self._count_publishers()
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [self.diagnostic_status()]
+        msg.status = self.diagnostic_statuses()
         self._pub_diag.publish(msg)
         self._gc.collect()          # the safe point: between command callbacks
 
@@ -345,7 +486,7 @@ class PlantNode(Node):
 
     def describe(self) -> dict:
         """Counters of the loop (for tests and tools)."""
-        return {'k': self.k, 't': self.plant.t, 'commands': self.commands,
+        return {'k': self.k, 't': self.simulated_time(), 'commands': self.commands,
                 'ignored_commands': self.ignored_commands,
                 'rejected_commands': self.rejected_commands, 'republished': self.republished,
                 'finished': self.finished}
