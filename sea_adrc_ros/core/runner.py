@@ -4,20 +4,29 @@ Offline closed-loop runner: plant + controller stepped in lockstep, no ROS.
 A scenario with measurement noise is run twice, the second time without noise (its twin),
 so the record knows ``RMS(u - u_clean)``, the control noise
 (:func:`~sea_adrc_ros.core.record.control_noise_rms`).
+
+A K-actuator scenario (:mod:`~sea_adrc_ros.core.multi`) runs its K controllers as one
+:class:`~sea_adrc_ros.core.bank.ControllerBank` against K plants
+(:func:`run_multi_scenario`); each actuator's record is what :func:`run_scenario` gives for
+that actuator alone (to 1e-12, the bank's rounding).
 """
 from dataclasses import replace
 import time
+from typing import Dict, List, Sequence
 
 import numpy as np
 
+from .bank import ControllerBank
 from .controllers import SeaController
+from .multi import ActuatorCase, MultiScenario
 from .plant import SeaPlant
 from .profiles import profile_from_spec
 from .record import COLUMN_NAMES, RunRecord
 from .scenario import check_run_size, MAX_STEPS, Scenario
 
 __all__ = ['RunResult', 'run_scenario', 'run_closed_loop', 'CSV_COLUMNS', 'scenario_record',
-           'metrics_of', 'has_noise', 'noise_free_torque']
+           'metrics_of', 'has_noise', 'noise_free_torque', 'run_multi_closed_loop',
+           'run_multi_scenario', 'actuator_label']
 
 CSV_COLUMNS = COLUMN_NAMES
 """Per-step columns (:data:`sea_adrc_ros.core.record.COLUMNS` has their units)."""
@@ -51,23 +60,33 @@ def run_closed_loop(plant: SeaPlant, controller: SeaController, setpoint, steps,
     profile = profile_from_spec(setpoint)
     data = np.full((steps, len(CSV_COLUMNS)), np.nan)
     estimates = np.full((steps, len(controller.estimate_names)), np.nan)
-    p = plant.params
     for k in range(steps):
         t = plant.t
         y = plant.measure()
         r = profile.value(t)
         x = plant.x
-        if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > 1e9:
+        if _diverged(x):
             break                                         # diverged: leave NaN rows
         u = controller.step(y, r)
-        truth_l = plant.external_load_torque(t)
-        data[k] = (t, x[0], x[1], u, r, p.k * (x[0] / p.N - x[1]), truth_l, y[0], y[1],
-                   x[2], x[3], plant.external_motor_torque(t) / p.I_M, truth_l / p.I_L)
+        data[k] = _sample_row(plant, t, x, y, u, r)
         estimates[k] = controller.estimates()
         plant.step(u)
         if progress is not None and k % 1000 == 0:
             progress(k, steps)
     return {name: data[:, i] for i, name in enumerate(CSV_COLUMNS)}, estimates
+
+
+def _sample_row(plant: SeaPlant, t, x, y, u, r):
+    """Return one row of :data:`CSV_COLUMNS` at sample time ``t`` [s] (true state ``x``)."""
+    p = plant.params
+    truth_l = plant.external_load_torque(t)
+    return (t, x[0], x[1], u, r, p.k * (x[0] / p.N - x[1]), truth_l, y[0], y[1],
+            x[2], x[3], plant.external_motor_torque(t) / p.I_M, truth_l / p.I_L)
+
+
+def _diverged(x) -> bool:
+    """Return whether a plant state ``x`` left the finite range the runner records."""
+    return not np.all(np.isfinite(x)) or np.max(np.abs(x)) > 1e9
 
 
 def has_noise(scenario: Scenario) -> bool:
@@ -160,3 +179,133 @@ def metrics_of(result: RunRecord, scenario: Scenario) -> dict:
     """Return the metrics of ``result`` with ``scenario``'s disturbance events as its window."""
     result.events = scenario.disturbance_events()
     return result.compute_metrics()
+
+
+def actuator_label(actuator: str, variant: str) -> str:
+    """Return the record label of an actuator's run: ``'<actuator>/<variant>'``."""
+    return f'{actuator}/{variant}'
+
+
+def run_multi_closed_loop(plants: Sequence[SeaPlant], controllers: Sequence[SeaController],
+                          setpoints, steps) -> List[tuple]:
+    """
+    Run K plants and their K controllers (one batched bank) for ``steps`` periods.
+
+    The order per step ``k`` is :func:`run_closed_loop`'s, for all K at once: measure every
+    plant, every setpoint, one :meth:`ControllerBank.step`, record, step every plant. A
+    plant that diverges (non-finite or beyond 1e9) leaves NaN rows from that step on, as
+    :func:`run_closed_loop` does; the others go on (the bank is rebuilt without it, each
+    controller keeping its state).
+
+    Parameters
+    ----------
+    plants : sequence of SeaPlant
+        One per actuator, all with the same ``dt`` [s].
+    controllers : sequence of SeaController
+        One per actuator, in the same order.
+    setpoints : sequence of profile specs
+        One per actuator (N m in force mode, rad in position mode).
+    steps : int
+        Control periods.
+
+    Returns
+    -------
+    list of (columns, estimates)
+        Per actuator, what :func:`run_closed_loop` returns.
+
+    Raises
+    ------
+    InputError
+        If ``steps`` exceeds :data:`~sea_adrc_ros.core.scenario.MAX_STEPS`.
+    ValueError
+        If the counts differ or the plants do not share one ``dt``.
+
+    """
+    plants, controllers = list(plants), list(controllers)
+    profiles = [profile_from_spec(spec) for spec in setpoints]
+    if not len(plants) == len(controllers) == len(profiles) or not plants:
+        raise ValueError(f'need as many plants, controllers and setpoints (at least one), '
+                         f'got {len(plants)}, {len(controllers)} and {len(profiles)}')
+    if len({plant.dt for plant in plants}) != 1:
+        raise ValueError('the plants of one run must share one period dt')
+    if steps > MAX_STEPS:
+        check_run_size(steps * plants[0].dt, 1.0 / plants[0].dt)
+    data = [np.full((steps, len(CSV_COLUMNS)), np.nan) for _ in plants]
+    estimates = [np.full((steps, len(c.estimate_names)), np.nan) for c in controllers]
+    live = list(range(len(plants)))                  # the actuators not diverged
+    bank = ControllerBank(controllers)
+    for k in range(steps):
+        samples = []                                 # (actuator, t_k, x_k, y_k, r_k)
+        for j in live:
+            plant = plants[j]
+            t = plant.t
+            y = plant.measure()
+            samples.append((j, t, plant.x, y, profiles[j].value(t)))
+        if any(_diverged(x) for _, _, x, _, _ in samples):   # NaN rows from here on
+            samples = [s for s in samples if not _diverged(s[2])]
+            live = [j for j, _, _, _, _ in samples]
+            if not live:
+                break
+            bank = ControllerBank([controllers[j] for j in live])
+        torques = bank.step([s[3] for s in samples], [s[4] for s in samples]).tolist()
+        for (j, t, x, y, r), u in zip(samples, torques):
+            data[j][k] = _sample_row(plants[j], t, x, y, u, r)
+            estimates[j][k] = controllers[j].estimates()
+        for (j, _, _, _, _), u in zip(samples, torques):
+            plants[j].step(u)
+    return [({name: d[:, i] for i, name in enumerate(CSV_COLUMNS)}, e)
+            for d, e in zip(data, estimates)]
+
+
+def _multi_columns(cases: Sequence[ActuatorCase], steps):
+    """Build the K controllers and plants of ``cases`` and run them together."""
+    controllers = [SeaController(c.scenario.controller_config(c.variant)) for c in cases]
+    plants = [SeaPlant(c.scenario.plant, controller.dt, **c.scenario.plant_options())
+              for c, controller in zip(cases, controllers)]
+    runs = run_multi_closed_loop(plants, controllers, [c.scenario.setpoint for c in cases],
+                                 steps)
+    return [(columns, estimates, controller.estimate_names)
+            for (columns, estimates), controller in zip(runs, controllers)]
+
+
+def run_multi_scenario(multi: MultiScenario, clean_twin=None) -> Dict[str, RunRecord]:
+    """
+    Run a K-actuator scenario offline: one controller bank, K plants; a record per actuator.
+
+    Parameters
+    ----------
+    multi : MultiScenario
+        The actuators (each a single-actuator scenario and its variant), duration and rate.
+    clean_twin : bool, optional
+        Also run the noisy actuators without measurement noise (together, one bank) and
+        record their control noise ``RMS(u - u_clean)`` [N m]. Default: for every actuator
+        with noise, as :func:`run_scenario` does.
+
+    Returns
+    -------
+    dict of str -> RunRecord
+        Per actuator name, in actuator order: ``scenario_record(case.scenario, case.variant,
+        ...)`` labelled :func:`actuator_label` (``hip/model_eso``). Its columns and estimates
+        equal ``run_scenario(case.scenario, case.variant)``'s to 1e-12; ``wall_time`` is the
+        whole K-actuator run's [s].
+
+    """
+    check_run_size(multi.duration, multi.rate)       # before the plants' arrays exist
+    cases = list(multi.actuators)
+    start = time.perf_counter()
+    runs = _multi_columns(cases, multi.steps)
+    wall = time.perf_counter() - start
+    twins = [c for c in cases if (has_noise(c.scenario) if clean_twin is None else clean_twin)]
+    clean = {}
+    if twins:
+        quiet = [replace(c, scenario=replace(c.scenario, noise_std_deg=(0.0, 0.0)))
+                 for c in twins]
+        for case, (columns, _, _) in zip(twins, _multi_columns(quiet, multi.steps)):
+            clean[case.name] = columns['tau_m']
+    records = {}
+    for case, (columns, estimates, names) in zip(cases, runs):
+        record = scenario_record(case.scenario, case.variant, columns, names, estimates,
+                                 wall_time=wall, clean_torque=clean.get(case.name))
+        record.label = actuator_label(case.name, case.variant)
+        records[case.name] = record
+    return records

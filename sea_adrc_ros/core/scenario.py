@@ -21,7 +21,11 @@ from .profiles import profile_from_spec
 from .settings import ALL_VARIANTS
 
 __all__ = ['BYTES_PER_STEP', 'MAX_STEPS', 'Scenario', 'SCENARIO_KEYS', 'check_run_size',
-           'load_scenario', 'scenario_from_dict']
+           'load_scenario', 'scenario_from_dict', 'read_scenario_yaml', 'shared_timing',
+           'unknown_keys_message', 'MULTI_ACTUATOR_KEY']
+
+MULTI_ACTUATOR_KEY = 'actuators'
+"""The top-level key of a K-actuator scenario file (:mod:`sea_adrc_ros.core.multi`)."""
 
 MAX_STEPS = 10_000_000
 """Most control steps of one run (e.g. 1000 s at 10 kHz): larger runs are refused up front."""
@@ -349,15 +353,15 @@ def _scenario_from_dict(data, source):
     return scenario
 
 
-def load_scenario(path) -> Scenario:
+def read_scenario_yaml(path):
     """
-    Read a scenario YAML file (see ``config/scenarios/``).
+    Read a scenario YAML file and return what it holds (any YAML value).
 
     Raises
     ------
     InputError
-        If the file cannot be read, is not valid YAML, or is not a valid scenario; the
-        message names the file (and the line for a YAML error).
+        If the file cannot be read or is not valid YAML; the message names the file (and the
+        line for a YAML error).
 
     """
     path = Path(path)
@@ -373,11 +377,84 @@ def load_scenario(path) -> Scenario:
     except UnicodeDecodeError:
         raise InputError(f'{path}: not a text file (not UTF-8)') from None
     try:
-        data = yaml.safe_load(text)
+        return yaml.safe_load(text)
     except yaml.YAMLError as error:
         mark = getattr(error, 'problem_mark', None)
         where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
         problem = getattr(error, 'problem', None) or 'invalid YAML'
         hint = ' (YAML does not allow tabs for indentation)' if "'\\t'" in str(error) else ''
         raise InputError(f'{path}: not valid YAML{where}: {problem}{hint}') from None
+
+
+def load_scenario(path) -> Scenario:
+    """
+    Read a scenario YAML file (see ``config/scenarios/``).
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read, is not valid YAML, or is not a valid scenario; the
+        message names the file (and the line for a YAML error). A K-actuator file (a
+        top-level ``actuators`` list) is refused with a message that says so: it is read by
+        :func:`sea_adrc_ros.core.multi.load_multi_scenario`.
+
+    """
+    data = read_scenario_yaml(path)
+    if isinstance(data, dict) and MULTI_ACTUATOR_KEY in data:
+        blocks = data[MULTI_ACTUATOR_KEY]
+        count = f'{len(blocks)} actuators' if isinstance(blocks, list) else 'actuators'
+        raise InputError(f'{path}: a K-actuator scenario ({count} under {MULTI_ACTUATOR_KEY}:), '
+                         'not a single-actuator one; read it with '
+                         'core.multi.load_multi_scenario (sea_sim runs it)')
     return scenario_from_dict(data, source=str(path))
+
+
+def shared_timing(duration, rate=1000.0):
+    """
+    Check the duration and rate a K-actuator scenario shares between its actuators.
+
+    Parameters
+    ----------
+    duration : float
+        Simulated time [s], > 0.
+    rate : float
+        Control rate [Hz], > 0.
+
+    Returns
+    -------
+    (float, float)
+        ``(duration, rate)`` as floats, checked like a single scenario's (and against
+        :data:`MAX_STEPS`).
+
+    Raises
+    ------
+    InputError
+        If either is not a finite number > 0, or the run is too large.
+
+    """
+    duration = _positive('duration', duration, 's')
+    rate = _positive('rate', rate, 'Hz')
+    check_run_size(duration, rate)
+    return duration, rate
+
+
+def unknown_keys_message(what, names, known):
+    """
+    Return the message for unknown keys: the names, the known ones and the closest matches.
+
+    Parameters
+    ----------
+    what : str
+        What the keys are (``'scenario key'``).
+    names : iterable of str
+        The unknown keys.
+    known : sequence of str
+        The keys allowed there.
+
+    Returns
+    -------
+    str
+        ``unknown <what>(s) [...]; known: [...] (did you mean 'x' for 'y'?)``.
+
+    """
+    return _unknown(what, list(names), list(known))
