@@ -39,7 +39,7 @@ from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.core.settings import (PLANT_SETTINGS, REALTIME_SETTINGS, Setting,
                                         SettingError)
 from sea_adrc_ros.nodes.common import (apply_realtime, declare_settings, GcControl, parse_spec,
-                                       run_main, setting_descriptor, Throttle)
+                                       run_main, Throttle)
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import (configuration_message, joint_state, MessageRejected,
                                    named_values, sec_to_ns, set_stamp, torque_from_command)
@@ -79,11 +79,7 @@ class LockstepTimeout(RuntimeError):
 
 def declare_actuators(node) -> list:
     """
-    Declare ``actuators`` on ``node`` and return its value, checked.
-
-    Declared dynamically typed (an empty default would otherwise fix the type to a byte
-    array and refuse ``-p actuators:="[a, b]"``), then checked against
-    :data:`ACTUATORS_SETTING`.
+    Declare ``actuators`` on ``node`` (a string array) and return its value, checked.
 
     Raises
     ------
@@ -92,12 +88,7 @@ def declare_actuators(node) -> list:
         parameter (letters, digits and ``_``, starting with a letter).
 
     """
-    descriptor = setting_descriptor(ACTUATORS_SETTING)
-    descriptor.dynamic_typing = True
-    node.declare_parameter(ACTUATORS_SETTING.name, [], descriptor)
-    names = node.get_parameter(ACTUATORS_SETTING.name).value
-    names = [] if names is None or len(names) == 0 else list(names)
-    ACTUATORS_SETTING.check(names)
+    names = list(declare_settings(node, (ACTUATORS_SETTING,))[ACTUATORS_SETTING.name])
     for name in names:
         if not re.fullmatch(r'[A-Za-z][A-Za-z0-9_]*', name):
             raise SettingError(f'actuators: {name!r} is not a valid actuator name (letters, '
@@ -441,27 +432,39 @@ class PlantNode(Node):
                                        'or replay on this graph? (one is expected)')
             self.publisher_counts[topic] = n
 
-    def diagnostic_status(self) -> DiagnosticStatus:
-        """Return the plant's status (also published on /diagnostics)."""
+    def _loop_status(self):
+        """Return the loop's ``(level, message)`` (before the lockstep stall check)."""
         extra = [t for t, n in self.publisher_counts.items() if n > 1]
         if self.finished:
-            level, message = OK, f'finished after {self.k} steps'
-        elif not self.started:
-            level, message = OK, 'waiting for a controller'
-        elif extra:
-            level, message = WARN, f'more than one publisher on {", ".join(extra)}'
-        elif self.rejected_commands:
-            level, message = WARN, f'{self.rejected_commands} invalid torque commands'
-        else:
-            level, message = OK, f'{self.timing} at step {self.k}'
-        if self.timing == 'lockstep' and self.started and not self.finished and \
-                time.monotonic() - self._published_at > self.timeout:
-            level, message = ERROR, 'no command answering the current sample'
+            return OK, f'finished after {self.k} steps'
+        if not self.started:
+            return OK, 'waiting for a controller'
+        if extra:
+            return WARN, f'more than one publisher on {", ".join(extra)}'
+        if self.rejected_commands:
+            return WARN, f'{self.rejected_commands} invalid torque commands'
+        return OK, f'{self.timing} at step {self.k}'
+
+    def _stalled(self) -> bool:
+        """Whether the lockstep sample k has waited longer than ``lockstep_timeout``."""
+        return self.timing == 'lockstep' and self.started and not self.finished and \
+            time.monotonic() - self._published_at > self.timeout
+
+    def _status_values(self, own: dict) -> dict:
+        """Return the key/values of a status: the loop's, then ``own``, then publishers."""
         values = {'timing': self.timing, 'rate_hz': f'{self.rate:g}'}
         values.update({key: str(value) for key, value in self.describe().items()})
-        values['tau_m_nm'] = repr(self.tau)
+        values.update(own)
         values.update({f'publishers.{t}': str(n) for t, n in self.publisher_counts.items()})
         values.update({f'realtime.{k}': v for k, v in self.realtime.items()})
+        return values
+
+    def diagnostic_status(self) -> DiagnosticStatus:
+        """Return the plant's status (also published on /diagnostics)."""
+        level, message = self._loop_status()
+        if self._stalled():
+            level, message = ERROR, 'no command answering the current sample'
+        values = self._status_values({'tau_m_nm': repr(self.tau)})
         return DiagnosticStatus(
             level=bytes([level]), name=f'{self.get_fully_qualified_name()}: simulated SEA',
             message=message, hardware_id=f'{self.motor_joint}+{self.load_joint}',
