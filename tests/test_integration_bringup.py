@@ -13,6 +13,7 @@ import os
 import numpy as np
 import pytest
 
+from sea_adrc_ros.core.multi import is_multi_actuator_file
 from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.core.record import CSV_HEADER
 from sea_adrc_ros.core.runner import run_scenario
@@ -21,7 +22,9 @@ from sea_adrc_ros.tools.bringup import CSV_COLUMNS, main as bringup_main, run_ro
 from sea_adrc_ros.tools.sim import main as sim_main
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-SCENARIOS = sorted(glob.glob(os.path.join(HERE, '..', 'config', 'scenarios', '*.yaml')))
+SCENARIOS = sorted(path for path in
+                   glob.glob(os.path.join(HERE, '..', 'config', 'scenarios', '*.yaml'))
+                   if not is_multi_actuator_file(path))   # K actuators: not one bringup
 SHORT = 0.25   # [s] simulated, for the controllers after the first
 
 
