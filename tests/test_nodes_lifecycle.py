@@ -230,3 +230,19 @@ def test_a_variant_switch_by_parameter_is_bumpless_in_a_closed_loop(ros_context,
     jump = abs(tau[k] - tau[k - 1])
     print(f'{mode} {old} -> {new}: jump {jump:.2e} N m, largest step before {before:.2e} N m')
     assert jump <= before + 1e-3
+
+
+def test_a_destroyed_controller_node_leaves_no_dds_participant(ros_context, domain_id):
+    """rclpy 7.1's LifecycleNode keeps its state machine, so its node and participant, alive."""
+    import gc
+
+    from conftest import bound_udp_ports, domain_in_use
+
+    def own_participant():
+        return domain_in_use(domain_id, bound_udp_ports() - bound_udp_ports(exclude_own=True))
+
+    node = ControllerNode(context=ros_context)
+    assert own_participant()
+    node.destroy_node()
+    gc.collect()
+    assert not own_participant()

@@ -16,6 +16,7 @@ import yaml
 __all__ = ['float_descriptor', 'int_descriptor', 'plain_descriptor', 'parse_spec',
            'make_executor', 'spin_until', 'run_main', 'Throttle', 'EXECUTORS',
            'setting_descriptor', 'declare_settings', 'declare_actuator_settings',
+           'guard_change_state_service', 'destroy_state_machine',
            'install_sigterm_handler', 'apply_realtime', 'parse_cpu_list', 'GcControl', 'check_ros_args',
            'check_overrides_declared', 'stop_requested']
 
@@ -147,6 +148,43 @@ def declare_actuator_settings(node, actuator: str, settings, mode: str = 'force'
             raise SettingError(f'{actuator}.{exc}') from None
         own[s.name] = value
     return own
+
+
+def guard_change_state_service(node):
+    """
+    Make a lifecycle node answer an impossible transition request with ``success=False``.
+
+    rclpy 7.1's ``change_state`` service lets rcl's "Transition is not registered" error
+    (e.g. ``activate`` while unconfigured) escape the service callback, which ends the
+    executor's spin: one bad ``ros2 lifecycle set`` would stop the controller. ``node`` has a
+    ``lifecycle_state`` attribute (named in the warning).
+    """
+    service = node._service_change_state
+    handle = service.callback
+
+    def guarded(request, response):
+        try:
+            return handle(request, response)
+        except RuntimeError as exc:       # rclpy's RCLError
+            node.get_logger().warn(f'lifecycle transition {request.transition.id} '
+                                   f'{request.transition.label!r} refused in state '
+                                   f'{node.lifecycle_state}: {" ".join(str(exc).split())}')
+            response.success = False
+            return response
+    service.callback = guarded
+
+
+def destroy_state_machine(node):
+    """
+    Destroy a lifecycle node's state machine after ``destroy_node`` (rclpy 7.1 does not).
+
+    rclpy's ``LifecycleNode.destroy_node`` leaves its ``LifecycleStateMachine`` alive, which
+    holds the node's handle, so the node, and with the last node the context's DDS
+    participant, is never destroyed: the process stays on the domain until it exits.
+    """
+    machine = getattr(node, '_state_machine', None)
+    if machine is not None:
+        machine.destroy_when_not_in_use()
 
 
 def parse_spec(value):

@@ -31,8 +31,9 @@ from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.safety import SafetyMonitor, Sample, watchdog_period
 from sea_adrc_ros.core.settings import (CONTROLLER_SETTINGS, MODEL_PREFIX, NODE_SETTINGS,
                                         REALTIME_SETTINGS, setting, SettingError)
-from sea_adrc_ros.nodes.common import (apply_realtime, declare_settings, GcControl, run_main,
-                                       Throttle)
+from sea_adrc_ros.nodes.common import (apply_realtime, declare_settings,
+                                       destroy_state_machine, GcControl,
+                                       guard_change_state_service, run_main, Throttle)
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import (configuration_message, forward_command, MessageRejected,
                                    named_values, pick_joint, REJECT_REASONS, sec_to_ns, set_stamp,
@@ -136,33 +137,11 @@ class ControllerNode(LifecycleNode):
             f'{self.motor_joint!r}/{self.load_joint!r}, torque limit '
             f'{gp("torque_limit").value:g} N m, rate limit {gp("torque_rate_limit").value:g} '
             f'N m/s, real time {self.realtime}')
-        self._guard_change_state_service()
+        guard_change_state_service(self)
         if gp('autostart').value:
             self._transition(self.trigger_configure, 'configure')
             self._transition(self.trigger_activate, 'activate')
         self._gc.start()
-
-    def _guard_change_state_service(self):
-        """
-        Answer an impossible transition request with ``success=False``.
-
-        rclpy 7.1's ``change_state`` service lets rcl's "Transition is not registered" error
-        (e.g. ``activate`` while unconfigured) escape the service callback, which ends the
-        executor's spin: one bad ``ros2 lifecycle set`` would stop the controller.
-        """
-        service = self._service_change_state
-        handle = service.callback
-
-        def guarded(request, response):
-            try:
-                return handle(request, response)
-            except RuntimeError as exc:       # rclpy's RCLError
-                self.get_logger().warn(f'lifecycle transition {request.transition.id} '
-                                       f'{request.transition.label!r} refused in state '
-                                       f'{self.lifecycle_state}: {" ".join(str(exc).split())}')
-                response.success = False
-                return response
-        service.callback = guarded
 
     def _transition(self, trigger, name):
         """Run a lifecycle transition at start; a failure raises its reason (one line)."""
@@ -563,6 +542,7 @@ class ControllerNode(LifecycleNode):
         """Destroy the node and give automatic garbage collection back to the process."""
         self._gc.stop()
         super().destroy_node()
+        destroy_state_machine(self)
 
     @property
     def rejected_total(self) -> int:

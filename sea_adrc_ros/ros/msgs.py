@@ -20,7 +20,8 @@ __all__ = ['MessageRejected', 'REJECT_REASONS', 'stamp_to_ns', 'checked_stamp_ns
            'ns_to_stamp', 'ns_to_sec', 'set_stamp',
            'sec_to_ns', 'pick_joint', 'joint_state', 'named_values', 'named_values_to_dict',
            'torque_command', 'torque_from_command', 'forward_command', 'setpoint_value',
-           'configuration_message', 'configuration_from_message']
+           'configuration_message', 'configuration_from_message', 'joints_of',
+           'torque_commands', 'setpoints_values']
 
 #: Rejection categories, used as counter keys in diagnostics.
 REJECT_REASONS = ('empty', 'size_mismatch', 'unknown_joint', 'duplicate_joint', 'non_finite',
@@ -161,6 +162,75 @@ def pick_joint(msg: JointState, joint: str) -> Tuple[float, Optional[float]]:
     if velocity is not None and not math.isfinite(velocity):
         velocity = None
     return position, velocity
+
+
+def joints_of(msg: JointState) -> Tuple[int, Dict[str, Tuple[float, Optional[float]]]]:
+    """
+    Stamp [ns] and every joint of a multi-joint ``JointState`` (the K form's ``joint_states``).
+
+    Returns
+    -------
+    stamp_ns : int
+    joints : dict
+        ``{name: (position [rad], velocity [rad/s] or None)}``; a position may be non-finite
+        (the caller rejects that joint only); a non-finite velocity is ``None``.
+
+    Raises
+    ------
+    MessageRejected
+        For what spoils the whole message: no names or positions, arrays whose lengths differ
+        from ``name``, a joint given twice, a malformed header stamp.
+
+    """
+    stamp_ns = checked_stamp_ns(msg.header.stamp)
+    names = list(msg.name)
+    n_pos, n_vel = len(msg.position), len(msg.velocity)
+    if not names or n_pos == 0:
+        raise MessageRejected('empty', f'JointState has {len(names)} name(s) and {n_pos} '
+                                       'position(s); both must be non-empty')
+    if n_pos != len(names) or n_vel not in (0, len(names)):
+        raise MessageRejected('size_mismatch', f'JointState has {len(names)} name(s), {n_pos} '
+                                               f'position(s) and {n_vel} velocities')
+    if len(set(names)) != len(names):
+        twice = sorted({n for n in names if names.count(n) > 1})
+        raise MessageRejected('duplicate_joint', f'joints {twice} appear more than once')
+    joints = {}
+    for i, name in enumerate(names):
+        velocity = float(msg.velocity[i]) if n_vel else None
+        if velocity is not None and not math.isfinite(velocity):
+            velocity = None
+        joints[name] = (float(msg.position[i]), velocity)
+    return stamp_ns, joints
+
+
+def torque_commands(stamp_ns: int, joints: Sequence[str], torques: Sequence[float]
+                    ) -> JointState:
+    """Torque commands of several motors, one stamp: ``name=joints``, ``effort`` [N m]."""
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.name = list(joints)
+    msg.effort = [float(t) for t in torques]
+    return msg
+
+
+def setpoints_values(msg: Float64MultiArray, count: int) -> Tuple[float, ...]:
+    """
+    The ``count`` setpoints of a ``setpoints`` message (actuator order); validated.
+
+    Raises
+    ------
+    MessageRejected
+        ``size_mismatch`` if it does not hold exactly ``count`` values, ``non_finite`` for
+        NaN or inf.
+
+    """
+    values = tuple(float(v) for v in msg.data)
+    if len(values) != count:
+        raise MessageRejected('size_mismatch', f'setpoints holds {len(values)} value(s), '
+                                               f'expected one per actuator ({count})')
+    if not all(math.isfinite(v) for v in values):
+        raise MessageRejected('non_finite', f'setpoints {list(values)} are not all finite')
+    return values
 
 
 def joint_state(stamp_ns: int, name: str, position: float,
