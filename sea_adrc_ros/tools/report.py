@@ -15,6 +15,7 @@ recorded configuration (else the bag's topics, never the file name), divergence 
 the start transient (:func:`~sea_adrc_ros.tools.analysis.divergence_time`).
 """
 import argparse
+import dataclasses
 from datetime import datetime, timezone
 import json
 import math
@@ -34,7 +35,8 @@ from sea_adrc_ros.tools.analysis import (CLOCK, load_recorded_run, run_metrics, 
 from sea_adrc_ros.tools.analyze import result_table
 from sea_adrc_ros.tools.plotting import plot_bode, plot_runs
 
-__all__ = ['make_report', 'main', 'build_parser', 'check_output_folder', 'DESCRIPTION']
+__all__ = ['make_report', 'main', 'build_parser', 'check_output_folder', 'DESCRIPTION',
+           'write_actuator_report', 'metrics_table']
 
 DESCRIPTION = ('Write paper-style figures and a metrics table (report.md, metrics.json) '
                'from recorded bags.')
@@ -224,6 +226,24 @@ def frequency_domain(group, labels, runs, figure):
     return lines, results
 
 
+def metrics_table(rows, mode):
+    """
+    Return the markdown lines of a metrics table: one row per ``(label, metrics)``.
+
+    The columns are :data:`REPORT_LABELS` with their units in ``mode`` (``'force'``: N m,
+    ``'position'``: rad); a diverged run shows its divergence time [s].
+    """
+    lines = ['| controller | '
+             + ' | '.join(_column_title(key, lbl, mode) for key, lbl in REPORT_LABELS) + ' |',
+             '|---|' + '---|' * len(REPORT_LABELS)]
+    for label, metrics in rows:
+        cells = [f'at {metrics["divergence_time"]:.3f} s'
+                 if key == 'diverged' and metrics.get('divergence_time') is not None
+                 else format_metric(metrics.get(key)) for key, _ in REPORT_LABELS]
+        lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
+    return lines
+
+
 def make_report(bags, out_dir, mode=None, progress=print):
     """
     Write figures, ``report.md``, ``metrics.json`` and ``frequency_domain.json`` for ``bags``.
@@ -288,16 +308,8 @@ def make_report(bags, out_dir, mode=None, progress=print):
         results[group] = {label: {k: _clean(v) for k, v in m.items()} for label, m in rows}
         group_mode = runs[0].mode
         lines += [f'## {group}', '', f'![{group}](figures/{figure.name})', '',
-                  _time_axis(runs), '',
-                  '| controller | '
-                  + ' | '.join(_column_title(key, lbl, group_mode) for key, lbl in REPORT_LABELS)
-                  + ' |',
-                  '|---|' + '---|' * len(REPORT_LABELS)]
-        for label, metrics in rows:
-            cells = [f'at {metrics["divergence_time"]:.3f} s'
-                     if key == 'diverged' and metrics['divergence_time'] is not None
-                     else format_metric(metrics.get(key)) for key, _ in REPORT_LABELS]
-            lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
+                  _time_axis(runs), '']
+        lines += metrics_table(rows, group_mode)
         lines.append('')
         section, predicted = frequency_domain(
             group, [label for label, _ in rows], runs,
@@ -311,6 +323,75 @@ def make_report(bags, out_dir, mode=None, progress=print):
     (out_dir / 'metrics.json').write_text(json.dumps(results, indent=2, sort_keys=True) + '\n')
     (out_dir / 'frequency_domain.json').write_text(
         json.dumps(analyses, indent=2, sort_keys=True) + '\n')
+    return results
+
+
+def write_actuator_report(groups, out_dir, title, progress=None):
+    """
+    Write a report of a K-actuator run: one panel group (figure and table) per actuator.
+
+    Each actuator gets the single-actuator panels of :func:`~sea_adrc_ros.tools.plotting.
+    plot_runs` (tracking, control signal, load disturbance and its estimate), titled with its
+    name, and its metrics table (:func:`metrics_table`, metrics judged by
+    :func:`~sea_adrc_ros.tools.analysis.run_metrics` as for bags).
+
+    Parameters
+    ----------
+    groups : mapping of str -> sequence of RunRecord
+        Per actuator name, in actuator order, its runs (offline records or loaded bags).
+    out_dir : str or Path
+        Output folder (created): ``report.md``, ``metrics.json`` and
+        ``figures/<actuator>.png``.
+    title : str
+        The report's heading (the scenario name).
+    progress : callable, optional
+        Called with one line per figure written.
+
+    Returns
+    -------
+    dict
+        ``{actuator: {label: metrics}}`` as written to ``metrics.json``.
+
+    Raises
+    ------
+    InputError
+        If ``out_dir`` cannot be the output folder, or an actuator has no run.
+
+    """
+    check_output_folder(out_dir, 'output folder')
+    empty = [name for name, runs in groups.items() if not runs]
+    if empty or not groups:
+        raise InputError(f'no runs to report for actuator(s) {empty}' if empty
+                         else 'no actuators to report')
+    out_dir = Path(out_dir)
+    (out_dir / 'figures').mkdir(parents=True, exist_ok=True)
+    lines = [f'# SEA ADRC report: {title}', '',
+             f'{len(groups)} actuators stepped together ('
+             + ', '.join(f'{name}: {runs[0].mode}' for name, runs in groups.items())
+             + '); one panel group per actuator. Metrics as in the bag report '
+             '(docs/reports.md): the controlled quantity against the setpoint, spring torque '
+             '[N m] in force mode, load angle [rad] in position mode.', '']
+    results = {}
+    for name, runs in groups.items():
+        rows = []
+        for run in runs:
+            metrics = dict(run_metrics(dataclasses.replace(run, metrics={})))
+            metrics['steps'] = run.steps
+            metrics['commands_missing'] = int(np.sum(~np.isfinite(run.columns['tau_m'])))
+            rows.append((run.label, metrics))
+        figure = out_dir / 'figures' / _file_name(name)
+        plot_runs(runs, figure, title=f'{name} ({runs[0].mode} mode)')
+        results[name] = {label: {k: _clean(v) for k, v in m.items()} for label, m in rows}
+        clock = runs[0].configuration.get(CLOCK)
+        lines += [f'## {name}', '', f'![{name}](figures/{figure.name})', '',
+                  'Time axis: simulated time [s] (offline run).' if clock is None
+                  else _time_axis(runs), '']
+        lines += metrics_table(rows, runs[0].mode)
+        lines.append('')
+        if progress:
+            progress(f'report: {name}: {len(runs)} run(s) -> {figure}')
+    (out_dir / 'report.md').write_text('\n'.join(lines) + '\n')
+    (out_dir / 'metrics.json').write_text(json.dumps(results, indent=2, sort_keys=True) + '\n')
     return results
 
 

@@ -4,32 +4,69 @@
 Usage::
 
     sea_sim SCENARIO.yaml [--controller NAME]... [--rate HZ] [--seed N]
-            [--csv OUT.csv] [--plot OUT.png] [--design]
+            [--csv OUT.csv] [--plot OUT.png] [--report DIR] [--design]
 
 The CSV has one row per control step and controller; the ``controller`` column names it.
+
+A K-actuator scenario (a top-level ``actuators:`` list, :mod:`sea_adrc_ros.core.multi`) runs
+all its actuators together (:func:`~sea_adrc_ros.core.runner.run_multi_scenario`); the
+metrics are printed per actuator, and ``--csv``/``--plot`` write one file per actuator,
+``OUT_<actuator>.csv`` / ``OUT_<actuator>.png`` (labels ``<actuator>/<variant>``).
+``--report DIR`` writes report.md with one panel group per actuator. Each actuator runs its
+block's ``variant`` and ``seed``, so ``--controller`` and ``--seed`` do not apply there.
 """
 import argparse
+from pathlib import Path
 import sys
 
 from ..core.errors import add_version_argument, check_output_file, help_line, InputError
 from ..core.errors import run_cli
 from ..core.metrics import format_metric, METRIC_LABELS
+from ..core.multi import is_multi_actuator_file, load_multi_scenario
 from ..core.record import write_csv
-from ..core.runner import run_scenario
+from ..core.runner import run_multi_scenario, run_scenario
 from ..core.scenario import load_scenario
 from ..core.settings import ALL_VARIANTS
 
-__all__ = ['build_parser', 'check_variants', 'main', 'format_metrics_table', 'seed_argument']
+__all__ = ['build_parser', 'check_variants', 'main', 'format_metrics_table', 'seed_argument',
+           'actuator_output_path']
 
 
-def format_metrics_table(name, rows):
-    """Format a fixed-width table: ``rows`` is a list of ``(controller, metrics)``."""
-    header = f"{'controller':<12}" + ''.join(f'{label:>12}' for _, label in METRIC_LABELS)
+def format_metrics_table(name, rows, first_column='controller'):
+    """
+    Format a fixed-width table: ``rows`` is a list of ``(controller, metrics)``.
+
+    ``first_column`` titles the label column (``'actuator/controller'`` for a K-actuator
+    run); it is at least 12 characters wide, wider for longer labels.
+    """
+    width = max([12, len(first_column) + 1] + [len(label) + 1 for label, _ in rows])
+    header = f'{first_column:<{width}}' + ''.join(f'{label:>12}' for _, label in METRIC_LABELS)
     lines = [f'scenario {name}', header, '-' * len(header)]
     for controller, metrics in rows:
         cells = ''.join(f'{format_metric(metrics.get(key)):>12}' for key, _ in METRIC_LABELS)
-        lines.append(f'{controller:<12}' + cells)
+        lines.append(f'{controller:<{width}}' + cells)
     return '\n'.join(lines)
+
+
+def actuator_output_path(path, actuator):
+    """
+    Return an actuator's output file for ``--csv``/``--plot``: ``run.csv`` -> ``run_hip.csv``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The path given on the command line.
+    actuator : str
+        The actuator name.
+
+    Returns
+    -------
+    Path
+        The same folder and suffix, ``_<actuator>`` after the stem.
+
+    """
+    path = Path(path)
+    return path.with_name(f'{path.stem}_{actuator}{path.suffix}')
 
 
 def seed_argument(text):
@@ -74,6 +111,9 @@ def build_parser():
     parser.add_argument('--csv', default=None,
                         help='write the per-step CSV here (replaced if it exists)')
     parser.add_argument('--plot', default=None, help='write the paper-style PNG figure here')
+    parser.add_argument('--report', default=None, metavar='DIR',
+                        help='write report.md, metrics.json and figures/ here (one panel '
+                             'group per actuator of a K-actuator scenario)')
     parser.add_argument('--design', action='store_true',
                         help='also print each design: observer gains, u_d, N_x/N_u')
     return parser
@@ -86,6 +126,8 @@ def main(argv=None):
 
 
 def _run(args):
+    if is_multi_actuator_file(args.scenario):
+        return _run_multi(args)
     scenario = load_scenario(args.scenario)
     if args.rate is not None:
         try:
@@ -97,6 +139,9 @@ def _run(args):
     for flag, path in (('--csv', args.csv), ('--plot', args.plot)):
         if path is not None:
             check_output_file(path, flag)
+    if args.report is not None:
+        from .report import check_output_folder
+        check_output_folder(args.report, '--report')
     results = []
     for variant in variants:
         print(f'running {scenario.name} / {variant} ({scenario.steps} steps at '
@@ -118,6 +163,64 @@ def _run(args):
         from .plotting import plot_runs
         plot_runs(results, args.plot, title=scenario.name)
         print(f'wrote {args.plot}', file=sys.stderr)
+    if args.report:
+        _write_report({scenario.name: results}, args.report, scenario.name)
+    return 0
+
+
+def _write_report(groups, folder, title):
+    from .report import write_actuator_report
+    write_actuator_report(groups, folder, title,
+                          progress=lambda line: print(line, file=sys.stderr))
+    print(f'wrote {Path(folder) / "report.md"}', file=sys.stderr)
+
+
+def _run_multi(args):
+    """Run a K-actuator scenario: one bank of K controllers, outputs per actuator."""
+    multi = load_multi_scenario(args.scenario)
+    for flag, value, key in (('--controller', args.controller, 'variant'),
+                             ('--seed', args.seed, 'seed')):
+        if value is not None:
+            raise InputError(f'{flag}: {args.scenario} is a K-actuator scenario; each '
+                             f'actuator has its own {key} (in its block under actuators:)')
+    if args.rate is not None:
+        try:
+            multi = multi.with_rate(args.rate)
+        except InputError as error:
+            raise InputError(f'--rate: {error}') from None
+    for flag, path in (('--csv', args.csv), ('--plot', args.plot)):
+        for name in multi.names if path is not None else ():
+            check_output_file(actuator_output_path(path, name), flag)
+    if args.report is not None:
+        from .report import check_output_folder
+        check_output_folder(args.report, '--report')
+    print(f'running {multi.name}: {len(multi.actuators)} actuators '
+          f'({", ".join(f"{c.name}/{c.variant}" for c in multi.actuators)}), {multi.steps} '
+          f'steps at {multi.rate:g} Hz', file=sys.stderr, flush=True)
+    records = run_multi_scenario(multi)
+    print(format_metrics_table(multi.name, [(r.label, r.metrics) for r in records.values()],
+                               first_column='actuator/controller'))
+    if args.design:
+        from ..core.controllers import SeaController
+        from ..core.summary import design_summary
+        for case in multi.actuators:
+            print(f'actuator {case.name}:')
+            print(design_summary(SeaController(case.scenario.controller_config(case.variant))))
+    wall = next(iter(records.values())).wall_time
+    print(f'{len(records)} actuators: {multi.steps} steps in {wall:.3f} s wall, real-time '
+          f'factor {multi.duration / max(wall, 1e-12):.1f}x', file=sys.stderr)
+    for name, record in records.items():
+        if args.csv:
+            write_csv(actuator_output_path(args.csv, name), [record])
+            print(f'wrote {actuator_output_path(args.csv, name)}', file=sys.stderr)
+        if args.plot:
+            from .plotting import plot_runs
+            plot_runs([record], actuator_output_path(args.plot, name),
+                      title=f'{multi.name}: {name}')
+            print(f'wrote {actuator_output_path(args.plot, name)}', file=sys.stderr)
+    if args.report:
+        _write_report({name: [record] for name, record in records.items()}, args.report,
+                      multi.name)
     return 0
 
 
