@@ -22,6 +22,8 @@ CASES = {
     'bench_analyze.py': (['--configurations', '12', '--baseline', '2', '--jobs', '2'], {},
                          'per configuration'),
     'bench_identify.py': (['--repeats', '1', '--seconds', '4'], {}, 'scipy.signal.dlsim'),
+    'bench_multi_offline.py': (['--repeats', '1', '--duration', '0.05', '--sizes', '1', '3'], {},
+                               'K x single s'),
 }
 # bench_recorder exits 1 when its loss target (0 lost) is missed; in a 1 s run a best-effort
 # sample or two can go before discovery settles, so only a crash fails the smoke test there.
