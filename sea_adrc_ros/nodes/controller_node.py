@@ -29,8 +29,9 @@ from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VAR
 from sea_adrc_ros.core.health import Counters, ERROR, HealthWindow, WARN
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.safety import SafetyMonitor, Sample, watchdog_period
-from sea_adrc_ros.core.settings import (CONTROLLER_SETTINGS, MODEL_PREFIX, NODE_SETTINGS,
-                                        REALTIME_SETTINGS, setting, SettingError)
+from sea_adrc_ros.core.settings import (ACTUATORS_SETTING, CONTROLLER_SETTINGS, MODEL_PREFIX,
+                                        NODE_SETTINGS, REALTIME_SETTINGS, setting,
+                                        SettingError)
 from sea_adrc_ros.nodes.common import (apply_realtime, declare_settings,
                                        destroy_state_machine, GcControl,
                                        guard_change_state_service, run_main, Throttle)
@@ -65,6 +66,16 @@ class ControllerNode(LifecycleNode):
 
     def __init__(self, **kwargs):
         super().__init__('controller_node', **kwargs)
+        actuators = declare_settings(self, [ACTUATORS_SETTING])['actuators']
+        if actuators:
+            # the K-actuator form (nodes/multi_controller.py): same node, other topics
+            from sea_adrc_ros.nodes.multi_controller import MultiControllerNode
+            self.__class__ = MultiControllerNode
+            # rclpy bound the transition callbacks (on_configure, ...) of this class: rebind
+            self._callbacks = {state: getattr(self, callback.__name__)
+                               for state, callback in self._callbacks.items()}
+            self._setup(actuators)
+            return
         self._declare()
         gp = self.get_parameter
         self.mode = gp('mode').value
