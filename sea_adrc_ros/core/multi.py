@@ -24,8 +24,8 @@ import re
 from typing import Optional, Tuple
 
 from .errors import InputError
-from .scenario import (MULTI_ACTUATOR_KEY, read_scenario_yaml, Scenario, SCENARIO_KEYS,
-                       scenario_from_dict, shared_timing, unknown_keys_message)
+from .scenario import (MULTI_ACTUATOR_KEY, read_scenario_yaml, Scenario, scenario_from_dict,
+                       SCENARIO_KEYS, shared_timing, unknown_keys_message)
 from .settings import ALL_VARIANTS, VARIANTS
 
 __all__ = ['ActuatorCase', 'MultiScenario', 'MULTI_SCENARIO_KEYS', 'ACTUATOR_KEYS',
@@ -48,8 +48,8 @@ _SHARED = ('duration', 'rate')
 ACTUATOR_KEYS = dict(
     {k: v for k, v in SCENARIO_KEYS.items() if k not in _SHARED + ('controllers', 'name')},
     name=f'actuator name (required, unique, {ACTUATOR_NAME.pattern})',
-    variant="the one controller variant this actuator runs (default: the mode's first, "
-            "VARIANTS[mode][0], as a controller node)")
+    variant='the one controller variant this actuator runs (default: the first of '
+            'VARIANTS[mode], as a controller node)')
 """The keys of one actuator block: a single scenario's, minus ``duration``/``rate``."""
 
 
