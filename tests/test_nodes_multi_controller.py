@@ -287,3 +287,64 @@ def test_an_empty_actuators_list_is_the_single_actuator_node(ros_context):
         assert node.has_parameter('motor_joint') and not node.has_parameter('hip.mode')
     finally:
         node.destroy_node()
+
+
+def test_a_controller_process_controls_an_external_six_joint_driver_per_actuator(
+        ros_context, ros_env):
+    """The installed form, as a process: the test's own driver publishes one /joint_states."""
+    import time
+
+    from sea_adrc_ros.core.controllers import ControllerConfig
+
+    process = subprocess.Popen(
+        [sys.executable, '-m', 'sea_adrc_ros.nodes.controller_node', '--ros-args',
+         '-p', 'actuators:=[hip, knee, ankle]', '-p', 'mode:=position', '-p', 'ankle.mode:=force',
+         '-p', 'knee.controller:=model_eso', '-p', 'hip.model.I_L:=0.02',
+         '-p', 'soft_engage:=false', '-p', 'torque_limit:=.inf', '-p', 'torque_rate_limit:=.inf',
+         '-p', 'measurement_timeout:=5.0', '-r', 'joint_states:=/joint_states'],
+        env=ros_env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    probe = Probe(ros_context, 'six_joint_driver')
+    joints = probe.publisher('/joint_states', JointState, SENSOR_QOS)
+    setpoints = probe.publisher('setpoints', Float64MultiArray, SETPOINT_QOS)
+    listener = probe.listen('torque_commands', JointState, COMMAND_QOS)
+    probe.listen('controller/configuration', String, CONFIGURATION_QOS)
+    ex = make_executor(ros_context)
+    ex.add_node(probe)
+    try:
+        assert spin_until(ex, lambda: joints.get_subscription_count() > 0
+                          and listener.get_publisher_count() > 0
+                          and probe.received['controller/configuration'], timeout=60.0), \
+            process.stderr.read() if process.poll() is not None else 'no controller'
+        config = configuration_from_message(probe.received['controller/configuration'][-1])
+        twins = []
+        for name in NAMES:
+            values = {k: v for k, v in config[name].items()
+                      if k not in ('motor_joint', 'load_joint')}
+            twins.append(make_controller(ControllerConfig.from_settings(values)))
+        assert [t.config.mode for t in twins] == ['position', 'position', 'force']
+        setpoints.publish(Float64MultiArray(data=[0.2, -0.1, 0.5]))
+        time.sleep(0.5)        # latched: the controller has it before the first sample
+        spin_until(ex, lambda: False, timeout=0.3)
+        for k in range(1, 41):
+            positions = _all_joints(k)
+            msg = JointState(name=list(positions), position=list(positions.values()))
+            msg.header.stamp.nanosec = k * MS
+            joints.publish(msg)
+            assert spin_until(ex, lambda: any(stamp_to_ns(c.header.stamp) == k * MS
+                                              for c in probe.received['torque_commands']),
+                              timeout=5.0), k
+            answer = [c for c in probe.received['torque_commands']
+                      if stamp_to_ns(c.header.stamp) == k * MS][0]
+            for name, twin, r in zip(NAMES, twins, (0.2, -0.1, 0.5)):
+                expected = twin.step((positions[f'{name}_motor'], positions[f'{name}_load']), r)
+                got = dict(zip(answer.name, answer.effort))[f'{name}_motor']
+                assert got == pytest.approx(expected, abs=1e-12), (k, name)
+    finally:
+        ex.shutdown()
+        probe.destroy_node()
+        process.send_signal(2)
+        try:
+            process.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            process.kill()
+    assert process.returncode in (0, -2), process.stderr.read()

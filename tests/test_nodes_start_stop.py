@@ -146,10 +146,58 @@ def test_the_driver_template_closes_the_loop_and_its_watchdog_zeroes_the_torque(
         controller.destroy_node()
         zeros_before = driver.watchdog_zeros
         assert spin_until(ex, lambda: driver.watchdog_zeros > zeros_before, timeout=5.0)
-        assert driver.hardware.torque == 0.0
+        assert driver.hardware[0].torque == 0.0
     finally:
         ex.shutdown()
         driver.destroy_node()
+
+
+def test_the_driver_templates_k_form_is_controlled_per_actuator(ros_context):
+    """One /joint_states with six joints; each actuator follows its own setpoint."""
+    from sea_adrc_ros.nodes.multi_controller import MultiControllerNode
+    from sea_adrc_ros.ros.qos import SETPOINT_QOS
+    from std_msgs.msg import Float64MultiArray
+    from node_helpers import Probe
+
+    template = _template()
+    rate, names = 200.0, ['hip', 'knee', 'ankle']
+    driver = template.SeaDriver(context=ros_context, parameter_overrides=[
+        Parameter('rate', value=rate), Parameter('actuators', value=names)])
+    controller = ControllerNode(context=ros_context, cli_args=[
+        '--ros-args', '-r', 'joint_states:=/joint_states'], parameter_overrides=[
+        Parameter('actuators', value=names), Parameter('mode', value='position'),
+        Parameter('ankle.mode', value='force'), Parameter('rate', value=rate),
+        Parameter('feedforward_cutoff', value=40.0), Parameter('torque_limit', value=5.0),
+        Parameter('torque_rate_limit', value=1000.0)])
+    assert isinstance(controller, MultiControllerNode)
+    probe = Probe(ros_context)
+    setpoints = probe.publisher('setpoints', Float64MultiArray, SETPOINT_QOS)
+    ex = make_executor(ros_context)
+    for node in (driver, controller, probe):
+        ex.add_node(node)
+    try:
+        # hip +0.2 rad, knee -0.1 rad (load angles), ankle 0.5 N m of spring torque
+        setpoints.publish(Float64MultiArray(data=[0.2, -0.1, 0.5]))
+        assert spin_until(ex, lambda: controller.has_setpoint, timeout=10.0)
+        assert spin_until(ex, lambda: driver.samples >= int(2.0 * rate), timeout=60.0)
+        assert controller.rejected_total == 0
+        assert all(a.steps > 100 for a in controller.actuators)
+        hip, knee, ankle = (hw.plant for hw in driver.hardware)
+        assert abs(hip.x[1] - 0.2) < 0.05 and abs(knee.x[1] + 0.1) < 0.05, (hip.x, knee.x)
+        p = ankle.params
+        spring = p.k * (ankle.x[0] / p.N - ankle.x[1])
+        assert abs(spring - 0.5) < 0.1, spring
+        ex.shutdown()                                    # the controller dies
+        controller.destroy_node()
+        ex = make_executor(ros_context)      # (an events executor may hold its queued events)
+        ex.add_node(driver)
+        zeros_before = driver.watchdog_zeros
+        assert spin_until(ex, lambda: driver.watchdog_zeros >= zeros_before + 3, timeout=5.0)
+        assert [hw.torque for hw in driver.hardware] == [0.0, 0.0, 0.0]
+    finally:
+        ex.shutdown()
+        driver.destroy_node()
+        probe.destroy_node()
 
 
 def test_the_driver_template_runs_as_a_process_and_stops_cleanly(tmp_path, ros_env):
