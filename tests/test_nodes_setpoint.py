@@ -94,3 +94,29 @@ def test_a_rejected_parameter_set_leaves_the_profile_unchanged(ros_context):
     veto['on'] = False
     assert node.set_parameters([Parameter('profile', value=2.5)])[0].successful
     assert node.value_at(0.0) == 2.5
+
+
+def test_the_k_form_publishes_one_array_of_per_actuator_profiles(ros_context):
+    """actuators [hip, knee, ankle]: hip steps, knee its own constant, ankle the node's."""
+    from std_msgs.msg import Float64MultiArray
+
+    node, probe, ex = _setup(ros_context, actuators=['hip', 'knee', 'ankle'], profile=0.25,
+                             rate=1000.0, sync_to_clock=True, lookahead_steps=1,
+                             **{'hip.profile': STEP, 'knee.profile': -0.5})
+    probe.listen('setpoints', Float64MultiArray, SETPOINT_QOS)
+    clock = probe.publisher('/clock', Clock, CLOCK_QOS)
+    assert spin_until(ex, lambda: probe.received['setpoints'] and clock.get_subscription_count(),
+                      timeout=5.0)
+    for k in (498, 499):               # sample 500 is hip's step at 0.5 s
+        clock.publish(Clock(clock=ns_to_stamp(k * 1_000_000)))
+        spin_for(ex, 0.03)
+    values = [list(m.data) for m in probe.received['setpoints']]
+    assert values == [[0.0, -0.5, 0.25], [2.0, -0.5, 0.25]], values
+    # a runtime change of one actuator's profile; a bad one is refused, naming it
+    assert node.set_parameters([Parameter('knee.profile', value=1.0)])[0].successful
+    bad = node.set_parameters([Parameter('ankle.profile', value='{type: nope}')])[0]
+    assert not bad.successful and 'ankle.profile' in bad.reason
+    clock.publish(Clock(clock=ns_to_stamp(600 * 1_000_000)))
+    assert spin_until(ex, lambda: list(probe.received['setpoints'][-1].data)
+                      == [2.0, 1.0, 0.25], timeout=5.0)
+    assert not node.get_publishers_info_by_topic('/setpoint')   # not the single form's topic
