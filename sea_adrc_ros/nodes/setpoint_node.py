@@ -82,8 +82,12 @@ class SetpointNode(Node):
             self._on_timer()
         pace = 'at every /clock tick' if self.get_parameter('sync_to_clock').value else \
             f'at {self._rate:g} Hz'
+        node_profile = self.get_parameter('profile').value
+        profiles = node_profile if not self.actuators else ', '.join(
+            f'{a}: {node_profile if self._own[a] is None else self._own[a]!r}'
+            for a in self.actuators)
         self.get_logger().info(
-            f"setpoint profile {self.get_parameter('profile').value!r} on "
+            f"setpoint profile{'s' if self.actuators else ''} {profiles!r} on "
             f"{self._pub.topic_name} {pace}, {'sim' if sim else 'node-start'} time, "
             f'lookahead {self._lookahead} steps')
 

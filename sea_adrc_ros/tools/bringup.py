@@ -38,7 +38,8 @@ from sea_adrc_ros.ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns
 from sea_adrc_ros.ros.qos import ANALYSIS_QOS, COMMAND_QOS, SENSOR_QOS
 from sensor_msgs.msg import JointState
 
-__all__ = ['Composition', 'build_parser', 'compose', 'run_ros_scenario', 'CSV_COLUMNS', 'main']
+__all__ = ['Composition', 'build_parser', 'compose', 'run_ros_scenario', 'CSV_COLUMNS', 'main',
+           'compose_multi', 'run_ros_multi_scenario', 'MultiRunLogger']
 
 CSV_COLUMNS = COLUMN_NAMES
 
@@ -167,10 +168,11 @@ class Composition:
     """The nodes of one lockstep run in one executor; :meth:`run` steps it to the end."""
 
     def __init__(self, context, executor, plant, controller, setpoint, logger=None,
-                 recorder=None):
+                 recorder=None, watched=WATCHED_TOPICS):
         self.context, self.executor = context, executor
         self.plant, self.controller, self.setpoint = plant, controller, setpoint
         self.logger, self.recorder = logger, recorder
+        self.watched = watched
 
     @property
     def nodes(self):
@@ -212,7 +214,7 @@ class Composition:
         ours = {(n.get_namespace(), n.get_name()) for n in self.nodes}
         found = []
         probe = self.plant
-        for topic in WATCHED_TOPICS:
+        for topic in self.watched:
             name = probe.resolve_topic_name(topic)
             for info in probe.get_publishers_info_by_topic(name):
                 # an endpoint whose node is not (or no longer) known: a node of this process
@@ -304,6 +306,21 @@ def compose(scenario, variant: str, context, *, duration: Optional[float] = None
     return comp
 
 
+def _own_context(domain_id, log_level):
+    """A private context on ``domain_id`` (default ``ROS_DOMAIN_ID``), if no one else is there."""
+    domain = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) if domain_id is None \
+        else domain_id
+    if foreign_participants(domain):
+        raise ForeignGraphError(
+            f'ROS domain {domain} already has DDS participants of another program on '
+            'this host: its publishers would change the results. Run with an unused '
+            'ROS_DOMAIN_ID (unset, make demo picks a free one) -- docs/ros.md, Isolation')
+    context = Context()
+    args = ['sea_bringup'] + (['--ros-args', '--log-level', log_level] if log_level else [])
+    rclpy.init(args=args, context=context, domain_id=domain_id)
+    return context
+
+
 def run_ros_scenario(scenario, variant: str, *, duration: Optional[float] = None,
                      record: Optional[str] = None, executor: str = 'events',
                      sim_time: bool = True, domain_id: Optional[int] = None,
@@ -321,16 +338,7 @@ def run_ros_scenario(scenario, variant: str, *, duration: Optional[float] = None
         raise InputError(f'duration must be a positive number of seconds, got {duration!r}')
     own = context is None
     if own:
-        domain = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) if domain_id is None \
-            else domain_id
-        if foreign_participants(domain):
-            raise ForeignGraphError(
-                f'ROS domain {domain} already has DDS participants of another program on '
-                'this host: its publishers would change the results. Run with an unused '
-                'ROS_DOMAIN_ID (unset, make demo picks a free one) -- docs/ros.md, Isolation')
-        context = Context()
-        args = ['sea_bringup'] + (['--ros-args', '--log-level', log_level] if log_level else [])
-        rclpy.init(args=args, context=context, domain_id=domain_id)
+        context = _own_context(domain_id, log_level)
     try:
         comp = compose(scenario, variant, context, duration=duration, record=record,
                        executor=executor, sim_time=sim_time)
@@ -350,6 +358,211 @@ def run_ros_scenario(scenario, variant: str, *, duration: Optional[float] = None
                              wall_time=wall)
     result.configuration['plant_counters'] = counters
     return result
+
+
+# -- the K-actuator form (docs/ros.md, "Many actuators") ---------------------------------------
+#: The K form's topics whose publishers a run checks.
+MULTI_WATCHED_TOPICS = (topics.JOINT_STATES, topics.SETPOINTS, topics.TORQUE_COMMANDS,
+                        topics.EFFORT_COMMANDS, topics.CLOCK, topics.EMERGENCY_STOP,
+                        topics.ESTIMATES, topics.TRUE_STATE)
+#: The single controller's node-level parameters that a K run sets once for the node.
+_NODE_LEVEL = ('use_sim_time', 'publish_estimates', 'measurement_timeout', 'soft_engage')
+
+
+def _prefixed(name, params, keep):
+    return [Parameter(f'{name}.{p.name}', value=p.value) for p in params if p.name in keep]
+
+
+def multi_plant_parameters(multi, duration=None, publish_truth=True) -> List[Parameter]:
+    """Return the K-form plant node's parameters: the loop's, then ``<actuator>.<setting>``."""
+    from sea_adrc_ros.nodes.plant_node import ACTUATOR_PLANT_SETTINGS
+    per_actuator = {s.name for s in ACTUATOR_PLANT_SETTINGS} | {'noise_std_deg', 'seed',
+                                                                'initial_state'}
+    first = plant_parameters(multi.actuators[0].scenario, duration, publish_truth)
+    params = [p for p in first if p.name not in per_actuator]
+    params.append(Parameter('actuators', value=list(multi.names)))
+    for case in multi.actuators:
+        params += _prefixed(case.name, plant_parameters(case.scenario, duration, publish_truth),
+                            per_actuator)
+    return params
+
+
+def multi_controller_parameters(multi, sim_time=True, publish_estimates=True
+                                ) -> List[Parameter]:
+    """Return the K-form controller's parameters: each actuator's whole design, prefixed."""
+    per_actuator = {s.name for s in CONTROLLER_SETTINGS} - {'rate'}
+    params = [Parameter('actuators', value=list(multi.names)),
+              Parameter('rate', value=float(multi.rate))]
+    first = True
+    for case in multi.actuators:
+        own = controller_parameters(case.scenario, case.variant, sim_time, publish_estimates)
+        if first:
+            params += [p for p in own if p.name in _NODE_LEVEL]
+            first = False
+        params += _prefixed(case.name, own, per_actuator)
+    return params
+
+
+def multi_setpoint_parameters(multi) -> List[Parameter]:
+    """Return the K-form setpoint node's parameters: one profile per actuator."""
+    params = [Parameter('actuators', value=list(multi.names)),
+              Parameter('rate', value=float(multi.rate)),
+              Parameter('sync_to_clock', value=True), Parameter('lookahead_steps', value=1)]
+    for case in multi.actuators:
+        params.append(Parameter(f'{case.name}.profile',
+                                value=_spec(case.scenario.setpoint) or '0.0'))
+    return params
+
+
+class MultiRunLogger(Node):
+    """Collects, per actuator and sample stamp, what the offline runner records."""
+
+    def __init__(self, multi, **kwargs):
+        super().__init__('run_logger', **kwargs)
+        self.names = tuple(multi.names)
+        self.rows = {name: {} for name in self.names}
+        self.estimates = {name: {} for name in self.names}
+        self.estimate_names = {name: () for name in self.names}
+        self._joints = {}
+        self._motors = {}
+        for name in self.names:
+            self._joints[f'{name}_motor'] = (name, 'theta_m_meas')
+            self._joints[f'{name}_load'] = (name, 'theta_l_meas')
+            self._motors[f'{name}_motor'] = name
+        self.create_subscription(JointState, topics.TRUE_STATE, self._on_truth, ANALYSIS_QOS)
+        self.create_subscription(JointState, topics.ESTIMATES, self._on_est, ANALYSIS_QOS)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, SENSOR_QOS)
+        self.create_subscription(JointState, topics.TORQUE_COMMANDS, self._on_cmd, COMMAND_QOS)
+
+    def _row(self, name, msg):
+        return self.rows[name].setdefault(stamp_to_ns(msg.header.stamp), {})
+
+    def _split(self, msg):
+        """``{actuator: {name: value}}`` of a named-values message (``<actuator>.<name>``)."""
+        out = {}
+        for key, value in named_values_to_dict(msg).items():
+            actuator, _, name = key.partition('.')
+            out.setdefault(actuator, {})[name] = value
+        return out
+
+    def _on_truth(self, msg):
+        for actuator, values in self._split(msg).items():
+            if actuator in self.rows:
+                self._row(actuator, msg).update(
+                    {column: values[key] for key, column in TRUTH_COLUMNS.items()})
+
+    def _on_est(self, msg):
+        stamp = stamp_to_ns(msg.header.stamp)
+        per = {}
+        for key, value in zip(msg.name, msg.position):
+            actuator, _, name = key.partition('.')
+            per.setdefault(actuator, ([], []))
+            per[actuator][0].append(name)
+            per[actuator][1].append(float(value))
+        for actuator, (names, values) in per.items():
+            if actuator not in self.rows:
+                continue
+            self._row(actuator, msg)['setpoint'] = values[names.index('setpoint')]
+            self.estimate_names[actuator] = tuple(names)
+            self.estimates[actuator][stamp] = values
+
+    def _on_joints(self, msg):
+        for joint, position in zip(msg.name, msg.position):
+            if joint in self._joints:
+                actuator, column = self._joints[joint]
+                self._row(actuator, msg)[column] = float(position)
+
+    def _on_cmd(self, msg):
+        for joint, effort in zip(msg.name, msg.effort):
+            if joint in self._motors:
+                self._row(self._motors[joint], msg)['tau_m'] = float(effort)
+
+    def columns(self, name: str, n_steps: int) -> Dict[str, np.ndarray]:
+        """Return actuator ``name``'s record columns for samples 0..n_steps-1."""
+        rows = self.rows[name]
+        stamps = sorted(rows)[:n_steps]
+        out = empty_columns(len(stamps))
+        for i, stamp in enumerate(stamps):
+            out['t'][i] = stamp * 1e-9
+            for column, value in rows[stamp].items():
+                out[column][i] = value
+        return out
+
+    def estimate_array(self, name: str, n_steps: int) -> np.ndarray:
+        """Return actuator ``name``'s estimates per sample ``(n_steps, n)``."""
+        stamps = sorted(self.rows[name])[:n_steps]
+        width = len(self.estimate_names[name])
+        return np.array([self.estimates[name].get(s, [np.nan] * width) for s in stamps],
+                        dtype=float).reshape(len(stamps), width)
+
+
+def compose_multi(multi, context, *, duration: Optional[float] = None, log: bool = True,
+                  record: Optional[str] = None, executor: str = 'events',
+                  sim_time: bool = True) -> Composition:
+    """Create the K-form plant, controller and setpoint nodes of ``multi`` in one executor."""
+    from sea_adrc_ros.nodes.controller_node import ControllerNode
+    from sea_adrc_ros.nodes.plant_node import PlantNode
+    from sea_adrc_ros.nodes.setpoint_node import SetpointNode
+
+    ex = make_executor(context, executor)
+    analysis = log or record is not None
+    plant = PlantNode(context=context, parameter_overrides=multi_plant_parameters(
+        multi, duration, publish_truth=analysis))
+    controller = ControllerNode(context=context, parameter_overrides=multi_controller_parameters(
+        multi, sim_time=sim_time, publish_estimates=analysis))
+    setpoint = SetpointNode(context=context,
+                            parameter_overrides=multi_setpoint_parameters(multi))
+    logger = MultiRunLogger(multi, context=context) if log else None
+    recorder = None
+    if record is not None:
+        from sea_adrc_ros.nodes.recorder_node import make_recorder
+        recorder = make_recorder(context, str(record), topics=list(topics.MULTI_ACTUATOR_TOPICS),
+                                 use_sim_time=True)
+    comp = Composition(context, ex, plant, controller, setpoint, logger, recorder,
+                       watched=MULTI_WATCHED_TOPICS)
+    for node in comp.nodes:
+        ex.add_node(node)
+    return comp
+
+
+def run_ros_multi_scenario(multi, *, duration: Optional[float] = None,
+                           record: Optional[str] = None, executor: str = 'events',
+                           domain_id: Optional[int] = None, context=None,
+                           log_level: Optional[str] = None) -> Dict[str, RunRecord]:
+    """
+    Run a K-actuator scenario through the K-form nodes (lockstep, one executor).
+
+    Returns ``{actuator: RunRecord}`` in actuator order (``source='ros'``), each equal to
+    :func:`~sea_adrc_ros.core.multi.run_multi_scenario`'s record of that actuator to rounding.
+    """
+    from sea_adrc_ros.core.runner import actuator_label
+    own = context is None
+    if own:
+        context = _own_context(domain_id, log_level)
+    try:
+        comp = compose_multi(multi, context, duration=duration, record=record,
+                             executor=executor)
+        try:
+            wall = comp.run()
+            steps = comp.plant.k
+            logged = {name: (comp.logger.columns(name, steps),
+                             comp.logger.estimate_names[name],
+                             comp.logger.estimate_array(name, steps)) for name in multi.names}
+            counters = comp.plant.describe()
+        finally:
+            comp.destroy()
+    finally:
+        if own:
+            rclpy.try_shutdown(context=context)
+    records = {}
+    for case in multi.actuators:
+        columns, names, estimates = logged[case.name]
+        record_ = scenario_record(case.scenario, case.variant, columns, names, estimates,
+                                  source='ros', wall_time=wall)
+        record_.label = actuator_label(case.name, case.variant)
+        record_.configuration['plant_counters'] = counters
+        records[case.name] = record_
+    return records
 
 
 def build_parser():
@@ -380,8 +593,11 @@ def main(argv=None) -> int:
 
 def _run(args):
     from sea_adrc_ros.bag.writer import check_output
+    from sea_adrc_ros.core.multi import is_multi_actuator_file
     from sea_adrc_ros.core.scenario import load_scenario
     from sea_adrc_ros.tools.sim import check_variants
+    if is_multi_actuator_file(args.scenario):
+        return _run_multi(args)
     scenario = load_scenario(args.scenario)
     if args.duration is not None:   # 0 is refused, not read as "the scenario's"
         try:
@@ -415,6 +631,46 @@ def _run(args):
         runs.append(result)
     if args.csv:
         write_csv(args.csv, runs)
+        print(f'wrote {args.csv}')
+    return 0
+
+
+def _run_multi(args):
+    """``sea_bringup`` on a K-actuator scenario: the K-form nodes, one run, a record each."""
+    from sea_adrc_ros.bag.writer import check_output
+    from sea_adrc_ros.core.multi import load_multi_scenario
+    multi = load_multi_scenario(args.scenario)
+    if args.controller:
+        raise InputError('--controller: a K-actuator scenario gives each actuator its '
+                         f'variant ({multi.name}: ' + ', '.join(
+                             f'{c.name} {c.variant}' for c in multi.actuators) + ')')
+    if args.duration is not None:
+        try:
+            multi = multi.with_duration(args.duration)
+        except InputError as error:
+            raise InputError(f'--duration: {error}') from None
+    if args.csv:
+        check_output_file(args.csv, '--csv')
+    if args.record:
+        try:
+            check_output(args.record)
+        except InputError as error:
+            raise InputError(f'--record {error}') from None
+    try:
+        records = run_ros_multi_scenario(multi, record=args.record, executor=args.executor)
+    except USER_ERRORS:
+        raise
+    except Exception as exc:   # a run that failed (e.g. a lockstep timeout): one line
+        raise InputError(f'{multi.name}: {one_line(exc)}') from None
+    first = next(iter(records.values()))
+    sim = first.steps / multi.rate
+    print(f'{multi.name}: {len(records)} actuators, {first.steps} steps, {sim:g} s simulated '
+          f'in {first.wall_time:.2f} s (real-time factor '
+          f'{sim / max(first.wall_time, 1e-9):.1f})')
+    for name, record in records.items():
+        print(f'  {record.label}: rms error {record.metrics["rms_error"]:.4g}')
+    if args.csv:
+        write_csv(args.csv, list(records.values()))
         print(f'wrote {args.csv}')
     return 0
 

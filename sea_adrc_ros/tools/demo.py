@@ -7,9 +7,12 @@ and the run is recorded to ``OUT/bags/<scenario>/<controller>.mcap``. The identi
 (issue 10, docs/identification.md) then fits the plant of ``identify_open_loop`` from its bag
 (``OUT/identified.yaml``, a controller_node params file) and runs ``model_eso`` on
 ``force_nominal``'s task against that plant twice, with Table 1 and with the identified model
-(scenarios ``identified_table_1`` and ``identified_model``). Then ``sea_report`` turns the bags
-into ``OUT/report/report.md`` with one paper-style figure per scenario, whose path is printed
-last.
+(scenarios ``identified_table_1`` and ``identified_model``). A K-actuator scenario
+(``leg_three_actuators``, issue 12) runs through the K-form nodes, is recorded to
+``OUT/bags/<scenario>/actuators.mcap``, checked against the offline runner and reported with
+one panel group per actuator in ``OUT/report/<scenario>/report.md``. Then ``sea_report`` turns
+the bags into ``OUT/report/report.md`` with one paper-style figure per scenario (and links to
+the K-actuator reports), whose path is printed last.
 
 Usage: ``python -m sea_adrc_ros.tools.demo [--out out/demo] [--scenario NAME]...
 [--duration S]``
@@ -21,9 +24,10 @@ import shutil
 import sys
 import time
 
+import numpy as np
 from sea_adrc_ros.core.errors import add_version_argument, help_line
 
-__all__ = ['main', 'scenario_dir', 'identification_step']
+__all__ = ['main', 'scenario_dir', 'identification_step', 'multi_step']
 
 
 def scenario_dir() -> Path:
@@ -124,8 +128,9 @@ def main(argv=None):
     except DomainIdError as error:
         print(f'sea_demo: error: {error}', file=sys.stderr)
         return 1
-    from sea_adrc_ros.tools.bringup import run_ros_scenario
+    from sea_adrc_ros.core.multi import is_multi_actuator_file, load_multi_scenario
     from sea_adrc_ros.core.scenario import load_scenario
+    from sea_adrc_ros.tools.bringup import run_ros_scenario
     from sea_adrc_ros.tools.report import make_report
 
     out = Path(args.out)
@@ -133,13 +138,15 @@ def main(argv=None):
     if bags_dir.exists():
         shutil.rmtree(bags_dir)
     files = sorted(scenario_dir().glob('*.yaml'))
-    scenarios = [load_scenario(f) for f in files]
+    multis = [load_multi_scenario(f) for f in files if is_multi_actuator_file(f)]
+    scenarios = [load_scenario(f) for f in files if not is_multi_actuator_file(f)]
     if args.scenario:
         scenarios = [s for s in scenarios if s.name in args.scenario]
-        if not scenarios:
+        multis = [m for m in multis if m.name in args.scenario]
+        if not scenarios and not multis:
             print(f'sea_demo: no scenario named {args.scenario}', file=sys.stderr)
             return 2
-    total = sum(len(s.controllers) for s in scenarios)
+    total = sum(len(s.controllers) for s in scenarios) + len(multis)
     print(f'sea_adrc_ros demo: {len(scenarios)} scenarios, {total} ROS runs (plant, controller, '
           f'setpoint and recorder nodes in one executor, lockstep, ROS domain {domain_id}, '
           f'discovery {os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}), bags in {bags_dir}',
@@ -172,10 +179,64 @@ def main(argv=None):
             print(f'sea_demo: identification step failed: {error}', file=sys.stderr)
             return 1
     report_dir = out / 'report'
-    make_report(bags, report_dir, progress=None)
+    for multi in multis:
+        try:
+            multi_step(multi, bags_dir, report_dir, duration=args.duration)
+        except Exception as error:   # report which run failed, keep the exit code
+            print(f'sea_demo: {multi.name} failed: {error}', file=sys.stderr)
+            return 1
+    if bags:
+        make_report(bags, report_dir, progress=None)
+    if multis:
+        _link_multi_reports(report_dir, [m.name for m in multis])
     print(f'{total} runs in {time.monotonic() - started:.0f} s; report: '
           f'{(report_dir / "report.md").resolve()}', flush=True)
     return 0
+
+
+def _link_multi_reports(report_dir, names):
+    """Add a section to ``report_dir/report.md`` that links each K-actuator report."""
+    report_dir.mkdir(parents=True, exist_ok=True)
+    main = report_dir / 'report.md'
+    text = main.read_text() if main.exists() else '# sea_adrc_ros demo report\n'
+    text += '\n## Many actuators (one controller node and one plant node for K SEAs)\n\n'
+    text += ''.join(f'- [{name}]({name}/report.md): one panel group per actuator\n'
+                    for name in names)
+    main.write_text(text)
+
+
+def multi_step(multi, bags_dir, report_dir, duration=None):
+    """
+    Run a K-actuator scenario through the K-form nodes; record it; report it per actuator.
+
+    The bag is ``bags_dir/<scenario>/actuators.mcap``; the report (one panel group per
+    actuator) ``report_dir/<scenario>/report.md``. Each actuator's ROS record must equal the
+    offline runner's (to 1e-9 in the angles and torques), else the step fails.
+    """
+    from sea_adrc_ros.core.runner import run_multi_scenario
+    from sea_adrc_ros.tools.bringup import run_ros_multi_scenario
+    from sea_adrc_ros.tools.report import write_actuator_report
+
+    if duration is not None:
+        multi = multi.with_duration(duration)
+    bag = bags_dir / multi.name / 'actuators.mcap'
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    ros = run_ros_multi_scenario(multi, record=str(bag), log_level='warn')
+    offline = run_multi_scenario(multi)
+    worst = max(float(np.nanmax(np.abs(ros[n].columns[c] - offline[n].columns[c])))
+                for n in multi.names for c in ('tau_m', 'theta_m', 'theta_l'))
+    if not worst <= 1e-9:
+        raise RuntimeError(f'the ROS run differs from the offline runner by {worst:.3g}')
+    parts = []
+    for name, record in ros.items():
+        parts.append(f'{record.label} rms {record.metrics["rms_error"]:.4g}')
+    wall = next(iter(ros.values())).wall_time
+    sim = next(iter(ros.values())).steps / multi.rate
+    print(f'[K={len(ros)}] {multi.name}: ' + '; '.join(parts) +
+          f' ({sim / max(wall, 1e-9):.1f}x; ROS = offline to {worst:.1g})', flush=True)
+    target = report_dir / multi.name
+    write_actuator_report({n: [r] for n, r in ros.items()}, target, multi.name)
+    print(f'{multi.name}: report {(target / "report.md").resolve()}', flush=True)
 
 
 if __name__ == '__main__':
