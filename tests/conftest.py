@@ -159,6 +159,34 @@ def domain_id():
     return next_domain_id()
 
 
+def _own_participant(domain_id):
+    """Whether this process still has a DDS participant on ``domain_id`` (its own sockets)."""
+    return domain_in_use(domain_id, bound_udp_ports() - bound_udp_ports(exclude_own=True))
+
+
+def _destroy_leftover_nodes(context):
+    """Destroy, with a warning, the nodes a test left alive on ``context`` (slow: rare)."""
+    import warnings
+
+    import rclpy.node
+    left = []
+    for obj in gc.get_objects():
+        if isinstance(obj, rclpy.node.Node) and obj.context is context:
+            try:
+                name = obj.get_name()
+            except Exception:   # noqa: BLE001 (destroyed already: nothing to do)
+                continue
+            left.append(name)
+            obj.destroy_node()
+            machine = getattr(obj, '_state_machine', None)   # rclpy 7.1 keeps a lifecycle
+            if machine is not None:                          # node's machine, so its node
+                machine.destroy_when_not_in_use()
+    gc.collect()
+    if left:
+        warnings.warn(f'a test left node(s) {left} alive: destroyed by the ros_context fixture '
+                      '(destroy your nodes; their participant would keep the domain busy)')
+
+
 @pytest.fixture
 def ros_context(domain_id):
     """Yield an initialised private rclpy Context on this test's domain; shut down afterwards."""
@@ -171,10 +199,12 @@ def ros_context(domain_id):
         yield context
     finally:
         rclpy.try_shutdown(context=context)
-        # The DDS participant goes only when the Context is collected: until then a node the
-        # test did not destroy keeps its latched (transient local) data alive on this domain,
-        # and the pool reuses domains, so a later test would hear it.
+        # The DDS participant goes only with the context's last node: a node the test did not
+        # destroy keeps its latched (transient local) data alive on this domain, and the
+        # pool would avoid the domain for the rest of the session (and run out of ids).
         gc.collect()
+        if _own_participant(domain_id):
+            _destroy_leftover_nodes(context)
 
 
 @pytest.fixture

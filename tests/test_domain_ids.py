@@ -136,26 +136,17 @@ def _bind_udp(port):
     return sock
 
 
-def test_a_lone_socket_in_a_domains_block_is_not_a_participant_but_a_unicast_pair_is():
+def test_a_lone_port_in_a_domains_block_is_not_a_participant_but_a_unicast_pair_is():
     """Any program's ephemeral socket may land in a block; only Fast DDS's pattern counts."""
-    domain = acquire_domain_id()   # locked and free: nobody binds its ports but us
-    first, _ = domain_ports(domain)
-    sockets = []
-    try:
-        sockets.append(_bind_udp(first + 57))   # an odd, unpaired port (what the kernel hands out)
-        assert not domain_in_use(domain, bound_udp_ports())
-        sockets.append(_bind_udp(first + 14))   # participant 2's metatraffic port only
-        assert not domain_in_use(domain, bound_udp_ports())
-        sockets.append(_bind_udp(first + 15))   # ... and its user-traffic port: a participant
-        assert domain_in_use(domain, bound_udp_ports())
-        for sock in sockets[1:]:
-            sock.close()
-        sockets[1:] = [_bind_udp(first)]        # the discovery multicast port alone
-        assert domain_in_use(domain, bound_udp_ports())
-    finally:
-        for sock in sockets:
-            sock.close()
-        release_domain_id(domain)
+    domain = 150
+    first, last = domain_ports(domain)
+    assert not domain_in_use(domain, {first + 57})             # an odd, unpaired port
+    assert not domain_in_use(domain, {first + 14})             # participant 2's metatraffic only
+    assert domain_in_use(domain, {first + 14, first + 15})     # ... and its user traffic
+    assert domain_in_use(domain, {first})                      # the discovery multicast port
+    assert not domain_in_use(domain, {first + 15, first + 16})   # not a pair (odd, even)
+    assert not domain_in_use(domain, {first - 1, last, last + 1})   # other domains' ports
+    assert domain_in_use(domain, {last - 2, last - 1})         # the block's last pair
 
 
 def test_foreign_participants_counts_other_processes_only():

@@ -91,8 +91,13 @@ def test_controller_alone_with_a_joint_states_driver_equals_offline(ros_context)
     assert spin_until(ex, lambda: driver.js.get_subscription_count() >= 2
                       and driver.sp.get_subscription_count()
                       and driver.count_publishers('/motor/torque_command'), timeout=10.0)
-    driver.sample()
-    assert spin_until(ex, lambda: driver.k >= scenario.steps, timeout=60.0), driver.k
+    try:
+        driver.sample()
+        assert spin_until(ex, lambda: driver.k >= scenario.steps, timeout=60.0), driver.k
+    finally:
+        ex.shutdown()
+        ctrl.destroy_node()
+        driver.destroy_node()
     # the same loop offline
     offline = run_scenario(replace(scenario, setpoint=sp_spec), variant)
     np.testing.assert_allclose(driver.taus, offline.columns['tau_m'], rtol=0, atol=1e-12)
