@@ -233,7 +233,7 @@ def test_a_variant_switch_by_parameter_is_bumpless_in_a_closed_loop(ros_context,
 
 
 def test_a_destroyed_controller_node_leaves_no_dds_participant(ros_context, domain_id):
-    """rclpy 7.1's LifecycleNode keeps its state machine, so its node and participant, alive."""
+    """Destroying it ends its participant (rclpy 7.1's LifecycleNode kept its state machine)."""
     import gc
 
     from conftest import bound_udp_ports, domain_in_use

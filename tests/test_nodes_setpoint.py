@@ -97,7 +97,7 @@ def test_a_rejected_parameter_set_leaves_the_profile_unchanged(ros_context):
 
 
 def test_the_k_form_publishes_one_array_of_per_actuator_profiles(ros_context):
-    """actuators [hip, knee, ankle]: hip steps, knee its own constant, ankle the node's."""
+    """Three actuators: hip steps, knee has its own constant, ankle takes the node's."""
     from std_msgs.msg import Float64MultiArray
 
     node, probe, ex = _setup(ros_context, actuators=['hip', 'knee', 'ankle'], profile=0.25,

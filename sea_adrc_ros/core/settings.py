@@ -453,7 +453,7 @@ ACTUATORS_SETTING = Setting(
 MULTI_ACTUATOR_SETTINGS = (
     ACTUATORS_SETTING,
     Setting('stop_all_on_fault', 'bool', True, '',
-            "K form: a fault of one actuator (stale measurements, a non-finite output) zeroes "
+            'K form: a fault of one actuator (stale measurements, a non-finite output) zeroes '
             "every actuator's torque until all are fresh again, then each soft-engages; false: "
             'only the faulty one is zeroed', read_only=True),
 )

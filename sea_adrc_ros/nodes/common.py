@@ -17,8 +17,8 @@ __all__ = ['float_descriptor', 'int_descriptor', 'plain_descriptor', 'parse_spec
            'make_executor', 'spin_until', 'run_main', 'Throttle', 'EXECUTORS',
            'setting_descriptor', 'declare_settings', 'declare_actuator_settings',
            'guard_change_state_service', 'destroy_state_machine',
-           'install_sigterm_handler', 'apply_realtime', 'parse_cpu_list', 'GcControl', 'check_ros_args',
-           'check_overrides_declared', 'stop_requested']
+           'install_sigterm_handler', 'apply_realtime', 'parse_cpu_list', 'GcControl',
+           'check_ros_args', 'check_overrides_declared', 'stop_requested']
 
 INF = math.inf
 EXECUTORS = ('events', 'single_threaded')

@@ -136,7 +136,7 @@ class SetpointNode(Node):
 
     # -- publishing ------------------------------------------------------------------------
     def _values(self, t: float):
-        """The value(s) at profile time ``t`` [s]: a float, or a tuple in the K form."""
+        """Return the value(s) at profile time ``t`` [s]: a float, or a tuple in the K form."""
         if self.actuators:
             return tuple(p.value(t) for p in self._profiles)
         return self._profile.value(t)

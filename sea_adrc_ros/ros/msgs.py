@@ -215,7 +215,7 @@ def torque_commands(stamp_ns: int, joints: Sequence[str], torques: Sequence[floa
 
 def setpoints_values(msg: Float64MultiArray, count: int) -> Tuple[float, ...]:
     """
-    The ``count`` setpoints of a ``setpoints`` message (actuator order); validated.
+    Return the ``count`` setpoints of a ``setpoints`` message (actuator order), validated.
 
     Raises
     ------

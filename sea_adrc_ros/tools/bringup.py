@@ -307,7 +307,7 @@ def compose(scenario, variant: str, context, *, duration: Optional[float] = None
 
 
 def _own_context(domain_id, log_level):
-    """A private context on ``domain_id`` (default ``ROS_DOMAIN_ID``), if no one else is there."""
+    """Return a private context on ``domain_id`` (default ``ROS_DOMAIN_ID``), if it is free."""
     domain = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) if domain_id is None \
         else domain_id
     if foreign_participants(domain):
