@@ -201,7 +201,11 @@ def ros_context(domain_id):
         rclpy.try_shutdown(context=context)
         # The DDS participant goes only with the context's last node: a node the test did not
         # destroy keeps its latched (transient local) data alive on this domain, and the
-        # pool would avoid the domain for the rest of the session (and run out of ids).
+        # pool would avoid the domain for the rest of the session (and run out of ids). A
+        # node's GcControl froze the heap and disabled the collector (its destroy_node
+        # gives them back): a node left alive would keep it so for the whole session.
+        from sea_adrc_ros.nodes.common import GcControl
+        GcControl.release_all()
         gc.collect()
         if _own_participant(domain_id):
             _destroy_leftover_nodes(context)

@@ -17,6 +17,7 @@ __all__ = ['float_descriptor', 'int_descriptor', 'plain_descriptor', 'parse_spec
            'make_executor', 'spin_until', 'run_main', 'Throttle', 'EXECUTORS',
            'setting_descriptor', 'declare_settings', 'declare_actuator_settings',
            'guard_change_state_service', 'destroy_state_machine',
+           'release_state_machine_on_shutdown',
            'install_sigterm_handler', 'apply_realtime', 'parse_cpu_list', 'GcControl',
            'check_ros_args', 'check_overrides_declared', 'stop_requested']
 
@@ -185,6 +186,19 @@ def destroy_state_machine(node):
     machine = getattr(node, '_state_machine', None)
     if machine is not None:
         machine.destroy_when_not_in_use()
+
+
+def release_state_machine_on_shutdown(node):
+    """
+    Destroy a lifecycle node's state machine when its context shuts down, destroyed or not.
+
+    A lifecycle node that is never destroyed (a failed construction, a node garbage
+    collected without ``destroy_node``) would otherwise keep its node handle, and the
+    context's DDS participant, for the life of the process (see
+    :func:`destroy_state_machine`). The callback holds the machine, not the node.
+    """
+    machine = node._state_machine
+    node.context.on_shutdown(lambda: machine.destroy_when_not_in_use())
 
 
 def parse_spec(value):
@@ -577,20 +591,27 @@ class GcControl:
     :meth:`start` (after the node is built) moves every object built so far out of the
     collector's reach (``gc.freeze``) and disables automatic collection; the node calls
     :meth:`collect` at a safe point (its diagnostics tick), which runs the young generations.
-    :meth:`stop` restores automatic collection.
+    :meth:`stop` gives automatic collection back, and the frozen objects with it
+    (``gc.unfreeze``), once the last node of the process that started it stops: several nodes
+    in one process (a bringup, the tests) share the one collector.
     """
+
+    _users = 0    # started, not yet stopped, in this process
 
     def __init__(self, enabled: bool = True):
         self.enabled = bool(enabled)
         self.collections = 0
+        self._started = False
 
     def start(self):
         """Freeze what exists and disable automatic collection (no-op when disabled)."""
-        if self.enabled:
+        if self.enabled and not self._started:
             import gc
             gc.collect()
             gc.freeze()
             gc.disable()
+            self._started = True
+            GcControl._users += 1
 
     def collect(self):
         """Collect the young generations now (a safe point)."""
@@ -599,11 +620,24 @@ class GcControl:
             gc.collect(1)
             self.collections += 1
 
+    @classmethod
+    def release_all(cls):
+        """Give automatic collection and the frozen objects back now, whoever started it."""
+        import gc
+        cls._users = 0
+        gc.unfreeze()
+        gc.enable()
+
     def stop(self):
-        """Re-enable automatic collection."""
-        if self.enabled:
-            import gc
-            gc.enable()
+        """Give automatic collection (and the frozen objects) back after the last user."""
+        if self._started:
+            self._started = False
+            GcControl._users -= 1
+            if GcControl._users <= 0:
+                GcControl._users = 0
+                import gc
+                gc.unfreeze()   # frozen objects are never collected: a node would live on
+                gc.enable()
 
 
 class Throttle:

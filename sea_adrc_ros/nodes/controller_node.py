@@ -34,7 +34,8 @@ from sea_adrc_ros.core.settings import (ACTUATORS_SETTING, CONTROLLER_SETTINGS, 
                                         SettingError)
 from sea_adrc_ros.nodes.common import (apply_realtime, declare_settings,
                                        destroy_state_machine, GcControl,
-                                       guard_change_state_service, run_main, Throttle)
+                                       guard_change_state_service,
+                                       release_state_machine_on_shutdown, run_main, Throttle)
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import (configuration_message, forward_command, MessageRejected,
                                    named_values, pick_joint, REJECT_REASONS, sec_to_ns, set_stamp,
@@ -66,6 +67,7 @@ class ControllerNode(LifecycleNode):
 
     def __init__(self, **kwargs):
         super().__init__('controller_node', **kwargs)
+        release_state_machine_on_shutdown(self)
         actuators = declare_settings(self, [ACTUATORS_SETTING])['actuators']
         if actuators:
             # the K-actuator form (nodes/multi_controller.py): same node, other topics

@@ -47,7 +47,8 @@ from sea_adrc_ros.core.settings import (ACTUATOR_NODE_SETTINGS, ACTUATORS_SETTIN
                                         SettingError)
 from sea_adrc_ros.nodes.common import (apply_realtime, declare_actuator_settings,
                                        declare_settings, destroy_state_machine, GcControl,
-                                       guard_change_state_service, Throttle)
+                                       guard_change_state_service,
+                                       release_state_machine_on_shutdown, Throttle)
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import (configuration_message, forward_command, joints_of,
                                    MessageRejected, named_values, REJECT_REASONS, sec_to_ns,
@@ -133,6 +134,7 @@ class MultiControllerNode(LifecycleNode):
 
     def __init__(self, **kwargs):
         super().__init__('controller_node', **kwargs)
+        release_state_machine_on_shutdown(self)
         names = declare_settings(self, [ACTUATORS_SETTING])['actuators']
         if not names:
             raise ValueError('actuators is empty: use ControllerNode (one actuator)')
