@@ -1,4 +1,5 @@
 """Helpers of the bad-input and fuzz tests (issue 9): bags to damage, console scripts to run."""
+import contextlib
 import os
 import struct
 import subprocess
@@ -93,3 +94,24 @@ def write_run_bag(path, n=60, compression='zstd', chunk_size=2048):
             cmd.header.stamp.sec, cmd.header.stamp.nanosec = divmod(t_ns, 10 ** 9)
             bag.write(command, serialize_message(cmd), t_ns + 1000)
     return str(path)
+
+
+@contextlib.contextmanager
+def tmpfs_folder(folder, options):
+    """
+    Mount a tmpfs with ``options`` (``'ro,size=64k'``, ``'size=256k'``) on ``folder``.
+
+    Root may mount (these tests run as root here and in CI); where it cannot, the test fails
+    with the reason instead of being skipped, so a case of issue 9 is never silently lost.
+    Unmounted afterwards (lazily: a recorder process may still hold a file open).
+    """
+    folder.mkdir(exist_ok=True)
+    done = subprocess.run(['mount', '-t', 'tmpfs', '-o', options, 'tmpfs', str(folder)],
+                          capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f'this test mounts a tmpfs ({options}) and needs root or '
+                           f'CAP_SYS_ADMIN: {done.stderr.strip()}')
+    try:
+        yield folder
+    finally:
+        subprocess.run(['umount', '-l', str(folder)], check=True)

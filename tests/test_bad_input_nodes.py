@@ -6,9 +6,9 @@ naming the file or parameter, exit code 1, no traceback), the Python API in-proc
 rest. ``--help`` and ``--version`` are answered before anything is created.
 """
 import os
-import subprocess
 
-from _bad_input_helpers import assert_one_line_error, run_console, write_float64_bag
+from _bad_input_helpers import (assert_one_line_error, run_console, tmpfs_folder,
+                                write_float64_bag)
 import pytest
 from sea_adrc_ros.core.errors import InputError
 from sea_adrc_ros.nodes.recorder_node import make_recorder
@@ -19,16 +19,8 @@ from sea_adrc_ros.tools.replay_cli import main as sea_replay
 @pytest.fixture
 def read_only_dir(tmp_path):
     """Yield a folder on a read-only tmpfs (root ignores chmod; a read-only mount it cannot)."""
-    folder = tmp_path / 'ro'
-    folder.mkdir()
-    done = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'ro,size=64k', 'tmpfs', str(folder)],
-                          capture_output=True, text=True)
-    if done.returncode != 0:
-        pytest.skip(f'cannot mount a read-only tmpfs here: {done.stderr.strip()}')
-    try:
+    with tmpfs_folder(tmp_path / 'ro', 'ro,size=64k') as folder:
         yield folder
-    finally:
-        subprocess.run(['umount', str(folder)], check=True)
 
 
 @pytest.mark.parametrize('script', ['recorder_node', 'replay_node'])

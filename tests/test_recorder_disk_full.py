@@ -2,8 +2,8 @@
 Issue 9: a full disk (``ENOSPC``) while recording stops with one line and loses no chunk.
 
 Two disks: a size-limited file object under :class:`BagWriter` (runs anywhere), and a small
-tmpfs under the real ``recorder_node`` process (root may mount one; skipped where it cannot).
-Either way the file keeps every message up to its last complete chunk: ``recover`` gets a
+tmpfs under the real ``recorder_node`` process (root may mount one; where it cannot, the test
+fails with the reason). Either way the file keeps every message up to its last complete chunk: ``recover`` gets a
 gap-free prefix of what was sent.
 """
 import errno
@@ -12,7 +12,7 @@ import os
 import subprocess
 
 from _bad_input_helpers import assert_one_line_error, float64_cdr, float64_values
-from _bad_input_helpers import VENV_BIN
+from _bad_input_helpers import tmpfs_folder, VENV_BIN
 from _bag_helpers import spin_until
 import pytest
 import rclpy
@@ -77,16 +77,8 @@ def test_the_writer_on_a_full_disk_leaves_every_finished_chunk(tmp_path):
 @pytest.fixture
 def tiny_disk(tmp_path):
     """Yield a folder on a 256 KiB tmpfs (mounted for the test; root only)."""
-    folder = tmp_path / 'tiny'
-    folder.mkdir()
-    done = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=256k', 'tmpfs', str(folder)],
-                          capture_output=True, text=True)
-    if done.returncode != 0:
-        pytest.skip(f'cannot mount a tmpfs here: {done.stderr.strip()}')
-    try:
+    with tmpfs_folder(tmp_path / 'tiny', 'size=256k') as folder:
         yield folder
-    finally:
-        subprocess.run(['umount', '-l', str(folder)], check=True)
 
 
 def test_recorder_node_on_a_full_disk_stops_with_one_line(ros_context, ros_env, tiny_disk,
