@@ -3,8 +3,8 @@ Issue 9: a full disk (``ENOSPC``) while recording stops with one line and loses 
 
 Two disks: a size-limited file object under :class:`BagWriter` (runs anywhere), and a small
 tmpfs under the real ``recorder_node`` process (root may mount one; where it cannot, the test
-fails with the reason). Either way the file keeps every message up to its last complete chunk: ``recover`` gets a
-gap-free prefix of what was sent.
+fails with the reason). Either way the file keeps every message up to its last complete
+chunk: ``recover`` gets a gap-free prefix of what was sent.
 """
 import errno
 import io
