@@ -76,12 +76,24 @@ def _multi_plant(ctx, **params):
                                                        for k, v in base.items()])
 
 
-def _rig(ctx, plant):
-    probe = Probe(ctx)
-    ex = make_executor(ctx)
-    ex.add_node(plant)
-    ex.add_node(probe)
-    return probe, ex
+@pytest.fixture
+def rig(ros_context):
+    """Yield ``build(**params) -> (plant, probe, executor)``; destroy them afterwards."""
+    built = []
+
+    def build(**params):
+        plant = _multi_plant(ros_context, **params)
+        probe = Probe(ros_context)
+        ex = make_executor(ros_context)
+        ex.add_node(plant)
+        ex.add_node(probe)
+        built.append((ex, plant, probe))
+        return plant, probe, ex
+    yield build
+    for ex, plant, probe in built:
+        ex.shutdown()
+        plant.destroy_node()
+        probe.destroy_node()
 
 
 def _first_per_stamp(messages, stamp=lambda m: stamp_to_ns(m.header.stamp)):
@@ -113,10 +125,9 @@ def _offline_plants():
                  command_delay=5e-4, noise_std_deg=(0.1, 0.1), seed=11)]
 
 
-def test_lockstep_k3_reproduces_three_offline_plants_bit_exactly(ros_context):
-    plant = _multi_plant(ros_context, **EXACT)
+def test_lockstep_k3_reproduces_three_offline_plants_bit_exactly(rig):
+    plant, probe, ex = rig(**EXACT)
     assert isinstance(plant, MultiPlantNode) and plant.get_name() == 'plant_node'
-    probe, ex = _rig(ros_context, plant)
     MultiResponder(probe)
     assert spin_until(ex, lambda: plant.finished, timeout=30.0), plant.describe()
     assert plant.k == 50 and plant.commands == 50
@@ -145,9 +156,8 @@ def test_lockstep_k3_reproduces_three_offline_plants_bit_exactly(ros_context):
     assert len({joints[-1].position[2 * i + 1] for i in range(3)}) == 3
 
 
-def test_a_command_for_two_of_three_actuators_does_not_step_the_third_does(ros_context):
-    plant = _multi_plant(ros_context, republish_after=5.0, duration=0.01)
-    probe, ex = _rig(ros_context, plant)
+def test_a_command_for_two_of_three_actuators_does_not_step_the_third_does(rig):
+    plant, probe, ex = rig(republish_after=5.0, duration=0.01)
     pub = probe.publisher('torque_commands', JointState, COMMAND_QOS)
     probe.listen('joint_states', JointState, SENSOR_QOS)
     assert spin_until(ex, lambda: probe.received['joint_states'], timeout=10.0)
@@ -166,9 +176,8 @@ def test_a_command_for_two_of_three_actuators_does_not_step_the_third_does(ros_c
     assert 0.0 < omegas[0] < omegas[1] < omegas[2]
 
 
-def test_a_stalled_sample_is_an_error_on_the_missing_actuator_only(ros_context):
-    plant = _multi_plant(ros_context, republish_after=5.0, lockstep_timeout=0.2)
-    probe, ex = _rig(ros_context, plant)
+def test_a_stalled_sample_is_an_error_on_the_missing_actuator_only(rig):
+    plant, probe, ex = rig(republish_after=5.0, lockstep_timeout=0.2)
     pub = probe.publisher('torque_commands', JointState, COMMAND_QOS)
     probe.listen('joint_states', JointState, SENSOR_QOS)
     assert spin_until(ex, lambda: probe.received['joint_states'], timeout=10.0)
@@ -212,9 +221,8 @@ def test_efforts_from_array_needs_one_finite_torque_per_actuator():
         assert info.value.category == category
 
 
-def test_nan_unknown_joint_and_wrong_lengths_are_rejected_and_never_applied(ros_context):
-    plant = _multi_plant(ros_context, republish_after=5.0, duration=0.01)
-    probe, ex = _rig(ros_context, plant)
+def test_nan_unknown_joint_and_wrong_lengths_are_rejected_and_never_applied(rig):
+    plant, probe, ex = rig(republish_after=5.0, duration=0.01)
     pub = probe.publisher('torque_commands', JointState, COMMAND_QOS)
     efforts = probe.publisher('effort_commands', Float64MultiArray, COMMAND_QOS)
     probe.listen('joint_states', JointState, SENSOR_QOS)
@@ -242,9 +250,8 @@ def test_nan_unknown_joint_and_wrong_lengths_are_rejected_and_never_applied(ros_
     assert level == 1 and message == '4 invalid torque commands'
 
 
-def test_realtime_holds_effort_commands_and_per_actuator_torque_commands(ros_context):
-    plant = _multi_plant(ros_context, timing='realtime', rate=200.0, duration=0.4)
-    probe, ex = _rig(ros_context, plant)
+def test_realtime_holds_effort_commands_and_per_actuator_torque_commands(rig):
+    plant, probe, ex = rig(timing='realtime', rate=200.0, duration=0.4)
     efforts = probe.publisher('effort_commands', Float64MultiArray, COMMAND_QOS)
     torques = probe.publisher('torque_commands', JointState, COMMAND_QOS)
     probe.listen('joint_states', JointState, SENSOR_QOS)
@@ -266,13 +273,12 @@ def test_realtime_holds_effort_commands_and_per_actuator_torque_commands(ros_con
     assert plant.get_publishers_info_by_topic('/clock') == []
 
 
-def test_a_per_actuator_override_changes_that_actuator_only(ros_context):
-    plant = _multi_plant(ros_context, **{'knee.sea.I_L': 0.05, 'sea.k': 0.5,
-                                         'ankle.motor_joint': 'foot_motor', 'duration': 0.03})
+def test_a_per_actuator_override_changes_that_actuator_only(rig):
+    plant, probe, ex = rig(**{'knee.sea.I_L': 0.05, 'sea.k': 0.5,
+                              'ankle.motor_joint': 'foot_motor', 'duration': 0.03})
     assert [p.params.I_L for p in plant.plants] == [0.0225, 0.05, 0.0225]
     assert [p.params.k for p in plant.plants] == [0.5] * 3      # the node-level value
     assert plant.motor_joints == ('hip_motor', 'knee_motor', 'foot_motor')
-    probe, ex = _rig(ros_context, plant)
     probe.listen('plant/configuration', String, CONFIGURATION_QOS)
     pub = probe.publisher('torque_commands', JointState, COMMAND_QOS)
 

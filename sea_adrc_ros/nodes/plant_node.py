@@ -36,7 +36,7 @@ from sea_adrc_ros.core.health import ERROR, OK, WARN
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import profile_from_spec
-from sea_adrc_ros.core.settings import (PLANT_SETTINGS, REALTIME_SETTINGS, Setting,
+from sea_adrc_ros.core.settings import (ACTUATORS_SETTING, PLANT_SETTINGS, REALTIME_SETTINGS,
                                         SettingError)
 from sea_adrc_ros.nodes.common import (apply_realtime, declare_settings, GcControl, parse_spec,
                                        run_main, Throttle)
@@ -48,21 +48,13 @@ from sea_adrc_ros.ros.qos import (ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, CONFIGUR
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-__all__ = ['PlantNode', 'LockstepTimeout', 'TRUTH_NAMES', 'ACTUATORS_SETTING',
-           'ACTUATOR_PLANT_SETTINGS', 'declare_actuators', 'build_plant',
-           'plant_configuration', 'main']
+__all__ = ['PlantNode', 'LockstepTimeout', 'TRUTH_NAMES', 'ACTUATOR_PLANT_SETTINGS',
+           'declare_actuators', 'build_plant', 'plant_configuration', 'main']
 
 #: Names (in order) of the values in ``plant/true_state``.
 TRUTH_NAMES = ('theta_m', 'theta_l', 'omega_m', 'omega_l', 'tau_spring', 'tau_load',
                'tau_motor_disturbance', 'f1', 'f2', 'tau_m')
 
-
-#: The K-actuator switch (string array, read-only; empty: one actuator, today's topics).
-ACTUATORS_SETTING = Setting(
-    'actuators', 'strings', [], '',
-    'Names of the K simulated actuators, in the order of effort_commands and of the '
-    'joint_states joints (empty: one actuator on motor/joint_state and load/joint_state)',
-    read_only=True)
 
 #: The plant settings each actuator may set as ``<actuator>.<setting>`` (the K form); the
 #: other plant settings (timing, rate, duration, timeouts, ...) belong to the node.
@@ -79,7 +71,9 @@ class LockstepTimeout(RuntimeError):
 
 def declare_actuators(node) -> list:
     """
-    Declare ``actuators`` on ``node`` (a string array) and return its value, checked.
+    Declare ``actuators`` (:data:`~sea_adrc_ros.core.settings.ACTUATORS_SETTING`) on ``node``.
+
+    Returns its value (a list of names; empty: the single-actuator form), checked.
 
     Raises
     ------
@@ -155,6 +149,14 @@ class PlantNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('plant_node', **kwargs)
+        try:
+            self._configure()
+        except Exception:
+            Node.destroy_node(self)     # refused settings leave no publisher on the graph
+            raise
+
+    def _configure(self):
+        """Declare the parameters, build the plant(s) and the loop (the K form if asked)."""
         actuators = declare_actuators(self)
         self._declare()
         if actuators:
