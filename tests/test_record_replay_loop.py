@@ -108,10 +108,13 @@ def test_replaying_the_bag_into_a_fresh_controller_reproduces_the_recorded_comma
     context = Context()
     rclpy.init(context=context, domain_id=next_domain_id())
     executor = make_executor(context, 'events')
+    nodes = []
     try:
         params = list(controller_parameters(scenario, 'model_eso', sim_time=False))
         controller = ControllerNode(context=context, parameter_overrides=params)
+        nodes.append(controller)
         probe = Probe(context)
+        nodes.append(probe)
         answers = {}
 
         def on_command(msg: JointState):
@@ -122,6 +125,7 @@ def test_replaying_the_bag_into_a_fresh_controller_reproduces_the_recorded_comma
         replay = make_replay(context, str(bags['model_eso']), rate=0.5,
                              topics=['/motor/joint_state', '/load/joint_state', '/setpoint'],
                              wait_for_subscribers=2.0)
+        nodes.append(replay)
         for node in (controller, probe, replay):
             executor.add_node(node)
         sent = []   # motor samples published so far
@@ -146,6 +150,8 @@ def test_replaying_the_bag_into_a_fresh_controller_reproduces_the_recorded_comma
         assert math.isclose(controller.controller.last_torque, want[-1], rel_tol=1e-9)
     finally:
         executor.shutdown()
+        for node in nodes:      # its participant would keep the domain busy for the session
+            node.destroy_node()
         rclpy.try_shutdown(context=context)
 
 
