@@ -11,7 +11,16 @@ and its DDS participant, alive for the whole session.
 import gc
 import weakref
 
+import pytest
 from sea_adrc_ros.nodes.common import GcControl
+
+
+@pytest.fixture(autouse=True)
+def collector_given_back():
+    """Start each test with automatic collection (a node an earlier test left may hold it)."""
+    GcControl.release_all()
+    yield
+    GcControl.release_all()
 
 
 class _Cycle:

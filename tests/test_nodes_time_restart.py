@@ -218,7 +218,11 @@ def test_the_plant_publishes_its_own_status_under_its_full_name(ros_context):
     ex.add_node(probe)
     try:
         received = probe.received['/diagnostics']
-        assert spin_until(ex, lambda: len(received) >= 2, timeout=10.0)
+
+        def stepping():   # a status from after the first steps (a loaded machine is slow)
+            return received and int({kv.key: kv.value for kv in
+                                     received[-1].status[0].values}['k']) > 0
+        assert spin_until(ex, stepping, timeout=10.0)
     finally:
         ex.shutdown()
         plant.destroy_node()
