@@ -131,6 +131,7 @@ def declare_actuator_settings(node, actuator: str, settings, mode: str = 'force'
         ``SettingError`` naming ``<actuator>.<setting>``.
 
     """
+    from rclpy.exceptions import InvalidParameterValueException
     from sea_adrc_ros.core.settings import SettingError
     own = {}
     for s in settings:
@@ -139,7 +140,10 @@ def declare_actuator_settings(node, actuator: str, settings, mode: str = 'force'
         descriptor.dynamic_typing = True
         descriptor.description = f'{actuator}: {descriptor.description} (unset: the ' \
             f'node-level {s.name})'
-        node.declare_parameter(name, None, descriptor)
+        try:
+            node.declare_parameter(name, None, descriptor)
+        except InvalidParameterValueException as exc:   # out of the descriptor's range
+            raise SettingError(f'{name}: {exc}') from None
         value = node.get_parameter(name).value
         if value is None:
             continue

@@ -286,10 +286,12 @@ class MultiPlantNode(PlantNode):
             self._reject(topics.EFFORT_COMMANDS, exc)
             return
         if self.timing != 'realtime':
+            # the K controller publishes both: normal, so said once (INFO), not warned
             self.ignored_commands += 1
-            if self._throttle.ready():
-                self.get_logger().warn(f'{topics.EFFORT_COMMANDS} carries no stamp: ignored '
-                                       f'in lockstep timing (use {topics.TORQUE_COMMANDS})')
+            if self.ignored_commands == 1:
+                self.get_logger().info(f'{topics.EFFORT_COMMANDS} carries no stamp: ignored '
+                                       f'in lockstep timing ({topics.TORQUE_COMMANDS} answers '
+                                       'each sample)')
             return
         self.taus = list(torques)
         self.actuator_commands = [n + 1 for n in self.actuator_commands]
