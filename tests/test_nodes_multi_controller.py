@@ -348,3 +348,16 @@ def test_a_controller_process_controls_an_external_six_joint_driver_per_actuator
         except subprocess.TimeoutExpired:
             process.kill()
     assert process.returncode in (0, -2), process.stderr.read()
+
+
+def test_saturation_is_counted_per_actuator_from_the_batched_step(rig):
+    """Only the knee's torque limit is tiny: its saturated steps count, the others' do not."""
+    r = rig(**dict(LEG, **{'knee.torque_limit': 1e-4}))
+    r.set_setpoints([0.5, 0.5, 0.5])
+    for k in range(1, 11):
+        answer = r.send(k * MS, _all_joints(k))
+        assert abs(answer['knee_motor']) <= 1e-4
+    hip, knee, ankle = r.node.actuators
+    assert knee.saturated_steps == 10 and hip.saturated_steps == ankle.saturated_steps == 0
+    values = {kv.key: kv.value for kv in r.node.diagnostic_statuses()[1].values}
+    assert values['actuator'] == 'knee' and float(values['saturated_fraction']) > 0.9

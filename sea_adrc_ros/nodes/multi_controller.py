@@ -547,7 +547,8 @@ class MultiControllerNode(LifecycleNode):
                                       setpoint=a.setpoint)
                 else:
                     controller.reset()
-        if len(ready) == len(self.actuators):
+        batched = len(ready) == len(self.actuators)
+        if batched:
             ordered = sorted(ready, key=lambda item: item[0].index)
             torques = bank.step([(p[1], p[2]) for _, p in ordered],
                                 [a.setpoint for a, _ in ordered]).tolist()
@@ -576,7 +577,8 @@ class MultiControllerNode(LifecycleNode):
                 self.get_logger().info(f'{a.name}: fresh measurements again')
                 self._clear_fault(a)
             a.steps += 1
-            if controller.saturated:
+            # a batched step's flags are the bank's (each controller's are its own steps')
+            if (bank.saturated[a.index] if batched else controller.saturated):
                 a.saturated_steps += 1
             groups.setdefault(stamp_ns, []).append((a, tau))
         for stamp_ns, entries in groups.items():
@@ -587,8 +589,9 @@ class MultiControllerNode(LifecycleNode):
                 names, data = [], []
                 for a, _ in entries:
                     c = bank.controllers[a.index]
-                    values = list(c.estimates()) + [a.setpoint, a.sent_torque,
-                                                    c.unsaturated_torque,
+                    unsaturated = float(bank.unsaturated_torque[a.index]) if batched \
+                        else c.unsaturated_torque
+                    values = list(c.estimates()) + [a.setpoint, a.sent_torque, unsaturated,
                                                     c.load_torque_estimate()]
                     names += [f'{a.name}.{n}' for n in c.estimate_names + EXTRA_ESTIMATES]
                     data += values
