@@ -1,14 +1,18 @@
 """
-Real-time mode: on-time ticks at 1 kHz with the real-time options on and off (issue 8 item 9).
+Real-time mode: on-time ticks at 1 kHz with the real-time options on and off (issues 8 and 12).
 
-Three loops, each with the options off and on, each in fresh processes (SCHED_FIFO, mlockall
+Five loops, each with the options off and on, each in fresh processes (SCHED_FIFO, mlockall
 and the garbage-collector setting are per process):
 
 * ``bare timer``: one rclpy steady-clock timer, nothing else (the baseline);
 * ``plant+controller, 1 process``: plant node (timing=realtime) and controller node
   (trigger=timer) in one events executor, the test probe beside them;
 * ``plant | controller, 2 processes``: ``plant_node`` as its own process (as a driver would
-  be), the controller and the probe in the benchmark's child.
+  be), the controller and the probe in the benchmark's child;
+* ``K form, 1 actuator, 1 process`` and ``12 actuators, 1 process`` (issue 12 item 6): the
+  K-form plant node (``actuators: [a0, ...]``, timing=realtime) and the K-form controller node
+  (trigger=timer, one batched bank) in one events executor, the probe counting
+  ``torque_commands``; K = 1 is the reference K = 12 is compared with.
 
 Options on = ``realtime_priority`` 50 (SCHED_FIFO), ``lock_memory`` (mlockall) and
 ``gc_control`` (gc frozen after start, collected at the diagnostics tick); the bare timer gets
@@ -19,7 +23,16 @@ A tick is on time if it comes 0.5..1.5 periods after the previous one (commands 
 for the loops, timer callbacks for the bare timer); the on-time share is over the ticks the
 run should have had. Printed: medians of the repeats, and each loop's points below the bare
 timer with the same options (the target: within 0.2 points, >= 99.5 % where the bare timer
-reaches it). ``BENCH_REPEATS``, ``BENCH_SECONDS``, ``BENCH_RATES`` change the run.
+reaches it). The K loops also print the measurement->command latency p50/p99 [ms]: the
+probe's arrival time minus the command's stamp (= the answered sample's stamp), both on the
+node clocks of the one process (system time). Then issue 12's two targets with the measured
+figures (PASS/MISS, not asserted): on-time ticks of K = 12 within 0.5 points of K = 1, and
+p99 latency of K = 12 <= 1.5 x that of K = 1.
+
+Environment: ``BENCH_REPEATS``, ``BENCH_SECONDS``, ``BENCH_RATES`` change the run;
+``BENCH_LOOPS`` (comma list of ``bare, one_process, two_processes, k1, k12``) and
+``BENCH_OPTIONS`` (``off``, ``on`` or ``off,on``) select what runs (default: everything, as
+``make bench`` runs it; the smoke test runs each loop once with the options on).
 """
 import json
 import os
@@ -32,9 +45,27 @@ REPEATS = int(os.environ.get('BENCH_REPEATS', 3))
 SECONDS = float(os.environ.get('BENCH_SECONDS', 3.0))
 RATES = [float(r) for r in os.environ.get('BENCH_RATES', '1000').split(',')]
 PRIORITY = 50
-LOOPS = ('bare', 'one_process', 'two_processes')
+ALL_LOOPS = ('bare', 'one_process', 'two_processes', 'k1', 'k12')
 LABELS = {'bare': 'bare timer', 'one_process': 'plant+controller, 1 process',
-          'two_processes': 'plant | controller, 2 processes'}
+          'two_processes': 'plant | controller, 2 processes',
+          'k1': 'K form, 1 actuator, 1 process', 'k12': '12 actuators, 1 process'}
+ACTUATOR_COUNTS = {'k1': 1, 'k12': 12}      # K-form loops: number of actuators
+ON_TIME_TARGET_POINTS = 0.5                 # K = 12 on time within this of K = 1 [points]
+LATENCY_TARGET_RATIO = 1.5                  # K = 12 p99 latency <= this x K = 1's
+
+
+def _selection(variable, allowed, default):
+    """Return the comma list in environment ``variable`` (or ``default``), checked."""
+    chosen = [v.strip() for v in os.environ.get(variable, ','.join(default)).split(',')
+              if v.strip()]
+    unknown = [v for v in chosen if v not in allowed]
+    if unknown or not chosen:
+        raise SystemExit(f'{variable}: {unknown or "nothing"} not in {list(allowed)}')
+    return [v for v in allowed if v in chosen]          # the canonical order
+
+
+LOOPS = _selection('BENCH_LOOPS', ALL_LOOPS, ALL_LOOPS)
+OPTIONS = [v == 'on' for v in _selection('BENCH_OPTIONS', ('off', 'on'), ('off', 'on'))]
 
 
 def _stats(times, rate):
@@ -45,6 +76,13 @@ def _stats(times, rate):
     dev = sorted(abs(d - period) for d in iv)
     return {'rate': len(iv) / (times[-1] - times[0]), 'on_time': on_time / expected,
             'p99_dev_ms': 1e3 * dev[int(0.99 * len(dev))], 'max_dev_ms': 1e3 * dev[-1]}
+
+
+def _latency_stats(latencies_ns):
+    """Return p50 and p99 [ms] of measurement->command latencies [ns]."""
+    ordered = sorted(latencies_ns)
+    return {'latency_p50_ms': 1e-6 * ordered[len(ordered) // 2],
+            'latency_p99_ms': 1e-6 * ordered[int(0.99 * len(ordered))]}
 
 
 def _rt_parameters(on):
@@ -61,6 +99,7 @@ def child(loop, rate, on):
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from sea_adrc_ros.nodes.common import apply_realtime, GcControl, make_executor, spin_until
+    from sea_adrc_ros.ros import contract as topics
     from sea_adrc_ros.ros.qos import COMMAND_QOS
     from sensor_msgs.msg import JointState
 
@@ -69,7 +108,7 @@ def child(loop, rate, on):
     plant_process = ex = None
     nodes = []
     try:
-        times = []
+        times, latencies_ns = [], []
         if loop == 'bare':
             node = Node('bare', context=ctx)
             applied = apply_realtime(node.get_logger(), PRIORITY if on else 0, on, '')
@@ -78,6 +117,30 @@ def child(loop, rate, on):
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
             nodes.append(node)
             gc_control.start()
+        elif loop in ACTUATOR_COUNTS:
+            from sea_adrc_ros.nodes.controller_node import ControllerNode
+            from sea_adrc_ros.nodes.plant_node import PlantNode
+            actuators = Parameter('actuators', value=[
+                f'a{i}' for i in range(ACTUATOR_COUNTS[loop])])
+            nodes.append(PlantNode(context=ctx, parameter_overrides=[
+                actuators, Parameter('timing', value='realtime'), Parameter('rate', value=rate),
+                Parameter('publish_truth', value=False)] + _rt_parameters(on)))
+            controller = ControllerNode(context=ctx, parameter_overrides=[
+                actuators, Parameter('trigger', value='timer'), Parameter('rate', value=rate),
+                Parameter('controller', value='model_eso'),
+                Parameter('publish_estimates', value=False)] + _rt_parameters(on))
+            applied = controller.realtime
+            probe = Node('probe', context=ctx)
+            probe_clock = probe.get_clock()     # system time, as the plant's stamps
+
+            def on_commands(msg):
+                times.append(time.perf_counter())
+                stamp = msg.header.stamp
+                latencies_ns.append(probe_clock.now().nanoseconds
+                                    - (stamp.sec * 1_000_000_000 + stamp.nanosec))
+            probe.create_subscription(JointState, topics.TORQUE_COMMANDS, on_commands,
+                                      COMMAND_QOS)
+            nodes += [controller, probe]
         else:
             from sea_adrc_ros.nodes.controller_node import ControllerNode
             if loop == 'one_process':
@@ -110,8 +173,11 @@ def child(loop, rate, on):
         # discovery and start-up first (the two-process loop needs the plant's samples)
         spin_until(ex, lambda: len(times) >= 50, timeout=30.0, period=0.01)
         del times[:]
+        del latencies_ns[:]
         spin_until(ex, lambda: len(times) >= SECONDS * rate, timeout=SECONDS * 3, period=0.01)
         stats = _stats(times, rate)
+        if latencies_ns:
+            stats.update(_latency_stats(latencies_ns))
         stats['applied'] = applied
         return stats
     finally:
@@ -137,6 +203,19 @@ def _run_child(loop, rate, on):
     return json.loads(lines[-1])
 
 
+def _target_lines(rate, on, k1, k12):
+    """Return issue 12's two target lines for K = 12 against K = 1 (medians of the repeats)."""
+    head = f'  {rate:6g} Hz options {"on " if on else "off"} target'
+    gap = 100 * (k1['on_time'] - k12['on_time'])
+    ratio = k12['latency_p99_ms'] / k1['latency_p99_ms']
+    return [f'{head} on time: K = 12 {100 * k12["on_time"]:6.2f} %, K = 1 '
+            f'{100 * k1["on_time"]:6.2f} %, {gap:+.2f} points below K = 1 (target: within '
+            f'{ON_TIME_TARGET_POINTS:g}): {"PASS" if gap <= ON_TIME_TARGET_POINTS else "MISS"}',
+            f'{head} p99 latency: K = 12 {k12["latency_p99_ms"]:.3f} ms, K = 1 '
+            f'{k1["latency_p99_ms"]:.3f} ms, {ratio:.2f} x (target: <= '
+            f'{LATENCY_TARGET_RATIO:g} x): {"PASS" if ratio <= LATENCY_TARGET_RATIO else "MISS"}']
+
+
 def main():
     from sea_adrc_ros.ros.domain import isolate_environment
     domain = isolate_environment()       # a free, locked domain for every child
@@ -145,23 +224,32 @@ def main():
           flush=True)
     for rate in RATES:
         results = {}
-        for on in (False, True):
+        for on in OPTIONS:
             for loop in LOOPS:
                 runs = [_run_child(loop, rate, on) for _ in range(REPEATS)]
-                med = {k: statistics.median(r[k] for r in runs)
-                       for k in ('rate', 'on_time', 'p99_dev_ms', 'max_dev_ms')}
+                keys = ['rate', 'on_time', 'p99_dev_ms', 'max_dev_ms']
+                if loop in ACTUATOR_COUNTS:
+                    keys += ['latency_p50_ms', 'latency_p99_ms']
+                med = {k: statistics.median(r[k] for r in runs) for k in keys}
                 results[(loop, on)] = med
                 applied = runs[-1]['applied']
                 refused = [k for k, v in applied.items() if v.startswith('refused')]
-                behind = ''
-                if loop != 'bare':
+                behind = latency = ''
+                if loop != 'bare' and ('bare', on) in results:
                     gap = 100 * (results[('bare', on)]['on_time'] - med['on_time'])
                     behind = f', {gap:+.2f} points below the bare timer'
+                if loop in ACTUATOR_COUNTS:
+                    latency = (f', measurement->command p50 {med["latency_p50_ms"]:.3f} ms, '
+                               f'p99 {med["latency_p99_ms"]:.3f} ms')
                 print(f'  {rate:6g} Hz options {"on " if on else "off"} {LABELS[loop]:32s} '
                       f'achieved {med["rate"]:7.1f} Hz, on time {100 * med["on_time"]:6.2f} %, '
                       f'p99 |dev| {med["p99_dev_ms"]:.3f} ms, max {med["max_dev_ms"]:.2f} ms'
-                      f'{behind}{"  (refused: " + ", ".join(refused) + ")" if refused else ""}',
+                      f'{behind}{latency}'
+                      f'{"  (refused: " + ", ".join(refused) + ")" if refused else ""}',
                       flush=True)
+            if ('k1', on) in results and ('k12', on) in results:
+                for line in _target_lines(rate, on, results[('k1', on)], results[('k12', on)]):
+                    print(line, flush=True)
     return 0
 
 
