@@ -32,7 +32,9 @@ p99 latency of K = 12 <= 1.5 x that of K = 1.
 Environment: ``BENCH_REPEATS``, ``BENCH_SECONDS``, ``BENCH_RATES`` change the run;
 ``BENCH_LOOPS`` (comma list of ``bare, one_process, two_processes, k1, k12``) and
 ``BENCH_OPTIONS`` (``off``, ``on`` or ``off,on``) select what runs (default: everything, as
-``make bench`` runs it; the smoke test runs each loop once with the options on).
+``make bench`` runs it). ``BENCH_FRESH=0`` runs every case in one child process, one after
+the other (the options of one case then stay for the next: the figures are not fresh-process
+figures); the smoke test uses it to run every loop with both option sets in one process.
 """
 import json
 import os
@@ -66,6 +68,7 @@ def _selection(variable, allowed, default):
 
 LOOPS = _selection('BENCH_LOOPS', ALL_LOOPS, ALL_LOOPS)
 OPTIONS = [v == 'on' for v in _selection('BENCH_OPTIONS', ('off', 'on'), ('off', 'on'))]
+FRESH = os.environ.get('BENCH_FRESH', '1') != '0'
 
 
 def _stats(times, rate):
@@ -192,15 +195,38 @@ def child(loop, rate, on):
         rclpy.try_shutdown(context=ctx)
 
 
-def _run_child(loop, rate, on):
-    done = subprocess.run([sys.executable, __file__, '--child', loop, str(rate),
-                           'on' if on else 'off'], capture_output=True, text=True,
-                          timeout=120 + 3 * SECONDS)
+def _run_children(rate, cases):
+    """
+    Run ``cases`` ((loop, options on) pairs) in order in one fresh child process.
+
+    Returns
+    -------
+    list of dict
+        Each case's statistics, in order.
+
+    """
+    specs = [f'{loop}:{"on" if on else "off"}' for loop, on in cases]
+    done = subprocess.run([sys.executable, __file__, '--child', str(rate), *specs],
+                          capture_output=True, text=True,
+                          timeout=len(cases) * (120 + 3 * SECONDS))
     lines = [ln for ln in done.stdout.splitlines() if ln.startswith('{')]
-    if done.returncode != 0 or not lines:
-        raise RuntimeError(f'{loop} {rate} Hz options {on}: exit {done.returncode}\n'
+    if done.returncode != 0 or len(lines) != len(cases):
+        raise RuntimeError(f'{" ".join(specs)} at {rate} Hz: exit {done.returncode}\n'
                            f'{done.stderr[-2000:]}')
-    return json.loads(lines[-1])
+    return [json.loads(ln) for ln in lines]
+
+
+def _run_all(rate, cases):
+    """Return ``{case: [statistics of each repeat]}``, fresh processes unless BENCH_FRESH=0."""
+    runs = {case: [] for case in cases}
+    if FRESH:
+        for case in cases:
+            runs[case] = [_run_children(rate, [case])[0] for _ in range(REPEATS)]
+    else:
+        repeated = [case for case in cases for _ in range(REPEATS)]
+        for case, stats in zip(repeated, _run_children(rate, repeated)):
+            runs[case].append(stats)
+    return runs
 
 
 def _target_lines(rate, on, k1, k12):
@@ -224,9 +250,10 @@ def main():
           flush=True)
     for rate in RATES:
         results = {}
+        all_runs = _run_all(rate, [(loop, on) for on in OPTIONS for loop in LOOPS])
         for on in OPTIONS:
             for loop in LOOPS:
-                runs = [_run_child(loop, rate, on) for _ in range(REPEATS)]
+                runs = all_runs[(loop, on)]
                 keys = ['rate', 'on_time', 'p99_dev_ms', 'max_dev_ms']
                 if loop in ACTUATOR_COUNTS:
                     keys += ['latency_p50_ms', 'latency_p99_ms']
@@ -254,8 +281,11 @@ def main():
 
 
 if __name__ == '__main__':
-    if len(sys.argv) == 5 and sys.argv[1] == '--child':
-        print(json.dumps(child(sys.argv[2], float(sys.argv[3]), sys.argv[4] == 'on')),
-              flush=True)
+    if len(sys.argv) >= 4 and sys.argv[1] == '--child':
+        # --child RATE LOOP:on|off [LOOP:on|off ...]: one JSON line per case, in order
+        for spec in sys.argv[3:]:
+            loop_name, options = spec.split(':')
+            print(json.dumps(child(loop_name, float(sys.argv[2]), options == 'on')),
+                  flush=True)
         sys.exit(0)
     sys.exit(main())

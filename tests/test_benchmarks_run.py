@@ -16,7 +16,9 @@ CASES = {
     'bench_core.py': (['--repeats', '1', '--steps', '300'], {}, 'us/step'),
     'bench_lockstep.py': ([], {'BENCH_REPEATS': '1', 'BENCH_DURATION': '0.05'}, 'best:'),
     'bench_latency.py': ([], {'BENCH_REPEATS': '1', 'BENCH_SAMPLES': '20'}, 'controller/echo'),
-    'bench_realtime.py': ([], {'BENCH_REPEATS': '1', 'BENCH_SECONDS': '0.3'}, 'bare timer'),
+    # every loop with both option sets, all in one child process (BENCH_FRESH=0): ~6 s, not ~18
+    'bench_realtime.py': ([], {'BENCH_REPEATS': '1', 'BENCH_SECONDS': '0.1', 'BENCH_FRESH': '0'},
+                          'target p99 latency'),
     'bench_recorder.py': (['--seconds', '1', '--repeats', '1', '--messages', '2000'], {},
                           'file size:'),
     'bench_analyze.py': (['--configurations', '12', '--baseline', '2', '--jobs', '2'], {},
