@@ -9,7 +9,7 @@ from .model import load_torque_input, motor_torque_input, spring_torque, state_s
 from .params import SeaParameters
 from .profiles import Profile, profile_from_spec
 
-__all__ = ['SeaPlant']
+__all__ = ['SeaPlant', 'SeaPlantBank']
 
 
 class SeaPlant:
@@ -114,6 +114,8 @@ class SeaPlant:
         self._transition_dt = expm(F * self.dt)
         self._breakpoints = np.array(sorted(set(self.load_torque.breakpoints())
                                             | set(self.motor_torque.breakpoints())))
+        self._breakpoint_list = self._breakpoints.tolist()   # for batch_input
+        self._next_breakpoint = 0            # index of the first breakpoint after t (batch)
 
     # -- time-varying inputs --------------------------------------------------------------
     def _sine_states(self, t):
@@ -190,6 +192,45 @@ class SeaPlant:
         self._steps += 1
         self.t = t_b
 
+    # -- batched steps (SeaPlantBank) -----------------------------------------------------
+    @property
+    def batch_transition(self) -> np.ndarray:
+        """Return the state rows ``expm(F dt)[:4]`` of one whole period's transition."""
+        return self._transition_dt[:4]
+
+    def batch_input(self, tau_m: float) -> Optional[list]:
+        """
+        Return the augmented input ``z`` of the next step if it is a plain period, else None.
+
+        Plain: a whole period ``dt`` with no profile breakpoint inside, no command delay and
+        no Coulomb friction. :meth:`step` then computes ``x = batch_transition @ z``;
+        :class:`SeaPlantBank` computes that for K plants at once and hands the state back
+        through :meth:`batch_finish`. ``tau_m`` [N m] must be finite (not checked here).
+        """
+        if self.command_delay > 0 or self.coulomb_friction > 0:
+            return None
+        t_a = self.t
+        t_b = self._t0 + (self._steps + 1) * self.dt
+        if abs(t_b - t_a - self.dt) >= 1e-12:
+            return None
+        breakpoints, k = self._breakpoint_list, self._next_breakpoint
+        while k < len(breakpoints) and breakpoints[k] <= t_a + 1e-12:
+            k += 1
+        self._next_breakpoint = k
+        if k < len(breakpoints) and breakpoints[k] < t_b - 1e-12:
+            return None
+        mid = t_a + 0.5 * (t_b - t_a)      # as _advance: the value inside the period
+        z = self.x.tolist()
+        z += self._sine_states(t_a)
+        z += (tau_m, self.load_torque.constant_part(mid), self.motor_torque.constant_part(mid))
+        return z
+
+    def batch_finish(self, x: np.ndarray) -> None:
+        """End the plain step :meth:`batch_input` began: the new state ``x`` [rad, rad/s]."""
+        self.x = x
+        self._steps += 1
+        self.t = self._t0 + self._steps * self.dt
+
     # -- outputs --------------------------------------------------------------------------
     def measure(self):
         """Sample the angles now: ``(theta_M, theta_L)`` [rad] with measurement noise."""
@@ -220,3 +261,83 @@ class SeaPlant:
             'tau_load': tau_l, 'tau_motor_disturbance': tau_1,
             'f1': tau_1 / self.params.I_M, 'f2': tau_l / self.params.I_L,
         }
+
+
+class SeaPlantBank:
+    """
+    K independent :class:`SeaPlant` stepped together: one stacked matrix product per period.
+
+    Each plant keeps its own state, time, profiles and noise generator; the bank only batches
+    the common case of a step, a plain period (:meth:`SeaPlant.batch_input`: a whole ``dt``,
+    no profile breakpoint inside, no command delay or Coulomb friction): the K exact-ZOH
+    transitions ``expm(F dt)[:4]`` are stacked (grouped by the size of the augmented state,
+    i.e. the number of sines) and applied as one ``numpy.matmul``. Any other step of a plant
+    is that plant's own :meth:`SeaPlant.step`. Each plant follows its own sequence bit for bit
+    (the same products of the same values; tests/test_core_plant_bank.py), and
+    :meth:`measure` draws each plant's noise from its own generator, in plant order.
+
+    Parameters
+    ----------
+    plants : sequence of SeaPlant
+        The K plants (K >= 1), stepped in place; they need not share parameters or ``dt``.
+
+    """
+
+    def __init__(self, plants: Sequence[SeaPlant]):
+        self.plants = tuple(plants)
+        if not self.plants or not all(isinstance(p, SeaPlant) for p in self.plants):
+            raise ValueError('SeaPlantBank needs one or more SeaPlant objects')
+        if len({id(p) for p in self.plants}) != len(self.plants):
+            raise ValueError('SeaPlantBank: a plant is given more than once')
+        self._groups = []   # (plant indices, their stacked transitions [K_g, 4, n + 3])
+        for size in sorted({p.batch_transition.shape[1] for p in self.plants}):
+            indices = [i for i, p in enumerate(self.plants)
+                       if p.batch_transition.shape[1] == size]
+            self._groups.append(
+                (indices, np.stack([self.plants[i].batch_transition for i in indices])))
+
+    def __len__(self) -> int:
+        """Return the number of plants K."""
+        return len(self.plants)
+
+    def step(self, taus: Sequence[float]) -> None:
+        """
+        Advance every plant one period, plant ``i`` holding the motor torque ``taus[i]``.
+
+        Parameters
+        ----------
+        taus : sequence of K floats
+            Motor torques [N m], in plant order.
+
+        Raises
+        ------
+        ValueError
+            Not K torques, or one is not finite; then no plant is stepped.
+
+        """
+        torques = [float(tau) for tau in taus]
+        if len(torques) != len(self.plants):
+            raise ValueError(f'SeaPlantBank.step needs {len(self.plants)} torques, got '
+                             f'{len(torques)}')
+        if not all(math.isfinite(tau) for tau in torques):
+            raise ValueError(f'motor torques must be finite, got {torques}')
+        for indices, stacked in self._groups:
+            batched, inputs = [], []
+            for row, i in enumerate(indices):
+                plant = self.plants[i]
+                z = plant.batch_input(torques[i])
+                if z is None:
+                    plant.step(torques[i])
+                else:
+                    batched.append(row)
+                    inputs.append(z)
+            if not batched:
+                continue
+            transitions = stacked if len(batched) == len(indices) else stacked[batched]
+            states = np.matmul(transitions, np.array(inputs)[:, :, None])[:, :, 0]
+            for row, x in zip(batched, states):
+                self.plants[indices[row]].batch_finish(x)
+
+    def measure(self) -> list:
+        """Sample every plant's angles: ``[(theta_M, theta_L), ...]`` [rad], with its noise."""
+        return [plant.measure() for plant in self.plants]
