@@ -15,6 +15,7 @@ from node_helpers import make_executor, Probe, spin_until
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
 from sea_adrc_ros.bag.reader import BagReader
 from sea_adrc_ros.core.multi import load_multi_scenario
 from sea_adrc_ros.core.runner import run_multi_scenario
@@ -89,7 +90,10 @@ def test_the_k_nodes_as_separate_processes_equal_the_offline_runner(
     }
     probe = Probe(ros_context)
     commands = []
-    listener = probe.listen('torque_commands', JointState, COMMAND_QOS, commands.append)
+    # reliable like COMMAND_QOS, but a history deep enough that a busy test process keeps all
+    deep = QoSProfile(depth=5000, reliability=COMMAND_QOS.reliability,
+                      durability=COMMAND_QOS.durability)
+    listener = probe.listen('torque_commands', JointState, deep, commands.append)
     probe.listen('/diagnostics', DiagnosticArray, DIAGNOSTICS_QOS)
     ex = make_executor(ros_context)
     ex.add_node(probe)
@@ -131,8 +135,10 @@ def test_the_k_nodes_as_separate_processes_equal_the_offline_runner(
         ex.shutdown()
         probe.destroy_node()
     by_stamp = {}
-    for c in commands:
-        by_stamp.setdefault(stamp_to_ns(c.header.stamp), {}).update(zip(c.name, c.effort))
+    for c in commands:   # the first answer of each stamp (a stop's zero reuses the last one)
+        entry = by_stamp.setdefault(stamp_to_ns(c.header.stamp), {})
+        for name, effort in zip(c.name, c.effort):
+            entry.setdefault(name, effort)
     stamps = sorted(by_stamp)[:short.steps]
     assert len(stamps) == short.steps and stamps[0] == 0
     for name in short.names:
