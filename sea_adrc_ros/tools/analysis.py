@@ -30,7 +30,7 @@ from sea_adrc_ros.core.errors import InputError, one_line
 from sea_adrc_ros.core.metrics import step_time
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.record import empty_columns, RunRecord, TRUTH_COLUMNS
-from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS
+from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, EXCITATION_VARIANTS
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import configuration_from_message, stamp_to_ns
 
@@ -38,7 +38,8 @@ __all__ = ['RecordedRun', 'load_recorded_run', 'reevaluate', 'run_metrics', 'gue
            'load_step_events', 'describe_run', 'variant_from_topics', 'clock_of',
            'start_transient_end', 'divergence_time', 'estimate_unit', 'SIM_TIME',
            'WALL_CLOCK', 'DIVERGENCE_LIMIT', 'TIME_ORIGIN', 'CLOCK',
-           'TOPIC_TYPES', 'ESTIMATE_UNITS']
+           'TOPIC_TYPES', 'ESTIMATE_UNITS', 'is_multi_actuator_bag', 'load_multi_bag',
+           'MULTI_TOPICS', 'MULTI_TOPIC_TYPES', 'ACTUATOR']
 
 TOPICS = {
     'motor': topics.MOTOR_STATE, 'load': topics.LOAD_STATE, 'command': topics.TORQUE_COMMAND,
@@ -243,7 +244,8 @@ def variant_from_topics(mode, estimate_names=(), diagnostics_variant=''):
     For a bag without ``controller/configuration``: the ``controller`` value of the
     controller's ``/diagnostics`` if recorded, else the variants of ``mode`` whose estimates
     are the ones recorded on ``controller/estimates`` (``'gpio or gpio_steady'`` when several
-    have the same). Never from the file or folder name.
+    have the same), ``'open_loop'`` when they are the node's extras only (that variant has no
+    observer). Never from the file or folder name.
 
     Parameters
     ----------
@@ -258,8 +260,11 @@ def variant_from_topics(mode, estimate_names=(), diagnostics_variant=''):
     if diagnostics_variant:
         return diagnostics_variant
     names = tuple(n for n in estimate_names if n not in PUBLISHED_EXTRAS)
-    if not names or mode not in VARIANTS:
+    if mode not in VARIANTS:
         return ''
+    if not names:
+        # open_loop has no observer: its node publishes the extras only
+        return EXCITATION_VARIANTS[0] if estimate_names else ''
     return ' or '.join(v for v, known in _estimate_names_of(mode).items() if known == names)
 
 
@@ -537,3 +542,272 @@ def setpoint_step_time(run: RecordedRun):
     c = run.columns
     ok = np.isfinite(c['setpoint'])
     return step_time(c['setpoint'][ok], c['t'][ok])
+
+
+# -- bags of the K-form nodes (issue 12) ------------------------------------------------------
+
+MULTI_TOPICS = {
+    'joints': topics.JOINT_STATES, 'commands': topics.TORQUE_COMMANDS,
+    'setpoints': topics.SETPOINTS, 'estimates': topics.ESTIMATES, 'truth': topics.TRUE_STATE,
+    'diagnostics': topics.DIAGNOSTICS,
+    'controller_configuration': topics.CONTROLLER_CONFIGURATION,
+    'plant_configuration': topics.PLANT_CONFIGURATION,
+}
+"""The K-form topics :func:`load_multi_bag` reads (docs/ros.md, "Many actuators")."""
+
+MULTI_TOPIC_TYPES = {
+    'joints': 'sensor_msgs/msg/JointState', 'commands': 'sensor_msgs/msg/JointState',
+    'setpoints': 'std_msgs/msg/Float64MultiArray', 'estimates': 'sensor_msgs/msg/JointState',
+    'truth': 'sensor_msgs/msg/JointState', 'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+    'controller_configuration': 'std_msgs/msg/String',
+    'plant_configuration': 'std_msgs/msg/String',
+}
+"""The message type each of :data:`MULTI_TOPICS` must hold."""
+
+ACTUATOR = 'actuator'
+"""Key of a K bag's loaded record's ``configuration``: the actuator's name."""
+
+
+def _matches(recorded, name):
+    bare = name.lstrip('/')
+    return recorded.lstrip('/') == bare or recorded.endswith('/' + bare)
+
+
+def is_multi_actuator_bag(reader_or_path) -> bool:
+    """
+    Tell whether a bag was recorded from the K-form nodes (``actuators`` not empty).
+
+    It is when it holds ``joint_states`` or ``torque_commands`` and neither of the single
+    form's ``motor/joint_state`` and ``load/joint_state``; a bag of both forms is read as a
+    single-actuator bag, as before the K form existed.
+
+    Parameters
+    ----------
+    reader_or_path : BagReader or str or Path
+        An open bag, or the ``.mcap`` file or bag folder to open.
+
+    Raises
+    ------
+    InputError
+        If a path is given that is no MCAP bag (:class:`~sea_adrc_ros.bag.reader.BagReader`).
+
+    """
+    reader = reader_or_path if isinstance(reader_or_path, BagReader) \
+        else BagReader(reader_or_path)
+    recorded = list(reader.topics)
+
+    def has(name):
+        return any(_matches(topic, name) for topic in recorded)
+    single = has(topics.MOTOR_STATE) or has(topics.LOAD_STATE)
+    return not single and (has(topics.JOINT_STATES) or has(topics.TORQUE_COMMANDS))
+
+
+def _multi_roles(reader, path):
+    """Return ``{recorded topic: role}`` of :data:`MULTI_TOPICS`, their types checked."""
+    role = {}
+    for topic, info in reader.topics.items():
+        for key, name in MULTI_TOPICS.items():
+            if _matches(topic, name):
+                if info.msg_type != MULTI_TOPIC_TYPES[key]:
+                    raise InputError(f'{path}: topic {topic} holds {info.msg_type or "?"}, '
+                                     f'not {MULTI_TOPIC_TYPES[key]}')
+                role[topic] = key
+    return role
+
+
+def _split_names(names, values):
+    """Return ``{actuator: ([name], [value])}`` of ``<actuator>.<name>`` values."""
+    per = {}
+    for key, value in zip(names, values):
+        actuator, dot, name = key.partition('.')
+        if dot:
+            names_, values_ = per.setdefault(actuator, ([], []))
+            names_.append(name)
+            values_.append(float(value))
+    return per
+
+
+def _multi_actuators(path, controller, plant, estimate_actuators):
+    """
+    Return ``[(actuator, motor joint, load joint, controller entry, plant entry)]``.
+
+    From the first ``controller/configuration`` (its ``actuators`` and each one's
+    ``motor_joint``/``load_joint``), else the first ``plant/configuration``, else the
+    actuators named on ``controller/estimates`` with the default joints ``<a>_motor``,
+    ``<a>_load``.
+    """
+    from sea_adrc_ros.nodes.multi_plant import actuator_configuration
+    source = controller or plant or {}
+    names = source.get('actuators') or list(estimate_actuators)
+    if not isinstance(names, list) or not names \
+            or not all(isinstance(n, str) and n for n in names):
+        raise InputError(f'{path}: no actuators: neither {topics.CONTROLLER_CONFIGURATION} '
+                         f'nor {topics.PLANT_CONFIGURATION} nor {topics.ESTIMATES} name them')
+    out = []
+    for name in names:
+        entry = controller.get(name) if controller else None
+        if controller and not isinstance(entry, dict):
+            raise InputError(f'{path}: {topics.CONTROLLER_CONFIGURATION}: no settings for '
+                             f'actuator {name!r}')
+        try:
+            own_plant = actuator_configuration(plant, name) if plant else None
+        except KeyError:
+            own_plant = None
+        joints = entry or own_plant or {}
+        out.append((name, str(joints.get('motor_joint', f'{name}_motor')),
+                    str(joints.get('load_joint', f'{name}_load')), entry, own_plant))
+    return out
+
+
+def load_multi_bag(path) -> dict:
+    """
+    Read a bag of the K-form nodes into one :class:`RecordedRun` per actuator.
+
+    Each record is what :func:`load_recorded_run` gives for a single bag, on the same time
+    axis (from the bag's first sample whose measurements hold any actuator's joints): the
+    actuator's motor and load joints from ``joint_states``; its torque from
+    ``torque_commands`` (the entry of its motor joint, the first answer per stamp: a stop's
+    zero command reuses the last stamp); its setpoint from ``<a>.setpoint`` of
+    ``controller/estimates``, else ``setpoints`` (its index in ``actuators``, held from the
+    message's log time); its estimates ``<a>.<name>`` and truth ``<a>.<name>`` from
+    ``controller/estimates`` and ``plant/true_state``. Mode, variant, rate and model are the
+    actuator's entry of the first ``controller/configuration``; the events its part of
+    ``plant/configuration`` (the fallbacks of :func:`describe_run` without them).
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.mcap`` file or bag folder.
+
+    Returns
+    -------
+    dict of str -> RecordedRun
+        Per actuator, in ``actuators`` order; labelled ``<actuator>/<variant>``, with
+        ``configuration[ACTUATOR]``, :data:`TIME_ORIGIN` and :data:`CLOCK`.
+
+    Raises
+    ------
+    InputError
+        One line naming the file: no MCAP bag, a K-form topic with another type, damaged
+        messages, no actuators named, or an actuator without motor/load measurement pairs.
+
+    """
+    from sea_adrc_ros.core.runner import actuator_label
+    reader = BagReader(path)
+    role = _multi_roles(reader, path)
+    decode = {topic: _deserializer(path, topic, reader.topics[topic].msg_type)
+              for topic in role}
+    joints, commands, estimates, truth = {}, {}, {}, {}   # stamp -> per message content
+    setpoints = []                                        # (log_time_ns, values)
+    configurations = {'controller_configuration': [], 'plant_configuration': []}
+    diagnostics = {}                                      # actuator -> {mode, controller}
+    topic = 'the bag'
+    try:
+        for m in reader.messages(topics=set(role)):
+            topic = m.topic
+            msg = decode[m.topic](m.data)
+            kind = role[m.topic]
+            if kind == 'joints':
+                joints.setdefault(_stamp_ns(msg), {}).update(zip(msg.name, msg.position))
+            elif kind == 'commands':
+                answered = commands.setdefault(_stamp_ns(msg), {})
+                for joint, effort in zip(msg.name, msg.effort):
+                    answered.setdefault(joint, float(effort))
+            elif kind == 'setpoints':
+                setpoints.append((m.log_time, [float(v) for v in msg.data]))
+            elif kind == 'estimates':
+                estimates[_stamp_ns(msg)] = _split_names(msg.name, msg.position)
+            elif kind == 'truth':
+                truth[_stamp_ns(msg)] = {a: dict(zip(n, v)) for a, (n, v)
+                                         in _split_names(msg.name, msg.position).items()}
+            elif kind in configurations:
+                configurations[kind].append(configuration_from_message(msg))
+            elif kind == 'diagnostics':
+                for status in msg.status:
+                    values = {kv.key: kv.value for kv in status.values}
+                    if 'actuator' in values:
+                        own = diagnostics.setdefault(values['actuator'], {})
+                        own.update({k: values[k] for k in ('mode', 'controller')
+                                    if k in values})
+    except InputError:
+        raise
+    except ValueError as error:          # a configuration that is not a JSON object
+        raise InputError(f'{path}: {topic}: {one_line(error)}') from None
+    controllers = configurations['controller_configuration']
+    plants = configurations['plant_configuration']
+    named = {a for row in estimates.values() for a in row}
+    actuators = _multi_actuators(path, controllers[0] if controllers else None,
+                                 plants[0] if plants else None, sorted(named))
+    order = [a[0] for a in actuators]
+    all_stamps = sorted(joints)
+    if not all_stamps:
+        raise InputError(f'{path}: no {topics.JOINT_STATES} measurements')
+    origin = int(all_stamps[0])
+    clock = clock_of(origin)
+    records = {}
+    for name, motor_joint, load_joint, entry, plant_entry in actuators:
+        stamps = np.array([s for s in all_stamps
+                           if motor_joint in joints[s] and load_joint in joints[s]],
+                          dtype=np.int64)
+        if stamps.size == 0:
+            raise InputError(f'{path}: actuator {name}: no {motor_joint}/{load_joint} '
+                             f'measurement pairs on {topics.JOINT_STATES}')
+        t = (stamps - origin) / 1e9
+        columns = empty_columns(stamps.size)
+        columns.update({
+            't': t,
+            'theta_m_meas': np.array([joints[s][motor_joint] for s in stamps], float),
+            'theta_l_meas': np.array([joints[s][load_joint] for s in stamps], float),
+            'tau_m': np.array([commands.get(int(s), {}).get(motor_joint, math.nan)
+                               for s in stamps], float),
+        })
+        estimate_names, est = (), None
+        own = [(int(s), estimates[int(s)][name]) for s in stamps
+               if name in estimates.get(int(s), {})]
+        if own:
+            estimate_names = tuple(own[0][1][0])
+            width = len(estimate_names)
+            if any(tuple(n) != estimate_names for _, (n, _) in own):
+                raise InputError(f'{path}: {topics.ESTIMATES}: actuator {name}: messages '
+                                 'with different estimates')
+            by_stamp = {s: v for s, (_, v) in own}
+            est = np.array([by_stamp.get(int(s), [math.nan] * width) for s in stamps],
+                           dtype=float).reshape(stamps.size, width)
+        if est is not None and 'setpoint' in estimate_names:
+            columns['setpoint'] = est[:, estimate_names.index('setpoint')]
+        elif setpoints:
+            index = order.index(name)
+            log_times = np.array([lt for lt, _ in setpoints])
+            values = np.array([v[index] if len(v) > index else math.nan
+                               for _, v in setpoints])
+            idx = np.searchsorted(log_times, stamps, side='right') - 1
+            columns['setpoint'] = np.where(idx >= 0, values[np.clip(idx, 0, None)], math.nan)
+        has_truth = any(name in row for row in truth.values())
+        if has_truth:
+            for key, column in TRUTH_COLUMNS.items():
+                columns[column] = np.array([truth.get(int(s), {}).get(name, {}).get(key, math.nan)
+                                            for s in stamps], float)
+        settings = None
+        if entry is not None:
+            settings = {k: v for k, v in entry.items() if k not in ('motor_joint', 'load_joint')}
+        try:
+            about = describe_run(settings, plant_entry, diagnostics.get(name, {}),
+                                 estimate_names, t,
+                                 columns['tau_load'] if has_truth else None,
+                                 plant_time_offset=origin / 1e9 if clock == SIM_TIME else 0.0)
+        except InputError as error:
+            raise InputError(f'{path}: actuator {name}: {error}') from None
+        variant = about['variant']
+        records[name] = RunRecord(
+            label=actuator_label(name, variant or 'unknown controller'), mode=about['mode'],
+            columns=columns, rate=about['rate'], variant=variant,
+            estimate_names=estimate_names, estimates=est, model=about['model'],
+            has_truth=has_truth, events=about['events'], source=str(path),
+            configuration={ACTUATOR: name, 'motor_joint': motor_joint,
+                           'load_joint': load_joint,
+                           'topics': {k: v.count for k, v in reader.topics.items()},
+                           'controller': controllers, 'plant': plants,
+                           'described_by': about['source'],
+                           'controller_config': about['config'],
+                           TIME_ORIGIN: origin, CLOCK: clock})
+    return records

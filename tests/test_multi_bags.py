@@ -1,0 +1,139 @@
+"""
+Bags of the K-form nodes read back (issue 12 item 5): ``tools/analysis.py: load_multi_bag``.
+
+The bag is recorded by ``sea_bringup LEG --duration 1.6 --record B`` (once per module; 1.6 s
+holds the hip's, knee's and ankle's setpoint steps at 0.5, 1.0 and 1.5 s, so no actuator
+agrees by sitting still) and compared with the offline runner
+(``core/runner.py: run_multi_scenario``) per actuator.
+"""
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from sea_adrc_ros.core.errors import InputError
+from sea_adrc_ros.core.multi import load_multi_scenario
+from sea_adrc_ros.core.runner import run_multi_scenario
+from sea_adrc_ros.tools.analysis import (ACTUATOR, is_multi_actuator_bag, load_multi_bag,
+                                         PUBLISHED_EXTRAS, run_metrics, variant_from_topics)
+
+LEG = 'config/scenarios/leg_three_actuators.yaml'
+DURATION = 1.6
+_BAGS = {}
+
+
+@pytest.fixture
+def leg_bag(tmp_path_factory, ros_env):
+    """Return the path of the leg's bag, recorded by ``sea_bringup`` on the first use."""
+    if 'leg' not in _BAGS:
+        path = tmp_path_factory.mktemp('k_bag') / 'leg.mcap'
+        done = subprocess.run([sys.executable, '-m', 'sea_adrc_ros.tools.bringup', LEG,
+                               '--duration', str(DURATION), '--record', str(path)],
+                              env=ros_env, capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr[-2000:]
+        _BAGS['leg'] = path
+    return _BAGS['leg']
+
+
+@pytest.fixture(scope='module')
+def offline():
+    return run_multi_scenario(load_multi_scenario(LEG).with_duration(DURATION))
+
+
+def _same(a, b):
+    return a == b or (isinstance(a, float) and isinstance(b, float)
+                      and math.isnan(a) and math.isnan(b))
+
+
+def test_a_k_bag_loads_into_one_record_per_actuator_equal_to_the_offline_runner(
+        leg_bag, offline):
+    assert is_multi_actuator_bag(leg_bag)
+    loaded = load_multi_bag(leg_bag)
+    assert list(loaded) == ['hip', 'knee', 'ankle']
+    for name, run in loaded.items():
+        expected = offline[name]
+        assert run.label == expected.label and run.configuration[ACTUATOR] == name
+        assert (run.mode, run.variant, run.rate) == (expected.mode, expected.variant,
+                                                      expected.rate)
+        assert run.model == expected.model and run.events == expected.events
+        assert run.steps == expected.steps and run.has_truth
+        for column, values in expected.columns.items():
+            np.testing.assert_allclose(run.columns[column], values, rtol=0, atol=1e-9,
+                                       err_msg=f'{name} {column}')
+        width = len(expected.estimate_names)      # the node appends its extra values
+        assert run.estimate_names[:width] == expected.estimate_names
+        np.testing.assert_allclose(run.estimates[:, :width], expected.estimates, rtol=0,
+                                   atol=1e-9, err_msg=name)
+        assert np.max(np.abs(run.columns['tau_m'])) > 0.01, name   # not a run of zeros
+        metrics = run_metrics(run)
+        for key, value in expected.metrics.items():
+            if key in metrics:
+                assert _same(metrics[key], value) or metrics[key] == pytest.approx(
+                    value, abs=1e-9), f'{name} {key}'
+
+
+def test_the_single_loader_keeps_reading_single_bags_only(leg_bag, tmp_path):
+    from rclpy.serialization import serialize_message
+    from sea_adrc_ros.bag.writer import BagWriter
+    from sensor_msgs.msg import JointState
+    single = tmp_path / 'single.mcap'
+    with BagWriter(str(single)) as bag:
+        for topic in ('/motor/joint_state', '/load/joint_state', '/joint_states'):
+            channel = bag.add_topic(topic, 'sensor_msgs/msg/JointState')
+            bag.write(channel, serialize_message(JointState(name=['j'], position=[0.0])),
+                      log_time=0)
+    assert not is_multi_actuator_bag(single)    # both forms: read as a single bag
+
+
+def test_a_foreign_joint_states_topic_is_one_input_error(tmp_path):
+    from rclpy.serialization import serialize_message
+    from sea_adrc_ros.bag.writer import BagWriter
+    from std_msgs.msg import Float64
+    path = tmp_path / 'float.mcap'
+    with BagWriter(str(path)) as bag:
+        channel = bag.add_topic('/joint_states', 'std_msgs/msg/Float64')
+        bag.write(channel, serialize_message(Float64(data=1.0)), log_time=0)
+    with pytest.raises(InputError, match='/joint_states holds std_msgs/msg/Float64, not '
+                                         'sensor_msgs/msg/JointState'):
+        load_multi_bag(path)
+
+
+def test_a_damaged_k_message_is_one_input_error_naming_the_topic(tmp_path):
+    from sea_adrc_ros.bag.writer import BagWriter
+    path = tmp_path / 'damaged.mcap'
+    with BagWriter(str(path)) as bag:
+        channel = bag.add_topic('/torque_commands', 'sensor_msgs/msg/JointState')
+        bag.write(channel, b'\x00\x01\x00\x00 not CDR', log_time=0)
+    assert is_multi_actuator_bag(path)
+    with pytest.raises(InputError, match=r'damaged.mcap: /torque_commands: a message is not '
+                                         r'a valid sensor_msgs/msg/JointState'):
+        load_multi_bag(path)
+
+
+def test_a_k_bag_without_configurations_or_estimates_names_no_actuators(leg_bag, tmp_path):
+    from sea_adrc_ros.bag.reader import BagReader
+    from sea_adrc_ros.bag.writer import BagWriter
+    path = tmp_path / 'joints_only.mcap'
+    reader = BagReader(leg_bag)
+    with BagWriter(str(path)) as bag:
+        channel = bag.add_topic('/joint_states', 'sensor_msgs/msg/JointState')
+        for m in reader.messages(topics={'/joint_states'}):
+            bag.write(channel, m.data, log_time=m.log_time)
+    with pytest.raises(InputError, match='joints_only.mcap: no actuators'):
+        load_multi_bag(path)
+
+
+def test_a_file_that_is_no_bag_is_one_input_error(tmp_path):
+    path = tmp_path / 'notes.mcap'
+    path.write_text('not a bag\n')
+    with pytest.raises(InputError) as caught:
+        load_multi_bag(path)
+    assert 'notes.mcap' in str(caught.value) and '\n' not in str(caught.value)
+
+
+def test_the_open_loop_variant_is_inferred_from_its_estimates():
+    """``open_loop`` has no observer: its node publishes the extras only (fails on old code)."""
+    assert variant_from_topics('force', PUBLISHED_EXTRAS) == 'open_loop'
+    assert variant_from_topics('position', PUBLISHED_EXTRAS) == 'open_loop'
+    assert variant_from_topics('force', ()) == ''             # nothing recorded: not known
