@@ -111,3 +111,21 @@ def test_bad_input_changes_nothing():
         np.testing.assert_array_equal(c.state, state)
     with pytest.raises(ValueError, match='at least one'):
         ControllerBank([])
+
+
+def test_an_immediate_stop_of_one_controller_zeroes_only_its_torque_in_the_bank():
+    """disengage(0) leaves no ramp in progress, only a scale of 0: the bank must see it."""
+    controllers = [make_controller(ControllerConfig.default('force', variant='model_eso'))
+                   for _ in range(3)]
+    bank = ControllerBank(controllers)
+    y, r = np.zeros((3, 2)), np.array([0.5, 0.5, 0.5])
+    for _ in range(5):
+        bank.step(y, r)
+    controllers[1].disengage(0.0)
+    for _ in range(5):
+        torques = bank.step(y, r)
+        assert torques[1] == 0.0 and torques[0] != 0.0 and torques[2] != 0.0
+        assert controllers[1].last_torque == 0.0
+    assert not controllers[1].engaged
+    controllers[1].engage((0.0, 0.0), ramp_time=0.0, setpoint=0.5)
+    assert bank.step(y, r)[1] != 0.0

@@ -15,7 +15,9 @@ operations: the law's torque, the engage/stop ramp scale, the torque limit, the 
 exactly 0 when stopped, then the observer update. A controller whose step is not the plain
 linear one this period (a torque match pending after a variant swap) is stepped on its own.
 Saturation flags and unsaturated torques are the bank's arrays (:attr:`saturated`,
-:attr:`unsaturated_torque`); each controller's ``last_torque`` is kept up to date.
+:attr:`unsaturated_torque`); each controller's ``last_torque`` is its slot of the bank's
+state, so it is up to date. A controller's torque match after a variant swap makes it not
+:attr:`~SeaController.batchable`; swap through :meth:`replace`.
 
 Dense block-diagonal products suit the robots this is for (K up to a few dozen: 48 mixed
 controllers make a 672 x 528 ``W``); a sparse or grouped product would pay more per call.
@@ -89,6 +91,10 @@ class ControllerBank:
         self._x, self._out, self._U, self._W = x, out, U, W
         self._theta_m, self._theta_l = np.array(theta_m), np.array(theta_l)
         self._setpoint, self._torque_at = np.array(setpoint), np.array(torque)
+        self._inputs_at = np.stack([self._theta_m, self._theta_l, self._setpoint], axis=1)
+        self._inputs = np.empty((self.size, 3))     # [theta_M, theta_L, setpoint] per row
+        self._ramps = [c.ramp for c in cs]
+        self._scale = np.ones(self.size)
         self._z_at, self._next_at = np.array(z_at), np.array(next_at)
         self._limit = np.array([c.config.torque_limit for c in cs])
         self._max_change = np.array([c.config.torque_rate_limit * c.dt for c in cs])
@@ -123,39 +129,45 @@ class ControllerBank:
             If a shape is wrong or an input is not finite (nothing is updated then).
 
         """
-        y = np.asarray(measurements, dtype=float)
-        r = np.asarray(setpoints, dtype=float)
-        if y.shape != (self.size, 2) or r.shape != (self.size,):
+        inputs = self._inputs
+        try:
+            inputs[:, :2] = measurements
+            inputs[:, 2] = setpoints
+        except ValueError:
             raise ValueError(f'need measurements ({self.size}, 2) and setpoints '
-                             f'({self.size},), got {y.shape} and {r.shape}')
-        if not np.isfinite(y.sum() + r.sum()):      # one reduction: NaN and inf propagate
+                             f'({self.size},), got {np.shape(measurements)} and '
+                             f'{np.shape(setpoints)}') from None
+        if np.shape(measurements) != (self.size, 2) or np.shape(setpoints) != (self.size,):
+            raise ValueError(f'need measurements ({self.size}, 2) and setpoints '
+                             f'({self.size},), got {np.shape(measurements)} and '
+                             f'{np.shape(setpoints)}')
+        if not np.isfinite(inputs.sum()):            # one reduction: NaN and inf propagate
             raise ValueError('controller input must be finite')
         cs = self.controllers
         for c in cs:
             if not c.batchable:   # a swap's torque match: every controller's own step, once
-                return self._step_each(y, r)
+                return self._step_each(inputs[:, :2], inputs[:, 2])
         x = self._x
-        x[self._theta_m] = y[:, 0]
-        x[self._theta_l] = y[:, 1]
-        x[self._setpoint] = r
+        x[self._inputs_at] = inputs
         u = self._U @ x
-        scales = [c.advance_ramp() for c in cs]
-        ramped = any(s != 1.0 for s in scales)
-        if ramped:
-            scale = np.array(scales)
+        ramps = self._ramps
+        # a ramp in progress, or a scale left at 0 by a stop (disengage(0) is not "active")
+        if any(r.active or r.scale != 1.0 for r in ramps):
+            scale = self._scale
+            scale[:] = [r.advance() if r.active else r.scale for r in ramps]
             u *= scale
+        else:
+            scale = None
         limited = np.minimum(np.maximum(u, -self._limit), self._limit)
         if self._rate_limited:
             last = x[self._torque_at]                 # the torque applied last period
             limited = np.minimum(np.maximum(limited, last - self._max_change),
                                  last + self._max_change)
-        if ramped and 0.0 in scales:
+        if scale is not None and not scale.all():
             self._stop(scale, limited)
-        x[self._torque_at] = limited
+        x[self._torque_at] = limited                  # each controller's last_torque too
         np.matmul(self._W, x, out=self._out)
         x[self._z_at] = self._out[self._next_at]
-        for c, value in zip(cs, limited.tolist()):
-            c.last_torque = value
         np.not_equal(limited, u, out=self.saturated)
         self.unsaturated_torque[:] = u
         return limited

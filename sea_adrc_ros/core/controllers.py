@@ -665,6 +665,20 @@ class SeaController:
         self._next = out[self._n_e:]
 
     @property
+    def last_torque(self) -> float:
+        """Return the torque applied last period [N m] (the step state's ``u``)."""
+        return float(self._buf[self._n_z + 3])
+
+    @last_torque.setter
+    def last_torque(self, value: float):
+        self._buf[self._n_z + 3] = value
+
+    @property
+    def ramp(self):
+        """Return the engage/stop ramp object (``core.engage.TorqueRamp``)."""
+        return self._ramp
+
+    @property
     def batchable(self) -> bool:
         """Whether this step is the plain linear one (no torque match pending, no excitation)."""
         return self._pending_match is None and self.excitation is None
@@ -737,10 +751,9 @@ class SeaController:
             if not ramp.active:
                 self.engaged = False
         self.saturated = limited != u
-        buf[n + 3] = limited if applied is None else applied
+        buf[n + 3] = limited if applied is None else applied   # also last_torque
         np.matmul(self._W, buf, out=self._out)       # [xhat; z+], no allocation
         self._stored[:] = self._next
-        self.last_torque = limited if applied is None else applied
         self.steps += 1
         return limited
 
