@@ -17,6 +17,7 @@ from sea_adrc_ros.core.multi import load_multi_scenario
 from sea_adrc_ros.core.runner import run_multi_scenario
 from sea_adrc_ros.tools.analysis import (ACTUATOR, is_multi_actuator_bag, load_multi_bag,
                                          PUBLISHED_EXTRAS, run_metrics, variant_from_topics)
+from sea_adrc_ros.tools.report import multi_bag_folder
 
 LEG = 'config/scenarios/leg_three_actuators.yaml'
 DURATION = 1.6
@@ -54,8 +55,8 @@ def test_a_k_bag_loads_into_one_record_per_actuator_equal_to_the_offline_runner(
     for name, run in loaded.items():
         expected = offline[name]
         assert run.label == expected.label and run.configuration[ACTUATOR] == name
-        assert (run.mode, run.variant, run.rate) == (expected.mode, expected.variant,
-                                                      expected.rate)
+        described = (run.mode, run.variant, run.rate)
+        assert described == (expected.mode, expected.variant, expected.rate)
         assert run.model == expected.model and run.events == expected.events
         assert run.steps == expected.steps and run.has_truth
         for column, values in expected.columns.items():
@@ -137,3 +138,34 @@ def test_the_open_loop_variant_is_inferred_from_its_estimates():
     assert variant_from_topics('force', PUBLISHED_EXTRAS) == 'open_loop'
     assert variant_from_topics('position', PUBLISHED_EXTRAS) == 'open_loop'
     assert variant_from_topics('force', ()) == ''             # nothing recorded: not known
+
+
+def _tool(module, *args, env=None):
+    return subprocess.run([sys.executable, '-m', f'sea_adrc_ros.tools.{module}', *map(str, args)],
+                          env=env, capture_output=True, text=True, timeout=120)
+
+
+def test_sea_report_gives_a_k_bag_one_panel_group_per_actuator_next_to_a_single_bag(
+        leg_bag, tmp_path):
+    import json
+
+    from _report_bags import offline_run, write_user_bag
+    scenario, record = offline_run()
+    single = write_user_bag(tmp_path / 'user_force' / 'split_eso.mcap', scenario, record)
+    out = tmp_path / 'report'
+    done = _tool('report', leg_bag, single, '--out', out)
+    assert done.returncode == 0, done.stderr
+    name = multi_bag_folder(leg_bag)                          # <its folder>_leg
+    assert name.endswith('_leg')
+    folder = out / name
+    report = (out / 'report.md').read_text()
+    assert '## user_force' in report                          # the single bag, as today
+    assert '## K-actuator bags' in report and f'({name}/report.md)' in report
+    own = (folder / 'report.md').read_text()
+    for actuator in ('hip', 'knee', 'ankle'):
+        assert f'## {actuator}\n' in own
+        assert (folder / 'figures' / f'{actuator}.png').stat().st_size > 0
+    metrics = json.loads((out / 'metrics.json').read_text())
+    assert set(metrics[name]) == {'hip/model_eso', 'knee/eladrc', 'ankle/split_eso'}
+    assert set(metrics['user_force']) == {'split_eso'}
+    assert metrics[name]['knee/eladrc']['steps'] == round(DURATION * 1000)

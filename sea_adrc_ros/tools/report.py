@@ -13,6 +13,11 @@ as a table, a Bode figure and ``frequency_domain.json``.
 How the bags are read (docs/reports.md): time from each bag's first sample, labels from the
 recorded configuration (else the bag's topics, never the file name), divergence judged after
 the start transient (:func:`~sea_adrc_ros.tools.analysis.divergence_time`).
+
+A bag of the K-form nodes (:func:`~sea_adrc_ros.tools.analysis.is_multi_actuator_bag`) gets
+its own report in a subfolder (:func:`multi_bag_folder`) with one panel group per actuator
+(:func:`write_actuator_report`), linked from ``report.md``; ``--mode`` applies to single bags
+only (each actuator's mode is its recorded one).
 """
 import argparse
 import dataclasses
@@ -30,13 +35,14 @@ from sea_adrc_ros.core.errors import add_version_argument, InputError, run_cli
 from sea_adrc_ros.core.metrics import format_metric, METRIC_LABELS, METRIC_UNITS
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.record import CONTROL_NOISE_METRIC
-from sea_adrc_ros.tools.analysis import (CLOCK, load_recorded_run, run_metrics, TIME_ORIGIN,
+from sea_adrc_ros.tools.analysis import (CLOCK, is_multi_actuator_bag, load_multi_bag,
+                                         load_recorded_run, run_metrics, TIME_ORIGIN,
                                          WALL_CLOCK)
 from sea_adrc_ros.tools.analyze import result_table
 from sea_adrc_ros.tools.plotting import plot_bode, plot_runs
 
 __all__ = ['make_report', 'main', 'build_parser', 'check_output_folder', 'DESCRIPTION',
-           'write_actuator_report', 'metrics_table']
+           'write_actuator_report', 'metrics_table', 'multi_bag_folder']
 
 DESCRIPTION = ('Write paper-style figures and a metrics table (report.md, metrics.json) '
                'from recorded bags.')
@@ -257,7 +263,7 @@ def make_report(bags, out_dir, mode=None, progress=print):
     out_dir : str or Path
         Output folder (created).
     mode : {'force', 'position'}, optional
-        Override the recorded mode.
+        Override the recorded mode (of single-actuator bags; a K bag keeps its own).
     progress : callable, optional
         Called with one line per figure written.
 
@@ -266,7 +272,7 @@ def make_report(bags, out_dir, mode=None, progress=print):
     dict
         ``{group: {label: metrics}}`` as written to ``metrics.json`` (metrics by
         :func:`~sea_adrc_ros.tools.analysis.run_metrics`, plus ``steps`` and
-        ``commands_missing``).
+        ``commands_missing``); a K-actuator bag adds ``{subfolder: {label: metrics}}``.
 
     Raises
     ------
@@ -275,8 +281,11 @@ def make_report(bags, out_dir, mode=None, progress=print):
 
     """
     check_output_folder(out_dir, 'output folder')
-    loaded = []
+    loaded, multi = [], []
     for bag in bags:
+        if is_multi_actuator_bag(bag):
+            multi.append((bag, load_multi_bag(bag)))
+            continue
         run = load_recorded_run(bag)
         if mode:
             run.mode = mode
@@ -319,11 +328,57 @@ def make_report(bags, out_dir, mode=None, progress=print):
                            for label, r in predicted.items()}
         if progress:
             progress(f'report: {group}: {len(runs)} bag(s) -> {figure}')
+    if multi:
+        lines += _multi_sections(multi, out_dir, results, progress)
     (out_dir / 'report.md').write_text('\n'.join(lines) + '\n')
     (out_dir / 'metrics.json').write_text(json.dumps(results, indent=2, sort_keys=True) + '\n')
     (out_dir / 'frequency_domain.json').write_text(
         json.dumps(analyses, indent=2, sort_keys=True) + '\n')
     return results
+
+
+def multi_bag_folder(bag) -> str:
+    """
+    Return the subfolder of the report that holds a K-actuator bag's report.
+
+    ``<group>_<bag name>`` (``bags/leg/actuators.mcap`` -> ``leg_actuators``), the group
+    as for single bags (:func:`_folder`): two K bags of one folder get two subfolders.
+    """
+    path = Path(bag)
+    name = path.name if path.is_dir() else path.stem
+    return _file_name(f'{_folder(path)}_{name}')[:-len('.png')]
+
+
+def _multi_sections(multi, out_dir, results, progress):
+    """
+    Write each K-actuator bag's report into its subfolder; return report.md's lines.
+
+    Each bag gets :func:`write_actuator_report` (one panel group per actuator) in
+    :func:`multi_bag_folder`; ``results`` gains ``{subfolder: {label: metrics}}`` (labels
+    ``<actuator>/<variant>``, distinct within a bag).
+    """
+    lines = ['## K-actuator bags', '',
+             'Bags of the K-form nodes (one controller and one plant node for all actuators, '
+             'docs/ros.md "Many actuators"): each has its own report with one panel group per '
+             'actuator.', '']
+    used = set()
+    for bag, records in multi:
+        folder = multi_bag_folder(bag)
+        base, n = folder, 1
+        while folder in used:                    # the same bag name twice: number them
+            n += 1
+            folder = f'{base}_{n}'
+        used.add(folder)
+        written = write_actuator_report({name: [run] for name, run in records.items()},
+                                        out_dir / folder, title=f'{Path(bag).name}',
+                                        progress=progress)
+        results[folder] = {label: m for per in written.values() for label, m in per.items()}
+        summary = ', '.join(f'{name} ({run.mode}, {run.variant or "unknown controller"})'
+                            for name, run in records.items())
+        lines += [f'- [{folder}]({folder}/report.md): `{bag}`, {len(records)} actuators: '
+                  f'{summary}']
+    lines.append('')
+    return lines
 
 
 def write_actuator_report(groups, out_dir, title, progress=None):
@@ -406,7 +461,8 @@ def build_parser() -> argparse.ArgumentParser:
                              '(created; must not be a file)')
     parser.add_argument('--mode', choices=('force', 'position'), default=None,
                         help='override the mode the bag records (its controller '
-                             'configuration, else its diagnostics or estimates)')
+                             'configuration, else its diagnostics or estimates); single-'
+                             'actuator bags only')
     add_version_argument(parser)
     return parser
 
