@@ -169,3 +169,50 @@ def test_sea_report_gives_a_k_bag_one_panel_group_per_actuator_next_to_a_single_
     assert set(metrics[name]) == {'hip/model_eso', 'knee/eladrc', 'ankle/split_eso'}
     assert set(metrics['user_force']) == {'split_eso'}
     assert metrics[name]['knee/eladrc']['steps'] == round(DURATION * 1000)
+
+
+@pytest.mark.parametrize('actuator, variant', [('hip', 'model_eso'), ('knee', 'eladrc'),
+                                               ('ankle', 'split_eso')])
+def test_sea_reeval_of_an_actuators_own_controller_reproduces_its_recorded_commands(
+        leg_bag, actuator, variant, capsys):
+    """The actuator's record and recorded configuration (model, tuning) are its own."""
+    from sea_adrc_ros.tools import reeval
+    assert reeval.main([str(leg_bag), '--actuator', actuator, '--controller', variant]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f'{leg_bag} [{actuator}]: recorded {variant} ')
+    values = {line.split(':')[0].strip(): float(line.split(':')[1].split()[0])
+              for line in out.splitlines()[1:]}
+    assert values['steps'] == round(DURATION * 1000)
+    assert values['recorded_command_rms'] > 1e-3
+    assert values['command_rms_difference'] < 1e-9
+
+
+def test_sea_reeval_of_another_tuning_on_one_actuator_differs(leg_bag, tmp_path):
+    csv_path = tmp_path / 'knee.csv'
+    done = _tool('reeval', leg_bag, '--actuator', 'knee', '--controller', 'eladrc',
+                 '--observer-bandwidth', '80', '--csv', csv_path)
+    assert done.returncode == 0, done.stderr
+    difference = [line for line in done.stdout.splitlines() if 'command_rms_difference' in line]
+    assert float(difference[0].split(':')[1].split()[0]) > 1e-4
+    assert len(csv_path.read_text().splitlines()) == round(DURATION * 1000) + 1
+
+
+def test_sea_reeval_of_a_k_bag_without_actuator_is_one_line_listing_them(leg_bag):
+    done = _tool('reeval', leg_bag, '--controller', 'eladrc')
+    assert done.returncode == 1 and done.stdout == ''
+    assert done.stderr.splitlines() == [
+        f'sea_reeval: error: {leg_bag}: a K-actuator bag: choose one with --actuator NAME '
+        '(actuators: hip, knee, ankle)']
+    done = _tool('reeval', leg_bag, '--controller', 'eladrc', '--actuator', 'foot')
+    assert done.returncode == 1
+    assert done.stderr.strip().endswith('--actuator foot: no such actuator (actuators: hip, '
+                                        'knee, ankle)')
+
+
+def test_sea_reeval_refuses_actuator_on_a_single_bag(tmp_path):
+    from _report_bags import offline_run, write_user_bag
+    scenario, record = offline_run()
+    single = write_user_bag(tmp_path / 'user_force' / 'split_eso.mcap', scenario, record)
+    done = _tool('reeval', single, '--controller', 'ladrc', '--actuator', 'hip')
+    assert done.returncode == 1 and 'not a K-actuator bag' in done.stderr
+    assert len(done.stderr.splitlines()) == 1

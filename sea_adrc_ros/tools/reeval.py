@@ -6,6 +6,10 @@ the chosen controller open loop; its commands and estimates are compared with th
 ones, and written as a CSV and a figure. Typical use: try another ESO tuning on recorded
 hardware data before touching the robot.
 
+A bag of the K-form nodes holds several actuators: ``--actuator NAME`` picks the one to
+re-evaluate (:func:`load_run`); the rest is the single-bag machinery on that actuator's
+record.
+
 Every printed difference carries its unit; the figure shows the commands [N m] and the load
 torque estimate ``I_L f2_hat`` [N m] (each controller with its own model's ``I_L``) against
 the true load torque when the bag has it, on a time axis from the bag's first sample.
@@ -24,10 +28,11 @@ from sea_adrc_ros.core.errors import (add_version_argument, check_output_file, I
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.record import load_torque_estimate
 from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX
-from sea_adrc_ros.tools.analysis import CLOCK, estimate_unit, load_recorded_run, reevaluate
+from sea_adrc_ros.tools.analysis import (CLOCK, estimate_unit, is_multi_actuator_bag,
+                                         load_multi_bag, load_recorded_run, reevaluate)
 
 __all__ = ['main', 'compare', 'build_parser', 'check_image_file', 'summary_unit',
-           'plot_reevaluation', 'DESCRIPTION']
+           'plot_reevaluation', 'DESCRIPTION', 'load_run']
 
 DESCRIPTION = ('Run another controller (or tuning) open loop over a recorded bag and compare '
                'its commands and estimates with the recorded ones.')
@@ -125,6 +130,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--controller', required=True, metavar='VARIANT',
                         help='controller variant to run, e.g. ladrc, model_eso, split_eso '
                              '(force) or eladrc, gpio (position)')
+    parser.add_argument('--actuator', metavar='NAME', default=None,
+                        help='the actuator to re-evaluate in a K-actuator bag (of the K-form '
+                             'nodes; required there, e.g. --actuator knee)')
     parser.add_argument('--mode', choices=('force', 'position'), default=None,
                         help="mode to run in (default: the recorded controller's)")
     for s in _SETTINGS:
@@ -164,6 +172,41 @@ def _config_for(run, args):
                                     model=SeaParameters.from_mapping(model), **changes)
 
 
+def load_run(bag, actuator=None):
+    """
+    Return the recorded run to re-evaluate: a single bag's, or one actuator's of a K bag.
+
+    Parameters
+    ----------
+    bag : str or Path
+        MCAP file or bag folder.
+    actuator : str, optional
+        The actuator of a K-actuator bag (:func:`~sea_adrc_ros.tools.analysis.
+        is_multi_actuator_bag`); required for such a bag, refused for a single one.
+
+    Raises
+    ------
+    InputError
+        One line: the bag cannot be read, a K bag without ``--actuator`` or with one it
+        does not hold (the message lists its actuators), ``--actuator`` on a single bag.
+
+    """
+    if not is_multi_actuator_bag(bag):
+        if actuator is not None:
+            raise InputError(f'{bag}: --actuator {actuator}: not a K-actuator bag (it has '
+                             'one actuator; leave --actuator out)')
+        return load_recorded_run(bag)
+    runs = load_multi_bag(bag)
+    names = ', '.join(runs)
+    if actuator is None:
+        raise InputError(f'{bag}: a K-actuator bag: choose one with --actuator NAME '
+                         f'(actuators: {names})')
+    if actuator not in runs:
+        raise InputError(f'{bag}: --actuator {actuator}: no such actuator (actuators: '
+                         f'{names})')
+    return runs[actuator]
+
+
 def _write_csv(path, result):
     names = list(result['estimate_names'])
     with open(path, 'w', newline='') as stream:
@@ -185,11 +228,12 @@ def main(argv=None):
             check_output_file(args.csv, '--csv')
         if args.plot:
             check_image_file(args.plot, '--plot')
-        run = load_recorded_run(args.bag)
+        run = load_run(args.bag, args.actuator)
         result = reevaluate(run, _config_for(run, args))
         summary = compare(run, result)
         mode = result['config'].mode
-        print(f'{args.bag}: recorded {run.controller} ({run.mode}), re-evaluated '
+        where = f'{args.bag} [{args.actuator}]' if args.actuator else f'{args.bag}'
+        print(f'{where}: recorded {run.controller} ({run.mode}), re-evaluated '
               f'{args.controller} at {result["config"].rate:g} Hz over {summary["steps"]} steps')
         for key, value in summary.items():
             unit = summary_unit(key, mode)
