@@ -615,16 +615,31 @@ def _multi_roles(reader, path):
     return role
 
 
-def _split_names(names, values):
-    """Return ``{actuator: ([name], [value])}`` of ``<actuator>.<name>`` values."""
+@functools.lru_cache(maxsize=64)
+def _layout(names):
+    """
+    Return ``{actuator: (names, indices)}`` of a tuple of ``<actuator>.<name>`` names.
+
+    Cached: a node publishes the same names in every message, so each message is split by
+    indexing its values once per actuator.
+    """
     per = {}
-    for key, value in zip(names, values):
+    for i, key in enumerate(names):
         actuator, dot, name = key.partition('.')
         if dot:
-            names_, values_ = per.setdefault(actuator, ([], []))
-            names_.append(name)
-            values_.append(float(value))
-    return per
+            own = per.setdefault(actuator, ([], []))
+            own[0].append(name)
+            own[1].append(i)
+    return {a: (tuple(n), np.array(i, dtype=np.intp)) for a, (n, i) in per.items()}
+
+
+def _split_names(names, values):
+    """Return ``{actuator: (names, values array)}`` of ``<actuator>.<name>`` values."""
+    layout = _layout(tuple(names))
+    values = np.asarray(values, dtype=float)
+    if values.shape != (len(names),):
+        return {}                      # names and values that do not pair up: not named
+    return {a: (own, values[i]) for a, (own, i) in layout.items()}
 
 
 def _multi_actuators(path, controller, plant, estimate_actuators):
@@ -718,8 +733,7 @@ def load_multi_bag(path) -> dict:
             elif kind == 'estimates':
                 estimates[_stamp_ns(msg)] = _split_names(msg.name, msg.position)
             elif kind == 'truth':
-                truth[_stamp_ns(msg)] = {a: dict(zip(n, v)) for a, (n, v)
-                                         in _split_names(msg.name, msg.position).items()}
+                truth[_stamp_ns(msg)] = _split_names(msg.name, msg.position)
             elif kind in configurations:
                 configurations[kind].append(configuration_from_message(msg))
             elif kind == 'diagnostics':
@@ -762,17 +776,16 @@ def load_multi_bag(path) -> dict:
                                for s in stamps], float),
         })
         estimate_names, est = (), None
-        own = [(int(s), estimates[int(s)][name]) for s in stamps
-               if name in estimates.get(int(s), {})]
+        own = [(i, estimates[s][name]) for i, s in enumerate(stamps.tolist())
+               if name in estimates.get(s, {})]
         if own:
-            estimate_names = tuple(own[0][1][0])
-            width = len(estimate_names)
-            if any(tuple(n) != estimate_names for _, (n, _) in own):
+            estimate_names = own[0][1][0]
+            if any(n != estimate_names for _, (n, _) in own):
                 raise InputError(f'{path}: {topics.ESTIMATES}: actuator {name}: messages '
                                  'with different estimates')
-            by_stamp = {s: v for s, (_, v) in own}
-            est = np.array([by_stamp.get(int(s), [math.nan] * width) for s in stamps],
-                           dtype=float).reshape(stamps.size, width)
+            est = np.full((stamps.size, len(estimate_names)), math.nan)
+            for i, (_, values) in own:
+                est[i] = values
         if est is not None and 'setpoint' in estimate_names:
             columns['setpoint'] = est[:, estimate_names.index('setpoint')]
         elif setpoints:
@@ -782,11 +795,13 @@ def load_multi_bag(path) -> dict:
                                for _, v in setpoints])
             idx = np.searchsorted(log_times, stamps, side='right') - 1
             columns['setpoint'] = np.where(idx >= 0, values[np.clip(idx, 0, None)], math.nan)
-        has_truth = any(name in row for row in truth.values())
-        if has_truth:
+        own_truth = [(i, truth[s][name]) for i, s in enumerate(stamps.tolist())
+                     if name in truth.get(s, {})]
+        has_truth = bool(own_truth)
+        for i, (names, values) in own_truth:
             for key, column in TRUTH_COLUMNS.items():
-                columns[column] = np.array([truth.get(int(s), {}).get(name, {}).get(key, math.nan)
-                                            for s in stamps], float)
+                if key in names:
+                    columns[column][i] = values[names.index(key)]
         settings = None
         if entry is not None:
             settings = {k: v for k, v in entry.items() if k not in ('motor_joint', 'load_joint')}
