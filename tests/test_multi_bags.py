@@ -216,3 +216,41 @@ def test_sea_reeval_refuses_actuator_on_a_single_bag(tmp_path):
     done = _tool('reeval', single, '--controller', 'ladrc', '--actuator', 'hip')
     assert done.returncode == 1 and 'not a K-actuator bag' in done.stderr
     assert len(done.stderr.splitlines()) == 1
+
+
+def _copy_without(source, path, dropped):
+    """Copy the bag ``source`` to ``path`` without the topics ``dropped``."""
+    from sea_adrc_ros.bag.reader import BagReader
+    from sea_adrc_ros.bag.writer import BagWriter
+    reader = BagReader(source)
+    with BagWriter(str(path)) as bag:
+        channels = {topic: bag.add_topic(topic, info.msg_type)
+                    for topic, info in reader.topics.items() if topic not in dropped}
+        for m in reader.messages(topics=set(channels)):
+            bag.write(channels[m.topic], m.data, log_time=m.log_time)
+    return path
+
+
+def test_a_k_bag_without_its_controller_configuration_falls_back_per_actuator(
+        leg_bag, offline, tmp_path):
+    """Mode and variant from each actuator's diagnostics, events from the plant's part."""
+    path = _copy_without(leg_bag, tmp_path / 'no_config.mcap', {'/controller/configuration'})
+    loaded = load_multi_bag(path)
+    assert list(loaded) == ['hip', 'knee', 'ankle']
+    for name, run in loaded.items():
+        expected = offline[name]
+        assert run.configuration['described_by'] == 'fallback'
+        assert (run.mode, run.variant, run.label) == (expected.mode, expected.variant,
+                                                      expected.label)
+        assert run.rate == pytest.approx(expected.rate) and run.events == expected.events
+        np.testing.assert_allclose(run.columns['tau_m'], expected.columns['tau_m'], rtol=0,
+                                   atol=1e-9)
+
+
+def test_a_k_bag_with_neither_configuration_names_its_actuators_by_the_estimates(
+        leg_bag, tmp_path):
+    path = _copy_without(leg_bag, tmp_path / 'bare.mcap', {
+        '/controller/configuration', '/plant/configuration', '/diagnostics'})
+    loaded = load_multi_bag(path)
+    assert list(loaded) == ['hip', 'knee', 'ankle']        # the estimates' order
+    assert [run.variant for run in loaded.values()] == ['model_eso', 'eladrc', 'split_eso']

@@ -749,9 +749,9 @@ def load_multi_bag(path) -> dict:
         raise InputError(f'{path}: {topic}: {one_line(error)}') from None
     controllers = configurations['controller_configuration']
     plants = configurations['plant_configuration']
-    named = {a for row in estimates.values() for a in row}
+    named = dict.fromkeys(a for row in estimates.values() for a in row)   # in their order
     actuators = _multi_actuators(path, controllers[0] if controllers else None,
-                                 plants[0] if plants else None, sorted(named))
+                                 plants[0] if plants else None, list(named))
     order = [a[0] for a in actuators]
     all_stamps = sorted(joints)
     if not all_stamps:
