@@ -39,6 +39,7 @@ from typing import Dict, Mapping, Tuple
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from sea_adrc_ros.core.health import ERROR
+from sea_adrc_ros.core.plant import SeaPlantBank
 from sea_adrc_ros.nodes.common import declare_actuator_settings
 from sea_adrc_ros.nodes.plant_node import (ACTUATOR_PLANT_SETTINGS, build_plant,
                                            plant_configuration, PlantNode, TRUTH_NAMES)
@@ -179,6 +180,7 @@ class MultiPlantNode(PlantNode):
             except ValueError as exc:
                 raise _naming_actuator(actuator, exc) from None
             self._plant_values.append(values)
+        self._plant_bank = SeaPlantBank(self.plants)   # each plant bit for bit its own step
         self.motor_joints = tuple(v['motor_joint'] for v in self._plant_values)
         self.load_joints = tuple(v['load_joint'] for v in self._plant_values)
         joints = [j for pair in zip(self.motor_joints, self.load_joints) for j in pair]
@@ -246,9 +248,8 @@ class MultiPlantNode(PlantNode):
             self._pub_truth.publish(msg)
 
     def _step_plants(self):
-        """Advance every plant one period, each holding its actuator's torque."""
-        for plant, tau in zip(self.plants, self.taus):
-            plant.step(tau)
+        """Advance every plant one period, each holding its actuator's torque (batched)."""
+        self._plant_bank.step(self.taus)
 
     # -- commands ----------------------------------------------------------------------------
     def _reject(self, topic: str, exc: MessageRejected):
