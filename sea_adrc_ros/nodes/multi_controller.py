@@ -52,7 +52,7 @@ from sea_adrc_ros.nodes.common import (apply_realtime, declare_actuator_settings
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import (configuration_message, forward_command, joints_of,
                                    MessageRejected, named_values, REJECT_REASONS, sec_to_ns,
-                                   setpoints_values, torque_commands)
+                                   set_stamp, setpoints_values, torque_commands)
 from sea_adrc_ros.ros.qos import (ANALYSIS_QOS, COMMAND_QOS, CONFIGURATION_QOS, DIAGNOSTICS_QOS,
                                   EMERGENCY_STOP_QOS, SENSOR_QOS, SETPOINT_QOS)
 from sensor_msgs.msg import JointState
@@ -197,6 +197,9 @@ class MultiControllerNode(LifecycleNode):
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
         self._pub_cmd = self.create_publisher(JointState, topics.TORQUE_COMMANDS, COMMAND_QOS)
+        self._cmd_all = torque_commands(0, [a.motor_joint for a in self.actuators],
+                                        [0.0] * len(self.actuators))
+        self._effort_msg = forward_command([0.0] * len(self.actuators), 'actuators')
         self._pub_effort = self.create_publisher(Float64MultiArray, topics.EFFORT_COMMANDS,
                                                  COMMAND_QOS)
         self._pub_est = (self.create_publisher(JointState, topics.ESTIMATES, ANALYSIS_QOS)
@@ -602,18 +605,27 @@ class MultiControllerNode(LifecycleNode):
 
     def _publish(self, stamp_ns, entries):
         """Publish one ``torque_commands`` for ``entries`` ((actuator, torque)), one stamp."""
-        joints, efforts = [], []
+        zero = self._zeroed() or (self.stop_all_on_fault and bool(self.fault_hold))
+        efforts = []
         for a, tau in entries:
-            if self._zeroed() or (self.stop_all_on_fault and self.fault_hold):
+            if zero:
                 tau = 0.0          # checked here, last, whatever else happened
             a.sent_torque = tau
-            joints.append(a.motor_joint)
             efforts.append(tau)
-        self._pub_cmd.publish(torque_commands(stamp_ns, joints, efforts))
+        if len(entries) == len(self.actuators):
+            # every actuator, in order (one joint_states per period): one message reused,
+            # as building a rosidl message costs more than publishing it
+            msg = self._cmd_all
+            set_stamp(msg.header.stamp, stamp_ns)
+            msg.effort = efforts
+        else:
+            msg = torque_commands(stamp_ns, [a.motor_joint for a, _ in entries], efforts)
+        self._pub_cmd.publish(msg)
 
     def _publish_efforts(self):
-        self._pub_effort.publish(forward_command([a.sent_torque for a in self.actuators],
-                                                 'actuators'))
+        msg = self._effort_msg
+        msg.data = [a.sent_torque for a in self.actuators]
+        self._pub_effort.publish(msg)
 
     def _publish_zero(self, actuators):
         groups = {}
