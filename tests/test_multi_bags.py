@@ -134,10 +134,31 @@ def test_a_file_that_is_no_bag_is_one_input_error(tmp_path):
 
 
 def test_the_open_loop_variant_is_inferred_from_its_estimates():
-    """``open_loop`` has no observer: its node publishes the extras only (fails on old code)."""
-    assert variant_from_topics('force', PUBLISHED_EXTRAS) == 'open_loop'
-    assert variant_from_topics('position', PUBLISHED_EXTRAS) == 'open_loop'
-    assert variant_from_topics('force', ()) == ''             # nothing recorded: not known
+    """``open_loop`` has no observer: extras only, its law the setpoint (fails on old code)."""
+    names = PUBLISHED_EXTRAS                    # setpoint, tau_m, tau_unsaturated, tau_load_hat
+    ramp = np.linspace(0.0, 1.0, 10)
+    setpoint = np.full(30, 0.4)
+    unsaturated = np.concatenate([0.4 * ramp, setpoint[10:]])    # an engage ramp, then u = r
+    sends = np.column_stack([setpoint, np.minimum(unsaturated, 0.3), unsaturated,
+                             np.full(30, np.nan)])
+    assert variant_from_topics('force', names, estimates=sends) == 'open_loop'
+    assert variant_from_topics('position', names, estimates=sends) == 'open_loop'
+    # extras only, but the command is no setpoint: a bag that names nothing
+    other = sends.copy()
+    other[:, 2] = np.sin(np.arange(30))
+    assert variant_from_topics('force', names, estimates=other) == ''
+    assert variant_from_topics('force', names) == ''          # no values to judge
+    assert variant_from_topics('force', ()) == ''
+
+
+def test_an_open_loop_single_bag_without_configuration_is_labelled_open_loop(tmp_path):
+    from _report_bags import FORCE, offline_run, write_user_bag
+    from sea_adrc_ros.tools.analysis import load_recorded_run
+    scenario, record = offline_run(dict(FORCE, controllers=['open_loop']))
+    path = write_user_bag(tmp_path / 'ladrc.mcap', scenario, record, configuration=False,
+                          diagnostics=False)
+    run = load_recorded_run(path)
+    assert run.label == 'open_loop' and run.configuration['described_by'] == 'fallback'
 
 
 def _tool(module, *args, env=None):

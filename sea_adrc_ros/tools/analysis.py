@@ -237,15 +237,40 @@ def _estimate_names_of(mode):
             for v in VARIANTS[mode]}
 
 
-def variant_from_topics(mode, estimate_names=(), diagnostics_variant=''):
+OPEN_LOOP_TOLERANCE = 1e-9
+"""[N m] How close an open-loop command is to its setpoint (:func:`variant_from_topics`)."""
+
+
+def _sends_its_setpoint(estimate_names, estimates):
+    """
+    Tell whether recorded extras-only estimates are those of ``open_loop``.
+
+    Its law is the setpoint: the unsaturated torque equals the setpoint on at least half of
+    the samples where both are recorded (the engage and stop ramps scale the others).
+    """
+    names = list(estimate_names)
+    if estimates is None or 'setpoint' not in names or 'tau_unsaturated' not in names:
+        return False
+    estimates = np.asarray(estimates, dtype=float)
+    setpoint = estimates[:, names.index('setpoint')]
+    torque = estimates[:, names.index('tau_unsaturated')]
+    known = np.isfinite(setpoint) & np.isfinite(torque)
+    if not known.any():
+        return False
+    close = np.abs(torque[known] - setpoint[known]) <= OPEN_LOOP_TOLERANCE
+    return 2 * int(close.sum()) >= int(known.sum())
+
+
+def variant_from_topics(mode, estimate_names=(), diagnostics_variant='', estimates=None):
     """
     Return the controller variant a bag's topics name, '' if they do not.
 
     For a bag without ``controller/configuration``: the ``controller`` value of the
     controller's ``/diagnostics`` if recorded, else the variants of ``mode`` whose estimates
     are the ones recorded on ``controller/estimates`` (``'gpio or gpio_steady'`` when several
-    have the same), ``'open_loop'`` when they are the node's extras only (that variant has no
-    observer). Never from the file or folder name.
+    have the same); ``'open_loop'`` when they are the node's extras only (that variant has no
+    observer) and its unsaturated torque is its setpoint (its law; a ``torque_excitation``
+    hides it, the bag then names no variant). Never from the file or folder name.
 
     Parameters
     ----------
@@ -255,6 +280,9 @@ def variant_from_topics(mode, estimate_names=(), diagnostics_variant=''):
         The names of ``controller/estimates`` (the node's extras included).
     diagnostics_variant : str
         The ``controller`` value of the controller's diagnostics ('' if none).
+    estimates : array, optional
+        The recorded estimates ``(steps, len(estimate_names))``, for the ``open_loop``
+        rule: the unsaturated torque [N m] against the setpoint [N m].
 
     """
     if diagnostics_variant:
@@ -263,13 +291,12 @@ def variant_from_topics(mode, estimate_names=(), diagnostics_variant=''):
     if mode not in VARIANTS:
         return ''
     if not names:
-        # open_loop has no observer: its node publishes the extras only
-        return EXCITATION_VARIANTS[0] if estimate_names else ''
+        return EXCITATION_VARIANTS[0] if _sends_its_setpoint(estimate_names, estimates) else ''
     return ' or '.join(v for v, known in _estimate_names_of(mode).items() if known == names)
 
 
 def describe_run(controller_config, plant_config, diagnostics, estimate_names, t, tau_load,
-                 plant_time_offset=0.0):
+                 plant_time_offset=0.0, estimates=None):
     """
     Return what a bag says about its run: mode, variant, rate, model, events, and how known.
 
@@ -293,6 +320,8 @@ def describe_run(controller_config, plant_config, diagnostics, estimate_names, t
         Recorded true load torque [N m] per sample.
     plant_time_offset : float
         [s] Subtracted from the plant's event times to put them on the axis of ``t``.
+    estimates : array, optional
+        The recorded estimates per sample (for :func:`variant_from_topics`).
 
     Raises
     ------
@@ -314,7 +343,8 @@ def describe_run(controller_config, plant_config, diagnostics, estimate_names, t
         mode = guess_mode(None, estimate_names, diagnostics.get('mode'))
         described = {'mode': mode,
                      'variant': variant_from_topics(mode, estimate_names,
-                                                    diagnostics.get('controller', '')),
+                                                    diagnostics.get('controller', ''),
+                                                    estimates),
                      'rate': 1.0 / float(np.median(np.diff(t))) if t.size > 1 else math.nan,
                      'model': SeaParameters(), 'config': None, 'source': 'fallback'}
     if plant_config and 'events' in plant_config:
@@ -461,7 +491,8 @@ def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
         about = describe_run(controllers[0] if controllers else None,
                              plants[0] if plants else None, diagnostics, estimate_names, t,
                              columns['tau_load'] if has_truth else None,
-                             plant_time_offset=origin / 1e9 if clock == SIM_TIME else 0.0)
+                             plant_time_offset=origin / 1e9 if clock == SIM_TIME else 0.0,
+                             estimates=est)
     except InputError as error:
         raise InputError(f'{path}: {error}') from None
     return RunRecord(label=about['variant'] or 'unknown controller', mode=about['mode'],
@@ -809,7 +840,8 @@ def load_multi_bag(path) -> dict:
             about = describe_run(settings, plant_entry, diagnostics.get(name, {}),
                                  estimate_names, t,
                                  columns['tau_load'] if has_truth else None,
-                                 plant_time_offset=origin / 1e9 if clock == SIM_TIME else 0.0)
+                                 plant_time_offset=origin / 1e9 if clock == SIM_TIME else 0.0,
+                                 estimates=est)
         except InputError as error:
             raise InputError(f'{path}: actuator {name}: {error}') from None
         variant = about['variant']
