@@ -193,13 +193,19 @@ def test_a_stale_actuator_zeroes_itself_or_every_actuator(rig, stop_all):
     r.set_setpoints([0.5, 0.5, 0.5])
     for k in range(1, 6):                    # all three run
         r.send(k * MS, _all_joints(k), timeout=0.3)
-    # knee's driver goes silent; hip and ankle keep coming
+    # knee's driver goes silent; hip and ankle keep coming (until the watchdog has seen it,
+    # then five periods more: a loaded machine may take long)
     import time
-    for k in range(6, 80):
+    knee = r.node.actuators[1]
+    k, after = 6, None
+    deadline = time.monotonic() + 20.0
+    while time.monotonic() < deadline and (after is None or k < after):
         joints = {j: v for j, v in _all_joints(k).items() if not j.startswith('knee')}
         r.send(k * MS, joints, expect=1, timeout=0.2)
         time.sleep(0.002)
-    knee = r.node.actuators[1]
+        k += 1
+        if after is None and knee.safety.stale:
+            after = k + 5
     assert knee.safety.stale and knee.stale_commands > 0
     last = {}
     for c in r.commands[-5:]:
@@ -212,7 +218,7 @@ def test_a_stale_actuator_zeroes_itself_or_every_actuator(rig, stop_all):
     else:
         assert last['hip_motor'] != 0.0 and last['ankle_motor'] != 0.0
     # knee comes back: every actuator is answered again with real torque (soft engage)
-    for k in range(80, 120):
+    for k in range(k, k + 40):
         r.send(k * MS, _all_joints(k), timeout=0.3)
     last = dict(zip(r.commands[-1].name, r.commands[-1].effort))
     assert all(v != 0.0 for v in last.values()), last
