@@ -21,14 +21,18 @@ tuning would have produced on that data; its own commands are returned for compa
 import dataclasses
 import functools
 import math
+from typing import Optional
 
 import numpy as np
 
 from sea_adrc_ros.bag.reader import BagReader, clock_kind
-from sea_adrc_ros.core.controllers import ControllerConfig, SeaController, VARIANTS
+from sea_adrc_ros.core.controllers import (ControllerConfig, make_controller, SeaController,
+                                           VARIANTS)
 from sea_adrc_ros.core.errors import InputError, one_line
 from sea_adrc_ros.core.metrics import step_time
-from sea_adrc_ros.core.params import SeaParameters
+from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
+from sea_adrc_ros.core.plant import SeaPlant
+from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.core.record import empty_columns, RunRecord, TRUTH_COLUMNS
 from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, EXCITATION_VARIANTS
 from sea_adrc_ros.ros import contract as topics
@@ -504,7 +508,50 @@ def load_recorded_run(path, motor_joint=None, load_joint=None) -> RecordedRun:
                                     'controller': controllers, 'plant': plants,
                                     'described_by': about['source'],
                                     'controller_config': about['config'],
-                                    TIME_ORIGIN: origin, CLOCK: clock})
+                                    TIME_ORIGIN: origin, CLOCK: clock},
+                     clean_torque=noise_free_twin_torque(
+                         plants[0] if plants else None,
+                         controllers[0] if controllers else None, about['config'],
+                         columns['setpoint']))
+
+
+def noise_free_twin_torque(plant: Optional[dict], controller: Optional[dict], config,
+                           setpoint) -> Optional[np.ndarray]:
+    """
+    Return the motor torque [N m] of a recorded lockstep run's twin without noise, or None.
+
+    The control-noise metric ``RMS(u - u_clean)`` needs the same run without measurement
+    noise (docs/analysis.md). A bag of the simulated plant in lockstep (``sea_bringup``, the
+    demo) says everything that run needs: the plant's configuration (parameters, load and
+    motor torque profiles, initial state, friction, delay), the controller's design
+    (``config``) and its start from the zero state (``soft_engage`` false), and the recorded
+    setpoint per sample. None for any other bag (a driver's, a real-time or noise-free run).
+    """
+    if not plant or not controller or config is None:
+        return None
+    noise = plant.get('noise_std_deg') or (0.0, 0.0)
+    if plant.get('timing') != 'lockstep' or not any(float(v) > 0.0 for v in noise) \
+            or controller.get('soft_engage', True):
+        return None
+    try:
+        params = SeaParameters.from_mapping({f: float(plant[f'sea.{f}']) for f in SEA_FIELDS})
+        twin = SeaPlant(params, 1.0 / config.rate,
+                        load_torque=profile_from_spec(plant.get('load_torque')),
+                        motor_torque=profile_from_spec(plant.get('motor_torque')),
+                        x0=list(plant.get('initial_state') or (0.0, 0.0, 0.0, 0.0)),
+                        coulomb_friction=float(plant.get('coulomb_friction') or 0.0),
+                        command_delay=float(plant.get('command_delay') or 0.0))
+        law = make_controller(config)
+    except (KeyError, TypeError, ValueError):
+        return None        # a configuration this version cannot rebuild: no metric
+    setpoint = np.asarray(setpoint, dtype=float)
+    torque = np.full(len(setpoint), np.nan)
+    for k, r in enumerate(setpoint):
+        if not math.isfinite(r):
+            break                              # a missing sample: the twin stops there
+        torque[k] = law.step(twin.measure(), r)
+        twin.step(torque[k])
+    return torque
 
 
 def run_metrics(run: RunRecord) -> dict:

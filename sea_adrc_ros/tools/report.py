@@ -302,7 +302,9 @@ def make_report(bags, out_dir, mode=None, progress=print):
              'output and a command); it diverged where its output first leaves ±1e3 '
              '(docs/reports.md). dτ RMS is the step-to-step torque change, which mixes '
              'transients with noise; "u noise RMS" is the control noise RMS(u - u_clean) '
-             "against the run's noise-free twin where the record has one (an offline run), "
+             "against the run's noise-free twin where the record has one (an offline run, "
+             'or a lockstep bag of the simulated plant, whose twin is rebuilt from its '
+             'configurations), '
              'and the frequency-domain section predicts it for every controller.', '']
     for group, runs in _groups(loaded).items():
         rows = []
