@@ -208,7 +208,7 @@ def test_a_stale_actuator_zeroes_itself_or_every_actuator(rig, stop_all):
             after = k + 5
     assert knee.safety.stale and knee.stale_commands > 0
     last = {}
-    for c in r.commands[-5:]:
+    for c in r.commands:          # each motor's latest command (the watchdog's zero for knee)
         last.update(zip(c.name, c.effort))
     assert last['knee_motor'] == 0.0
     if stop_all:

@@ -101,9 +101,15 @@ def test_unanswered_sample_raises_a_clear_timeout(ros_context):
     ex = make_executor(ros_context)
     ex.add_node(plant)
     ex.add_node(probe)
-    with pytest.raises(LockstepTimeout, match=r'stamped t=0.003000000 s \(sample 3\) within 0.2'):
-        spin_until(ex, lambda: plant.finished, timeout=10.0)
-    assert plant.k == 3 and plant.republished == 1 and not plant.finished
+    try:
+        with pytest.raises(LockstepTimeout,
+                           match=r'stamped t=0.003000000 s \(sample 3\) within 0.2'):
+            spin_until(ex, lambda: plant.finished, timeout=10.0)
+        assert plant.k == 3 and plant.republished == 1 and not plant.finished
+    finally:
+        ex.shutdown()
+        plant.destroy_node()
+        probe.destroy_node()
 
 
 def test_commands_with_other_stamps_are_ignored(ros_context):
