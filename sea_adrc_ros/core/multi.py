@@ -20,20 +20,17 @@ Every bad file ends in :class:`~sea_adrc_ros.core.errors.InputError` naming the 
 key (docs/errors.md): ``actuators[1] (knee): ...`` for a block.
 """
 from dataclasses import dataclass, replace
-import re
 from typing import Optional, Tuple
 
 from .errors import InputError
 from .scenario import (MULTI_ACTUATOR_KEY, read_scenario_yaml, Scenario, scenario_from_dict,
                        SCENARIO_KEYS, shared_timing, unknown_keys_message)
-from .settings import ALL_VARIANTS, VARIANTS
+from .settings import ACTUATOR_NAME, ALL_VARIANTS, VARIANTS
 
 __all__ = ['ActuatorCase', 'MultiScenario', 'MULTI_SCENARIO_KEYS', 'ACTUATOR_KEYS',
            'ACTUATOR_NAME', 'load_multi_scenario', 'multi_scenario_from_dict',
            'is_multi_actuator_file', 'default_variant']
 
-ACTUATOR_NAME = re.compile(r'[A-Za-z][A-Za-z0-9_]*')
-"""An actuator name: a valid ROS parameter name fragment (``hip.mode``, ``hip_motor``)."""
 
 MULTI_SCENARIO_KEYS = {
     'name': 'scenario name',

@@ -18,6 +18,7 @@ takes the same :class:`Setting` (a later issue).
 """
 from dataclasses import dataclass
 import math
+import re
 import sys
 from typing import Callable, Optional, Tuple, Union
 
@@ -26,6 +27,7 @@ from .params import POSITIVE_FIELDS, SEA_FIELDS, SEA_UNITS, SeaParameters
 
 __all__ = ['Setting', 'CONTROLLER_SETTINGS', 'NODE_SETTINGS', 'REALTIME_SETTINGS',
            'ACTUATORS_SETTING', 'MULTI_ACTUATOR_SETTINGS', 'ACTUATOR_NODE_SETTINGS',
+           'ACTUATOR_NAME', 'check_actuator_names',
            'RECORDER_SETTINGS',
            'REPLAY_SETTINGS', 'PLANT_SETTINGS', 'SETPOINT_SETTINGS', 'check_values',
            'MODEL_PREFIX', 'setting',
@@ -449,6 +451,32 @@ ACTUATORS_SETTING = Setting(
     'torque_commands, effort_commands; per-actuator settings <name>.<setting>); empty: one '
     'actuator on the single-actuator topics', read_only=True)
 """Declared by the controller and plant nodes before anything else: it chooses their form."""
+
+ACTUATOR_NAME = re.compile(r'[A-Za-z][A-Za-z0-9_]*')
+"""An actuator name: a valid ROS parameter name fragment (``hip.mode``, ``hip_motor``)."""
+
+
+def check_actuator_names(names) -> tuple:
+    """
+    Return ``names`` as a tuple if they are valid, distinct actuator names.
+
+    Raises
+    ------
+    SettingError
+        For a name that cannot prefix a ROS parameter (letters, digits and ``_``, starting
+        with a letter) or a name given more than once.
+
+    """
+    names = tuple(names)
+    for name in names:
+        if not isinstance(name, str) or not ACTUATOR_NAME.fullmatch(name):
+            raise SettingError(f'actuators: {name!r} is not a valid actuator name (letters, '
+                               'digits and _, starting with a letter)')
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise SettingError(f'actuators: {", ".join(repeated)} given more than once')
+    return names
+
 
 MULTI_ACTUATOR_SETTINGS = (
     ACTUATORS_SETTING,

@@ -29,7 +29,6 @@ torque; with ``stop_all_on_fault`` (default) every actuator's torque, until all 
 again, when each soft-engages. The lifecycle and the emergency stop act on all actuators.
 """
 import math
-import re
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -42,7 +41,8 @@ from sea_adrc_ros.core.health import Counters, ERROR, HealthWindow, WARN
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.safety import SafetyMonitor, Sample, watchdog_period
 from sea_adrc_ros.core.settings import (ACTUATOR_NODE_SETTINGS, ACTUATORS_SETTING,
-                                        CONTROLLER_SETTINGS, MULTI_ACTUATOR_SETTINGS,
+                                        check_actuator_names, CONTROLLER_SETTINGS,
+                                        MULTI_ACTUATOR_SETTINGS,
                                         NODE_SETTINGS, REALTIME_SETTINGS, setting,
                                         SettingError)
 from sea_adrc_ros.nodes.common import (apply_realtime, declare_actuator_settings,
@@ -70,27 +70,9 @@ ACTUATOR_CONTROLLER_SETTINGS = tuple(s for s in CONTROLLER_SETTINGS
 #: Values appended to each actuator's estimates (as in the single-actuator node).
 EXTRA_ESTIMATES = ('setpoint', 'tau_m', 'tau_unsaturated', 'tau_load_hat')
 JOINT_REJECTIONS = REJECT_REASONS + ('old_stamp',)
-NAME_PATTERN = re.compile(r'[A-Za-z][A-Za-z0-9_]*\Z')
 #: Topics whose publishers are counted: more than one is a WARN.
 WATCHED_TOPICS = {'joint_states': topics.JOINT_STATES, 'setpoints': topics.SETPOINTS,
                   'clock': topics.CLOCK}
-
-
-def check_actuator_names(names) -> tuple:
-    """
-    Return ``names`` as a tuple if they are valid actuator names, else raise ``ValueError``.
-
-    A name is a parameter-name fragment (``[A-Za-z][A-Za-z0-9_]*``), used once.
-    """
-    names = tuple(names)
-    for name in names:
-        if not NAME_PATTERN.match(name):
-            raise ValueError(f'actuators: {name!r} is not a valid actuator name (a letter, '
-                             'then letters, digits or _)')
-    twice = sorted({n for n in names if names.count(n) > 1})
-    if twice:
-        raise ValueError(f'actuators: {twice} given more than once')
-    return names
 
 
 def _mode_dependent(s) -> bool:

@@ -25,7 +25,6 @@ With the parameter ``actuators`` non-empty the same node (name ``plant_node``, e
 into it right after declaring the parameters; the loop (lockstep watchdog, timeouts,
 re-publication, diagnostics timer) is this module's, shared.
 """
-import re
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -36,8 +35,8 @@ from sea_adrc_ros.core.health import ERROR, OK, WARN
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import profile_from_spec
-from sea_adrc_ros.core.settings import (ACTUATORS_SETTING, PLANT_SETTINGS, REALTIME_SETTINGS,
-                                        SettingError)
+from sea_adrc_ros.core.settings import (ACTUATORS_SETTING, check_actuator_names,
+                                        PLANT_SETTINGS, REALTIME_SETTINGS)
 from sea_adrc_ros.nodes.common import (apply_realtime, declare_settings, GcControl, parse_spec,
                                        run_main, Throttle)
 from sea_adrc_ros.ros import contract as topics
@@ -82,15 +81,8 @@ def declare_actuators(node) -> list:
         parameter (letters, digits and ``_``, starting with a letter).
 
     """
-    names = list(declare_settings(node, (ACTUATORS_SETTING,))[ACTUATORS_SETTING.name])
-    for name in names:
-        if not re.fullmatch(r'[A-Za-z][A-Za-z0-9_]*', name):
-            raise SettingError(f'actuators: {name!r} is not a valid actuator name (letters, '
-                               'digits and _, starting with a letter)')
-    repeated = sorted({n for n in names if names.count(n) > 1})
-    if repeated:
-        raise SettingError(f'actuators: {", ".join(repeated)} given more than once')
-    return names
+    return list(check_actuator_names(
+        declare_settings(node, (ACTUATORS_SETTING,))[ACTUATORS_SETTING.name]))
 
 
 def build_plant(values: dict, dt: float) -> SeaPlant:
