@@ -591,23 +591,19 @@ def main(argv=None) -> int:
     return run_cli('sea_bringup', lambda: _run(args))
 
 
-def _run(args):
+def _with_duration(scenario, duration):
+    """Return ``scenario`` (single or K-actuator) with ``--duration``, if given."""
+    if duration is None:            # 0 is refused, not read as "the scenario's"
+        return scenario
+    try:
+        return scenario.with_duration(duration)
+    except InputError as error:
+        raise InputError(f'--duration: {error}') from None
+
+
+def _check_outputs(args):
+    """Check ``--csv`` and ``--record`` before the run, not after it."""
     from sea_adrc_ros.bag.writer import check_output
-    from sea_adrc_ros.core.multi import is_multi_actuator_file
-    from sea_adrc_ros.core.scenario import load_scenario
-    from sea_adrc_ros.tools.sim import check_variants
-    if is_multi_actuator_file(args.scenario):
-        return _run_multi(args)
-    scenario = load_scenario(args.scenario)
-    if args.duration is not None:   # 0 is refused, not read as "the scenario's"
-        try:
-            scenario = scenario.with_duration(args.duration)
-        except InputError as error:
-            raise InputError(f'--duration: {error}') from None
-    variants = check_variants(scenario, args.controller or list(scenario.controllers))
-    if args.record and len(variants) > 1:
-        raise InputError(f'--record takes one --controller (the scenario lists {variants})')
-    # outputs are checked before the run, not after it
     if args.csv:
         check_output_file(args.csv, '--csv')
     if args.record:
@@ -615,6 +611,20 @@ def _run(args):
             check_output(args.record)
         except InputError as error:
             raise InputError(f'--record {error}') from None
+
+
+def _run(args):
+    from sea_adrc_ros.core.multi import is_multi_actuator_file
+    from sea_adrc_ros.core.scenario import load_scenario
+    from sea_adrc_ros.tools.sim import check_variants
+    if is_multi_actuator_file(args.scenario):
+        return _run_multi(args)
+    scenario = load_scenario(args.scenario)
+    scenario = _with_duration(scenario, args.duration)
+    variants = check_variants(scenario, args.controller or list(scenario.controllers))
+    if args.record and len(variants) > 1:
+        raise InputError(f'--record takes one --controller (the scenario lists {variants})')
+    _check_outputs(args)
     runs = []
     for variant in variants:
         try:
@@ -637,25 +647,14 @@ def _run(args):
 
 def _run_multi(args):
     """``sea_bringup`` on a K-actuator scenario: the K-form nodes, one run, a record each."""
-    from sea_adrc_ros.bag.writer import check_output
     from sea_adrc_ros.core.multi import load_multi_scenario
     multi = load_multi_scenario(args.scenario)
     if args.controller:
         raise InputError('--controller: a K-actuator scenario gives each actuator its '
                          f'variant ({multi.name}: ' + ', '.join(
                              f'{c.name} {c.variant}' for c in multi.actuators) + ')')
-    if args.duration is not None:
-        try:
-            multi = multi.with_duration(args.duration)
-        except InputError as error:
-            raise InputError(f'--duration: {error}') from None
-    if args.csv:
-        check_output_file(args.csv, '--csv')
-    if args.record:
-        try:
-            check_output(args.record)
-        except InputError as error:
-            raise InputError(f'--record {error}') from None
+    multi = _with_duration(multi, args.duration)
+    _check_outputs(args)
     try:
         records = run_ros_multi_scenario(multi, record=args.record, executor=args.executor)
     except USER_ERRORS:
