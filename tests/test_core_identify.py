@@ -118,6 +118,25 @@ def test_coulomb_friction_the_model_lacks_stays_within_10_percent_but_shows_in_t
     assert any('theta_m is not white' in w for w in fit.warnings), fit.warnings
 
 
+def test_coulomb_friction_in_the_model_recovers_all_six_and_the_friction_within_1_percent():
+    friction = 5e-4
+    fit = identify(record(0.1, coulomb_friction=friction), coulomb_friction=True)
+    errors, _ = errors_and_z(fit)
+    assert max(abs(e) for e in errors.values()) < 0.01, errors
+    assert fit.coulomb_friction == pytest.approx(friction, rel=0.01)
+    assert fit.noise_std[0] < 3 * np.deg2rad(0.1)      # the misfit above is gone
+    assert fit.correlation.shape == (7, 7)              # six parameters and the friction
+    assert fit.as_dict()['coulomb_friction'] == fit.coulomb_friction
+
+
+def test_a_friction_term_on_a_plant_without_friction_finds_none(fit_low_noise):
+    fit = identify(fit_low_noise.datasets, coulomb_friction=True)
+    assert abs(fit.coulomb_friction) < 4 * fit.coulomb_friction_se < 1e-6
+    errors, _ = errors_and_z(fit)
+    assert max(abs(e) for e in errors.values()) < 0.01, errors
+    assert fit_low_noise.coulomb_friction is None
+
+
 def test_a_0p3_ms_command_delay_the_model_lacks_stays_within_10_percent():
     fit = identify(record(0.1, command_delay=3e-4))
     errors, _ = errors_and_z(fit)

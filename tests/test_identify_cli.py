@@ -77,6 +77,22 @@ def test_fix_and_initial_values(bags, tmp_path, capsys):
     capsys.readouterr()
 
 
+def test_coulomb_friction_flag_estimates_the_friction_and_writes_it_for_scenarios(
+        tmp_path, capsys):
+    truth = user_bag(tmp_path / 'friction.mcap', coulomb_friction=5e-4).plant
+    block, fit_json = tmp_path / 'b.yaml', tmp_path / 'f.json'
+    assert main([str(tmp_path / 'friction.mcap'), '--coulomb-friction', '--scenario-out',
+                 str(block), '--json', str(fit_json)]) == 0
+    printed = capsys.readouterr().out
+    fit = json.loads(fit_json.read_text())
+    assert fit['coulomb_friction'] == pytest.approx(5e-4, rel=0.02)
+    assert fit['parameters']['C_M'] == pytest.approx(truth.C_M, rel=0.05)
+    assert 'F_c' in printed and 'Coulomb friction' in printed
+    scenario = scenario_from_dict({'name': 'x', 'mode': 'force', 'duration': 1.0,
+                                   **yaml.safe_load(block.read_text())})
+    assert scenario.coulomb_friction == pytest.approx(5e-4, rel=0.02)
+
+
 @pytest.mark.parametrize('case, words', [
     ('missing', 'no such bag'),
     ('garbage', 'sea_identify: error: '),

@@ -31,7 +31,8 @@ from .params import SEA_FIELDS, SeaParameters
 __all__ = ['IdentificationData', 'FitResult', 'identify', 'simulate_angles',
            'equation_error_fit', 'frequency_response', 'model_frequency_response',
            'spring_resonance', 'excitation_band', 'DEFAULT_FIXED', 'MIN_SAMPLES',
-           'CONDITION_WARNING', 'WHITENESS_WARNING', 'segments_from_columns']
+           'CONDITION_WARNING', 'WHITENESS_WARNING', 'segments_from_columns',
+           'motor_velocity_sign']
 
 DEFAULT_FIXED = ('N',)
 """Parameters held at their initial value unless asked otherwise (N: the gear datasheet)."""
@@ -442,6 +443,10 @@ class FitResult:
     band : tuple
         The excitation band ``(f_low, f_high)`` [Hz]; ``resonance`` the identified spring
         resonance [Hz].
+    coulomb_friction, coulomb_friction_se : float or None
+        The estimated Coulomb friction torque on the motor and its standard error [N m]
+        (``identify(coulomb_friction=True)``; else None). ``correlation`` then has one more
+        row and column, last, for it.
 
     """
 
@@ -464,6 +469,8 @@ class FitResult:
     cost: float
     evaluations: int
     datasets: list = field(default_factory=list, repr=False)
+    coulomb_friction: Optional[float] = None
+    coulomb_friction_se: Optional[float] = None
 
     def relative_errors(self, truth: SeaParameters) -> Dict[str, float]:
         """Return ``(estimate - truth)/truth`` of each free parameter [-]."""
@@ -489,25 +496,46 @@ class FitResult:
             'cost': self.cost, 'evaluations': self.evaluations,
             'recordings': [{'label': d.label, 'samples': d.samples, 'dt': d.dt}
                            for d in self.datasets],
+            'coulomb_friction': self.coulomb_friction,
+            'coulomb_friction_standard_error': self.coulomb_friction_se,
         }
 
 
 class _Problem:
-    """The separable least-squares problem: log-parameters in, weighted residuals out."""
+    """
+    The separable least-squares problem: log-parameters in, weighted residuals out.
 
-    def __init__(self, datasets, base, free, offsets):
+    With ``friction`` the last entry of the vector is the Coulomb friction torque on the
+    motor in units of the torque's standard deviation (linear, not a logarithm: it may be
+    0): its regressor is the forced response to ``-sign(omega_M)``, held like the command.
+    """
+
+    def __init__(self, datasets, base, free, offsets, friction=False):
         self.datasets, self.base, self.free, self.offsets = datasets, base, tuple(free), offsets
         self.weights = np.array([1.0 / max(np.std(np.concatenate(
             [getattr(d, n) for d in datasets])), 1e-12) for n in ('theta_m', 'theta_l')])
-        self.linear = []
+        self.friction = friction
+        self.torque_scale = float(np.std(np.concatenate([d.torque for d in datasets])))
+        self.signs = [motor_velocity_sign(d.theta_m, d.dt) for d in datasets] \
+            if friction else None
 
-    def params(self, log_values):
+    def params(self, values):
+        log_values = values[:len(self.free)]
         values = dict(zip(self.free, np.exp(log_values)))
         return SeaParameters.from_mapping(values, base=self.base)
 
-    def fit_one(self, p, d):
+    def coulomb(self, values) -> float:
+        """Return the Coulomb friction torque [N m] of the vector (0 without friction)."""
+        return float(values[-1]) * self.torque_scale if self.friction else 0.0
+
+    def fit_one(self, p, d, friction=0.0, index=None):
         """Return the prediction with ``x0`` (and offsets) solved by linear least squares."""
-        forced, basis = _responses(p, d.dt, d.torque)
+        torque = d.torque
+        if self.friction:
+            i = index if index is not None else next(
+                j for j, other in enumerate(self.datasets) if other is d)
+            torque = torque - friction * self.signs[i]
+        forced, basis = _responses(p, d.dt, torque)
         T, w = d.samples, self.weights
         n_lin = 6 if self.offsets else 4
         M = np.zeros((T, 2, n_lin))                          # weighted linear regressors
@@ -525,17 +553,43 @@ class _Problem:
             y_hat = y_hat + theta[4:6][None, :]
         return y_hat, theta
 
-    def residuals(self, log_values):
+    def update_signs(self, values):
+        """Take ``sign(omega_M)`` from the model's noise-free prediction at ``values``."""
+        p, friction = self.params(values), self.coulomb(values)
+        self.signs = [motor_velocity_sign(self.fit_one(p, d, friction, i)[0][:, 0], d.dt,
+                                          smooth=False)
+                      for i, d in enumerate(self.datasets)]
+
+    def residuals(self, values):
         try:
-            p = self.params(log_values)
+            p = self.params(values)
         except ValueError:
             return np.full(sum(2 * d.samples for d in self.datasets), 1e6)
+        friction = self.coulomb(values)
         out = []
-        for d in self.datasets:
-            y_hat, _ = self.fit_one(p, d)
+        for i, d in enumerate(self.datasets):
+            y_hat, _ = self.fit_one(p, d, friction, i)
             r = ((d.outputs - y_hat) * self.weights[None, :]).reshape(-1)
             out.append(np.where(np.isfinite(r), r, 1e6))
         return np.concatenate(out)
+
+
+def motor_velocity_sign(theta_m, dt, smooth=True) -> np.ndarray:
+    """
+    Return ``sign(omega_M)`` at each sample from motor angles [rad] (the friction regressor).
+
+    ``smooth``: measured angles, differentiated by a Savitzky-Golay filter (quadratic,
+    11 ms window); else a noise-free prediction, by central differences.
+    """
+    theta_m = np.asarray(theta_m, dtype=float)
+    if smooth:
+        window = max(5, 2 * int(round(0.005 / dt)) + 1)
+        if theta_m.size <= window:
+            return np.sign(np.gradient(theta_m, dt))
+        omega = signal.savgol_filter(theta_m, window, 2, deriv=1, delta=dt)
+    else:
+        omega = np.gradient(theta_m, dt)
+    return np.sign(omega)
 
 
 def _fit_statistics(y, y_hat):
@@ -551,7 +605,8 @@ def _fit_statistics(y, y_hat):
 
 def identify(datasets: Sequence[IdentificationData], initial: Optional[SeaParameters] = None,
              fixed: Sequence[str] = DEFAULT_FIXED, offsets: bool = True,
-             equation_error_start: bool = True, reweight: bool = True) -> FitResult:
+             equation_error_start: bool = True, reweight: bool = True,
+             coulomb_friction: bool = False) -> FitResult:
     """
     Fit one SEA model to one or more recordings by output error (see the module docstring).
 
@@ -572,6 +627,13 @@ def identify(datasets: Sequence[IdentificationData], initial: Optional[SeaParame
     reweight : bool
         Refit once with each angle weighted by its residual standard deviation (near
         maximum likelihood for white measurement noise).
+    coulomb_friction : bool
+        Also estimate a Coulomb friction torque ``F_c`` [N m] on the motor shaft: the
+        torque ``u_k - F_c sign(omega_M,k)`` drives the model (held over the period, as
+        the plant's friction). ``sign(omega_M)`` comes first from the measured motor angle
+        (Savitzky-Golay derivative), then from the fitted model's prediction, and the fit
+        is refined once with it. Without it a linear model absorbs the friction as
+        viscous damping in ``C_M``.
 
     Returns
     -------
@@ -598,12 +660,14 @@ def identify(datasets: Sequence[IdentificationData], initial: Optional[SeaParame
         if float(np.std(d.torque)) < MIN_TORQUE_STD:
             raise InputError(f'{d.label or "a recording"}: no excitation: the motor torque '
                              'is constant')
-    problem = _Problem(datasets, initial, free, offsets)
+    problem = _Problem(datasets, initial, free, offsets, friction=coulomb_friction)
     starts = [equation_error_fit(datasets, initial, free)] if equation_error_start else []
     starts.append(initial)
 
     def solve(start):
         x0 = np.log([getattr(start, n) for n in free])
+        if coulomb_friction:
+            x0 = np.append(x0, 0.0)
         return least_squares(problem.residuals, x0, method='lm', xtol=1e-8, ftol=1e-10)
 
     best, start_used, evaluations = None, None, 0
@@ -615,16 +679,20 @@ def identify(datasets: Sequence[IdentificationData], initial: Optional[SeaParame
         y = np.vstack([d.outputs for d in datasets])
         if 2 * best.cost / y.size < 0.05:           # explains > 95 % of the weighted variance
             break
+    if coulomb_friction:
+        problem.update_signs(best.x)
     if reweight:
-        p = problem.params(best.x)
-        residual = np.vstack([d.outputs - problem.fit_one(p, d)[0] for d in datasets])
+        p, friction = problem.params(best.x), problem.coulomb(best.x)
+        residual = np.vstack([d.outputs - problem.fit_one(p, d, friction, i)[0]
+                              for i, d in enumerate(datasets)])
         problem.weights = 1.0 / np.maximum(residual.std(axis=0), 1e-15)
+    if reweight or coulomb_friction:
         best = least_squares(problem.residuals, best.x, method='lm', xtol=1e-8, ftol=1e-10)
         evaluations += best.nfev
-    params = problem.params(best.x)
+    params, friction = problem.params(best.x), problem.coulomb(best.x)
     J = best.jac
     n_obs, n_lin = J.shape[0], len(datasets) * (6 if offsets else 4)
-    s2 = 2.0 * best.cost / max(n_obs - len(free) - n_lin, 1)
+    s2 = 2.0 * best.cost / max(n_obs - best.x.size - n_lin, 1)
     norms = np.linalg.norm(J, axis=0)
     norms[norms == 0] = 1.0
     singular = np.linalg.svd(J / norms, compute_uv=False)
@@ -633,16 +701,17 @@ def identify(datasets: Sequence[IdentificationData], initial: Optional[SeaParame
         cov = s2 * np.linalg.inv(J.T @ J)
     except np.linalg.LinAlgError:
         cov = np.full((len(free), len(free)), math.inf)
-    sd_log = np.sqrt(np.abs(np.diag(cov)))
+    sd_log = np.sqrt(np.abs(np.diag(cov)))       # the friction's entry: linear, scaled
     standard_errors = {n: float(getattr(params, n) * s) for n, s in zip(free, sd_log)}
+    friction_se = float(sd_log[-1] * problem.torque_scale) if coulomb_friction else None
     for n in SEA_FIELDS:
         standard_errors.setdefault(n, 0.0)
     with np.errstate(invalid='ignore', divide='ignore'):
         correlation = cov / np.outer(sd_log, sd_log)
 
     predictions, states, offs, nrmse, vaf, residuals = [], [], [], [], [], []
-    for d in datasets:
-        y_hat, theta = problem.fit_one(params, d)
+    for i, d in enumerate(datasets):
+        y_hat, theta = problem.fit_one(params, d, friction, i)
         predictions.append(y_hat)
         states.append(theta[:4])
         offs.append(theta[4:6] if offsets else np.zeros(2))
@@ -692,4 +761,6 @@ def identify(datasets: Sequence[IdentificationData], initial: Optional[SeaParame
                      warnings=warnings, residual_spectrum=spectrum, predictions=predictions,
                      initial_states=states, offsets=offs, band=band, resonance=resonance,
                      start=start_used, cost=float(best.cost), evaluations=int(evaluations),
-                     datasets=datasets)
+                     datasets=datasets,
+                     coulomb_friction=friction if coulomb_friction else None,
+                     coulomb_friction_se=friction_se)

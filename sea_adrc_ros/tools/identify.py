@@ -82,6 +82,10 @@ def build_parser():
     parser.add_argument('--plot', metavar='FIT.png',
                         help='draw the data FRF (csd/welch) against the model Bode, and the '
                         'residual spectrum')
+    parser.add_argument('--coulomb-friction', action='store_true',
+                        help='also estimate a Coulomb friction torque on the motor [N m] '
+                             '(without it a linear model puts the friction into C_M); '
+                             "written as the scenario block's plant_coulomb_friction")
     parser.add_argument('--no-offsets', action='store_true',
                         help='do not estimate constant angle offsets per bag')
     return parser
@@ -146,7 +150,10 @@ def params_file_text(fit, sources) -> str:
 def scenario_block_text(fit) -> str:
     """Return the ``plant:`` and ``controller_model:`` lines of a scenario for the fit."""
     mapping = ', '.join(f'{n}: {getattr(fit.params, n):.6g}' for n in SEA_FIELDS)
-    return f'plant: {{{mapping}}}\ncontroller_model: {{{mapping}}}\n'
+    text = f'plant: {{{mapping}}}\ncontroller_model: {{{mapping}}}\n'
+    if fit.coulomb_friction is not None:
+        text += f'plant_coulomb_friction: {max(fit.coulomb_friction, 0.0):.6g}\n'
+    return text
 
 
 def plot_fit(fit, path):
@@ -200,6 +207,11 @@ def _report(fit, initial):
         rel = f'{100 * se / value:.3g}%' if n in fit.free else 'fixed'
         lines.append(f'{n:<10}{value:>14.6g}{se:>12.3g}{rel:>9}{getattr(initial, n):>14.6g}'
                      f'  {SEA_UNITS[n]}')
+    if fit.coulomb_friction is not None:
+        value, se = fit.coulomb_friction, fit.coulomb_friction_se
+        rel = f'{100 * se / abs(value):.3g}%' if value else '-'
+        lines.append(f'{"F_c":<10}{value:>14.6g}{se:>12.3g}{rel:>9}{0.0:>14.6g}  N m '
+                     '(Coulomb friction on the motor)')
     for i, (nrmse, vaf) in enumerate(zip(fit.nrmse, fit.vaf)):
         lines.append(f'recording {i} ({fit.datasets[i].label}, {fit.datasets[i].samples} '
                      f'samples): VAF theta_m {vaf["theta_m"]:.3f} %, theta_l '
@@ -236,7 +248,8 @@ def _run(args):
             initial = initial.replace(**values)
         except ValueError as error:
             raise InputError(f'--fix: {error}') from None
-    fit = identify(segments, initial=initial, fixed=tuple(fixed), offsets=not args.no_offsets)
+    fit = identify(segments, initial=initial, fixed=tuple(fixed), offsets=not args.no_offsets,
+                   coulomb_friction=args.coulomb_friction)
     print(_report(fit, initial))
     for warning in fit.warnings:
         print(f'sea_identify: warning: {warning}', file=sys.stderr)
