@@ -129,3 +129,43 @@ def test_an_immediate_stop_of_one_controller_zeroes_only_its_torque_in_the_bank(
     assert not controllers[1].engaged
     controllers[1].engage((0.0, 0.0), ramp_time=0.0, setpoint=0.5)
     assert bank.step(y, r)[1] != 0.0
+
+
+def test_a_refused_input_leaves_the_last_measurement_a_swap_starts_from():
+    """A bumpless swap matches the torque from the last step's inputs: a refused step
+    (NaN) must not have written its measurement into them."""
+    y, r = np.array([[0.01, 0.02], [0.0, 0.03]]), np.array([0.2, 0.1])
+    torques = []
+    for refuse in (False, True):
+        bank = ControllerBank([make_controller(ControllerConfig.default('position', variant=v))
+                               for v in ('model_eso', 'gpio')])
+        for _ in range(50):
+            bank.step(y, r)
+        if refuse:
+            with pytest.raises(ValueError, match='finite'):
+                bank.step(np.array([[math.nan, 0.0], [math.inf, 0.0]]), r)
+        eladrc = ControllerConfig.default('position', variant='eladrc')
+        bank.replace(0, make_controller(eladrc))
+        torques.append(bank.step(y, r))
+    np.testing.assert_array_equal(torques[0], torques[1])
+    assert np.all(np.isfinite(torques[1]))
+
+
+def test_a_controller_with_torque_excitation_is_stepped_on_its_own_every_period():
+    excitation = {'type': 'sine', 'amplitude': 0.05, 'frequency': 7.0}
+    configs = [ControllerConfig.default('force', variant='model_eso',
+                                        torque_excitation=excitation),
+               ControllerConfig.default('position', variant='gpio')]
+    alone = [make_controller(c) for c in configs]
+    bank = ControllerBank([make_controller(c) for c in configs])
+    plants = [[_plant(c, k) for k, c in enumerate(configs)] for _ in range(2)]
+    for step in range(300):
+        setpoints = [_setpoint(c.mode, step * configs[0].dt) for c in configs]
+        expected = np.array([c.step(p.measure(), s)
+                             for c, p, s in zip(alone, plants[0], setpoints)])
+        got = bank.step([p.measure() for p in plants[1]], setpoints)
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12, err_msg=f'{step}')
+        for group, taus in zip(plants, (expected, got)):
+            for p, tau in zip(group, taus):
+                p.step(tau)
+    assert np.ptp(expected) > 0

@@ -2,31 +2,39 @@
 K controllers stepped as one batched computation (issue 12: many actuators per node).
 
 A :class:`ControllerBank` holds K :class:`~sea_adrc_ros.core.controllers.SeaController` s,
-any modes and variants. Their step states are concatenated into one vector ``x`` (each
-controller's ``[z, theta_M, theta_L, setpoint, u]`` is a slice of it, bound with
-:meth:`SeaController.bind_storage`), and their maps into two block-diagonal matrices: ``U``
-(K rows, the torque laws ``u = c . [z, g]``) and ``W`` (``[xhat; z+] = W [z, g, u]``). A step
-is then two matrix-vector products for all K, whatever the mix, and every controller's own
-methods (``engage``, ``disengage``, ``transfer_state_from``, ``estimates``) still act on the
-same numbers.
+any modes and variants. Their step states are the rows of one array ``X`` (K, N): row k
+holds controller k's ``[z, theta_M, theta_L, setpoint, u]`` right-aligned (bound with
+:meth:`SeaController.bind_storage`), so the measurements, setpoints and torques of all K
+are columns ``N-4 .. N-1`` and each controller's ``z`` ends at column ``N-5``. Its maps are
+stacked the same way, zero-padded on the left: ``U`` (K, N), the torque laws
+``u = c . [z, g]``, and ``W`` (K, M, N), ``[xhat; z+] = W [z, g, u]``, into the rows of
+``O`` (K, M). A step is then a few whole-array operations and two batched products
+(``numpy.matmul`` over the K rows), whatever the mix; every controller's own methods
+(``engage``, ``disengage``, ``transfer_state_from``, ``estimates``) act on the same numbers.
+
+The padding columns of ``X`` receive part of the previous output on each state update (one
+slice copy moves every ``z+`` in place); their columns of ``U`` and ``W`` are zero, so they
+never enter a result. Stacked small products cost about ``K M N`` multiply-adds, against
+``(K M)(K N)`` for one block-diagonal matrix: 12 mixed controllers are 1.8 us here against
+2.5 us, 48 are 7 us against 50 us.
 
 The batched step is :meth:`SeaController.step` for every controller, in the same order of
 operations: the law's torque, the engage/stop ramp scale, the torque limit, the rate limit,
 exactly 0 when stopped, then the observer update. A controller whose step is not the plain
-linear one this period (a torque match pending after a variant swap) is stepped on its own.
-Saturation flags and unsaturated torques are the bank's arrays (:attr:`saturated`,
-:attr:`unsaturated_torque`); each controller's ``last_torque`` is its slot of the bank's
-state, so it is up to date. A controller's torque match after a variant swap makes it not
-:attr:`~SeaController.batchable`; swap through :meth:`replace`.
-
-Dense block-diagonal products suit the robots this is for (K up to a few dozen: 48 mixed
-controllers make a 672 x 528 ``W``); a sparse or grouped product would pay more per call.
+linear one this period (a torque match pending after a variant swap, a ``torque_excitation``)
+makes the bank step every controller on its own. Saturation flags and unsaturated torques
+are the bank's arrays (:attr:`saturated`, :attr:`unsaturated_torque`); each controller's
+``last_torque`` is its slot of the bank's state, so it is up to date. Swap a controller
+through :meth:`replace` (a torque match started on a controller directly is seen only at
+the next :meth:`replace`).
 """
+import math
 from typing import Sequence
 
 import numpy as np
 
 from .controllers import SeaController
+from .engage import TorqueRamp
 
 __all__ = ['ControllerBank']
 
@@ -56,49 +64,44 @@ class ControllerBank:
             raise ValueError('a ControllerBank needs at least one controller')
         self.size = len(self.controllers)
         self.saturated = np.zeros(self.size, dtype=bool)
-        self.unsaturated_torque = np.zeros(self.size)
         self._assemble()
 
     def _assemble(self):
-        """Concatenate the states and build the block-diagonal maps (after any change)."""
+        """Stack the states and maps of the controllers (after any change of them)."""
         cs = self.controllers
+        K = self.size
         sizes = [(c.linear.A_z.shape[0], c.linear.E_z.shape[0]) for c in cs]
-        x_len = sum(n + 4 for n, _ in sizes)
-        out_len = sum(n + e for n, e in sizes)
-        x, out = np.zeros(x_len), np.zeros(out_len)
-        U = np.zeros((self.size, x_len))
-        W = np.zeros((out_len, x_len))
-        theta_m, theta_l, setpoint, torque, z_at, next_at = [], [], [], [], [], []
-        a = o = 0
+        N = max(n for n, _ in sizes) + 4
+        M = max(n + e for n, e in sizes)
+        X, out = np.zeros((K, N)), np.zeros((K, M))
+        U, W = np.zeros((K, N)), np.zeros((K, M, N))
         for k, (c, (n, e)) in enumerate(zip(cs, sizes)):
             lin = c.linear
+            a, o = N - 4 - n, M - n - e            # where z starts in X, xhat starts in O
             U[k, a:a + n] = lin.c_z
-            U[k, a + n:a + n + 3] = lin.c_g
-            W[o:o + e, a:a + n] = lin.E_z
-            W[o:o + e, a + n:a + n + 3] = lin.E_g
-            W[o + e:o + e + n, a:a + n] = lin.A_z
-            W[o + e:o + e + n, a + n:a + n + 3] = lin.B_g
-            W[o + e:o + e + n, a + n + 3] = lin.B_u[:, 0]
-            c.bind_storage(x[a:a + n + 4], out[o:o + e + n])
-            theta_m.append(a + n)
-            theta_l.append(a + n + 1)
-            setpoint.append(a + n + 2)
-            torque.append(a + n + 3)
-            z_at.extend(range(a, a + n))
-            next_at.extend(range(o + e, o + e + n))
-            a += n + 4
-            o += n + e
-        self._x, self._out, self._U, self._W = x, out, U, W
-        self._theta_m, self._theta_l = np.array(theta_m), np.array(theta_l)
-        self._setpoint, self._torque_at = np.array(setpoint), np.array(torque)
-        self._inputs_at = np.stack([self._theta_m, self._theta_l, self._setpoint], axis=1)
-        self._inputs = np.empty((self.size, 3))     # [theta_M, theta_L, setpoint] per row
+            U[k, a + n:N - 1] = lin.c_g
+            W[k, o:o + e, a:a + n] = lin.E_z
+            W[k, o:o + e, a + n:N - 1] = lin.E_g
+            W[k, o + e:, a:a + n] = lin.A_z
+            W[k, o + e:, a + n:N - 1] = lin.B_g
+            W[k, o + e:, N - 1] = lin.B_u[:, 0]
+            c.bind_storage(X[k, a:], out[k, o:])
+        self._X, self._O, self._W, self._U = X, out, W, U
+        self._n_max, self._m, self._n = N - 4, M, N
+        self._X_col, self._O_col = X[:, :, None], out[:, :, None]   # (K, N, 1), (K, M, 1)
+        self._U_row = U[:, None, :]                                 # (K, 1, N)
+        self._u = np.zeros((K, 1, 1))
+        self.unsaturated_torque = self._u[:, 0, 0]   # a view: the laws' torques x scale
         self._ramps = [c.ramp for c in cs]
-        self._scale = np.ones(self.size)
-        self._z_at, self._next_at = np.array(z_at), np.array(next_at)
+        self._scale = np.ones(K)
         self._limit = np.array([c.config.torque_limit for c in cs])
+        self._minus_limit = -self._limit
         self._max_change = np.array([c.config.torque_rate_limit * c.dt for c in cs])
         self._rate_limited = bool(np.any(np.isfinite(self._max_change)))
+        self._shapes = ((K, 2), (K,))
+        self._ones = np.ones(2 * K)
+        self._unbatchable = any(not c.batchable for c in cs)
+        self._ramps_seen, self._ramps_plain = None, False    # look at the ramps next step
 
     def replace(self, k: int, controller: SeaController, bumpless: bool = True):
         """
@@ -112,6 +115,10 @@ class ControllerBank:
         self.controllers[k] = controller
         self._assemble()
 
+    def _shape_error(self, measurements, setpoints):
+        return ValueError(f'need measurements ({self.size}, 2) and setpoints ({self.size},), '
+                          f'got {np.shape(measurements)} and {np.shape(setpoints)}')
+
     def step(self, measurements, setpoints) -> np.ndarray:
         """
         One control period of every controller: the K torques to apply now [N m].
@@ -123,54 +130,68 @@ class ControllerBank:
         setpoints : array_like, (K,)
             Each actuator's setpoint (N m in force mode, rad in position mode).
 
+        Returns
+        -------
+        ndarray, (K,)
+            A new array of the torques (:attr:`unsaturated_torque` and :attr:`saturated`
+            are the bank's own arrays, overwritten by the next step).
+
         Raises
         ------
         ValueError
             If a shape is wrong or an input is not finite (nothing is updated then).
 
         """
-        inputs = self._inputs
-        try:
-            inputs[:, :2] = measurements
-            inputs[:, 2] = setpoints
-        except ValueError:
-            raise ValueError(f'need measurements ({self.size}, 2) and setpoints '
-                             f'({self.size},), got {np.shape(measurements)} and '
-                             f'{np.shape(setpoints)}') from None
-        if np.shape(measurements) != (self.size, 2) or np.shape(setpoints) != (self.size,):
-            raise ValueError(f'need measurements ({self.size}, 2) and setpoints '
-                             f'({self.size},), got {np.shape(measurements)} and '
-                             f'{np.shape(setpoints)}')
-        if not np.isfinite(inputs.sum()):            # one reduction: NaN and inf propagate
+        if type(measurements) is not np.ndarray or type(setpoints) is not np.ndarray:
+            try:
+                measurements = np.asarray(measurements, dtype=float)
+                setpoints = np.asarray(setpoints, dtype=float)
+            except (TypeError, ValueError):
+                raise self._shape_error(measurements, setpoints) from None
+        if measurements.shape != self._shapes[0] or setpoints.shape != self._shapes[1]:
+            raise self._shape_error(measurements, setpoints)
+        # NaN and inf propagate through a dot product with ones (the cheapest reduction
+        # here); checked before anything is written
+        if not math.isfinite(np.dot(measurements.ravel(), self._ones[:2 * self.size])
+                             + np.dot(setpoints, self._ones[:self.size])):
             raise ValueError('controller input must be finite')
-        cs = self.controllers
-        for c in cs:
-            if not c.batchable:   # a swap's torque match: every controller's own step, once
-                return self._step_each(inputs[:, :2], inputs[:, 2])
-        x = self._x
-        x[self._inputs_at] = inputs
-        u = self._U @ x
-        ramps = self._ramps
-        # a ramp in progress, or a scale left at 0 by a stop (disengage(0) is not "active")
-        if any(r.active or r.scale != 1.0 for r in ramps):
-            scale = self._scale
-            scale[:] = [r.advance() if r.active else r.scale for r in ramps]
-            u *= scale
-        else:
-            scale = None
-        limited = np.minimum(np.maximum(u, -self._limit), self._limit)
+        if self._unbatchable:     # a swap's torque match: every controller's own step, once
+            torques = self._step_each(measurements, setpoints)
+            self._unbatchable = any(not c.batchable for c in self.controllers)
+            return torques
+        X, n = self._X, self._n_max
+        X[:, n:n + 2] = measurements
+        X[:, n + 2] = setpoints
+        np.matmul(self._U_row, self._X_col, out=self._u)
+        u = self.unsaturated_torque
+        scale = None
+        if TorqueRamp.changes != self._ramps_seen or not self._ramps_plain:
+            scale = self._ramp_scales()
+            if scale is not None:
+                u *= scale
+        limited = np.minimum(np.maximum(u, self._minus_limit), self._limit)
         if self._rate_limited:
-            last = x[self._torque_at]                 # the torque applied last period
+            last = X[:, n + 3]                        # the torque applied last period
             limited = np.minimum(np.maximum(limited, last - self._max_change),
                                  last + self._max_change)
         if scale is not None and not scale.all():
             self._stop(scale, limited)
-        x[self._torque_at] = limited                  # each controller's last_torque too
-        np.matmul(self._W, x, out=self._out)
-        x[self._z_at] = self._out[self._next_at]
+        X[:, n + 3] = limited                         # each controller's last_torque too
+        np.matmul(self._W, self._X_col, out=self._O_col)
+        X[:, :n] = self._O[:, self._m - n:]           # every z+ into place (see the module)
         np.not_equal(limited, u, out=self.saturated)
-        self.unsaturated_torque[:] = u
         return limited
+
+    def _ramp_scales(self):
+        """Return this step's ramp scales and move the ramps on (None: all at 1, idle)."""
+        ramps = self._ramps
+        self._ramps_seen = TorqueRamp.changes     # no ramp started or copied since
+        self._ramps_plain = not any(r.active or r.scale != 1.0 for r in ramps)
+        if self._ramps_plain:
+            return None
+        scale = self._scale
+        scale[:] = [r.advance() if r.active else r.scale for r in ramps]
+        return scale
 
     def _stop(self, scale, limited):
         stopped = scale == 0.0
@@ -180,7 +201,7 @@ class ControllerBank:
                 self.controllers[k].engaged = False
 
     def _step_each(self, y, r):
-        """Step every controller on its own (rare: right after a variant swap)."""
+        """Step every controller on its own (a torque match after a swap, an excitation)."""
         torque = np.empty(self.size)
         for k, c in enumerate(self.controllers):
             torque[k] = c.step(y[k], r[k])
@@ -195,7 +216,7 @@ class ControllerBank:
     @property
     def last_torques(self) -> np.ndarray:
         """Return every controller's last applied torque [N m], in actuator order."""
-        return self._x[self._torque_at].copy()
+        return self._X[:, self._n_max + 3].copy()
 
     def __len__(self):
         return self.size

@@ -193,6 +193,11 @@ class TorqueRamp:
     ``n``. ``periods = 0`` is the end value at once.
     """
 
+    changes = 0
+    """How many ramps were started or copied in this process: a
+    :class:`~sea_adrc_ros.core.bank.ControllerBank` looks at its ramps again only when this
+    moved or one of them is not idle at scale 1 (the scale changes only in these methods)."""
+
     def __init__(self):
         self.scale = 1.0
         self._start = self._end = 1.0
@@ -204,6 +209,7 @@ class TorqueRamp:
         """Begin a ramp from scale ``start`` to ``end`` (in [0, 1]) over ``periods`` steps."""
         self._start, self._end = float(start), float(end)
         self._periods, self._step = int(periods), 0
+        TorqueRamp.changes += 1
         self.active = self._periods > 0
         self.scale = self._start if self.active else self._end
 
@@ -220,6 +226,7 @@ class TorqueRamp:
 
     def copy_from(self, other: 'TorqueRamp'):
         """Take over ``other``'s ramp (a swap in the middle of an engage goes on with it)."""
+        TorqueRamp.changes += 1
         self.scale, self.active = other.scale, other.active
         self._start, self._end = other._start, other._end
         self._periods, self._step = other._periods, other._step
