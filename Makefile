@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench mutate venv clean
+.PHONY: demo test bench mutate stress venv clean
 
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -21,6 +21,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q -p no:cacheprovider tests
+
+# The fragile tests (or STRESS_TESTS) in 5 random orders beside two CPU burners (tools/stress.py)
+STRESS_TESTS ?=
+stress: $(STAMP)
+	$(PY) tools/stress.py $(STRESS_TESTS)
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

@@ -76,21 +76,15 @@ def test_the_bank_steps_every_variant_like_its_own_controller():
     assert worst < 1e-12
 
 
-def test_a_variant_swap_in_the_bank_is_the_controllers_own_swap():
-    configs = [ControllerConfig.default('position', variant='model_eso'),
-               ControllerConfig.default('force', variant='ladrc'),
-               ControllerConfig.default('position', variant='eladrc')]
+def _run_against_alone(configs, steps, at_step=None):
+    """Step a bank and the same controllers alone, each in its own closed loop; compare."""
     alone = [make_controller(c) for c in configs]
     bank = ControllerBank([make_controller(c) for c in configs])
     plants = [[_plant(c, k) for k, c in enumerate(configs)] for _ in range(2)]
-    for step in range(600):
-        t = step * configs[0].dt
-        if step == 250:                             # model_eso -> eladrc on actuator 0
-            new_alone = make_controller(configs[0].replace(variant='eladrc'))
-            new_alone.transfer_state_from(alone[0])
-            alone[0] = new_alone
-            bank.replace(0, make_controller(configs[0].replace(variant='eladrc')))
-        setpoints = [_setpoint(c.mode, t) for c in configs]
+    for step in range(steps):
+        if at_step is not None:
+            at_step(step, alone, bank)
+        setpoints = [_setpoint(c.mode, step * configs[0].dt) for c in configs]
         expected = np.array([c.step(p.measure(), r)
                              for c, p, r in zip(alone, plants[0], setpoints)])
         got = bank.step([p.measure() for p in plants[1]], setpoints)
@@ -98,6 +92,21 @@ def test_a_variant_swap_in_the_bank_is_the_controllers_own_swap():
         for group, taus in zip(plants, (expected, got)):
             for p, tau in zip(group, taus):
                 p.step(tau)
+    return expected
+
+
+def test_a_variant_swap_in_the_bank_is_the_controllers_own_swap():
+    configs = [ControllerConfig.default('position', variant='model_eso'),
+               ControllerConfig.default('force', variant='ladrc'),
+               ControllerConfig.default('position', variant='eladrc')]
+
+    def swap(step, alone, bank):
+        if step == 250:                             # model_eso -> eladrc on actuator 0
+            new_alone = make_controller(configs[0].replace(variant='eladrc'))
+            new_alone.transfer_state_from(alone[0])
+            alone[0] = new_alone
+            bank.replace(0, make_controller(configs[0].replace(variant='eladrc')))
+    _run_against_alone(configs, 600, swap)
 
 
 def test_bad_input_changes_nothing():
@@ -156,16 +165,5 @@ def test_a_controller_with_torque_excitation_is_stepped_on_its_own_every_period(
     configs = [ControllerConfig.default('force', variant='model_eso',
                                         torque_excitation=excitation),
                ControllerConfig.default('position', variant='gpio')]
-    alone = [make_controller(c) for c in configs]
-    bank = ControllerBank([make_controller(c) for c in configs])
-    plants = [[_plant(c, k) for k, c in enumerate(configs)] for _ in range(2)]
-    for step in range(300):
-        setpoints = [_setpoint(c.mode, step * configs[0].dt) for c in configs]
-        expected = np.array([c.step(p.measure(), s)
-                             for c, p, s in zip(alone, plants[0], setpoints)])
-        got = bank.step([p.measure() for p in plants[1]], setpoints)
-        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12, err_msg=f'{step}')
-        for group, taus in zip(plants, (expected, got)):
-            for p, tau in zip(group, taus):
-                p.step(tau)
-    assert np.ptp(expected) > 0
+    last = _run_against_alone(configs, 300)
+    assert np.all(last != 0.0)
