@@ -36,6 +36,7 @@ from sea_adrc_ros.nodes.common import (apply_realtime, declare_settings,
                                        destroy_state_machine, GcControl,
                                        guard_change_state_service,
                                        release_state_machine_on_shutdown, run_main, Throttle)
+from sea_adrc_ros.nodes.managed import ManagedTorqueNode
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import (configuration_message, forward_command, MessageRejected,
                                    named_values, pick_joint, REJECT_REASONS, sec_to_ns, set_stamp,
@@ -62,7 +63,7 @@ WATCHED_TOPICS = {'motor': topics.MOTOR_STATE, 'load': topics.LOAD_STATE,
                   'setpoint': topics.SETPOINT, 'clock': topics.CLOCK}
 
 
-class ControllerNode(LifecycleNode):
+class ControllerNode(ManagedTorqueNode, LifecycleNode):
     """ADRC controller of a series elastic actuator (see docs/ros.md for the contract)."""
 
     def __init__(self, **kwargs):
@@ -177,84 +178,22 @@ class ControllerNode(LifecycleNode):
         self.get_logger().info(f'configured: {self.mode} {self.controller.config.variant!r}')
         return TransitionCallbackReturn.SUCCESS
 
-    def on_activate(self, state) -> TransitionCallbackReturn:
-        """Arm the soft engage at the next pair; refused while an emergency stop is in force."""
-        if self.estop_commanded:
-            self._transition_error = 'emergency stop in force: publish false on ' \
-                f'{topics.EMERGENCY_STOP} first'
-            self.get_logger().error(f'activate refused: {self._transition_error}')
-            return TransitionCallbackReturn.FAILURE
-        if self.estop_held:
-            self.estop_held = False
-            self.get_logger().warn('emergency stop released by activation')
-        self._engage_pending = True
-        self.lifecycle_state = 'active'
-        self.get_logger().info('active: soft engage at the next measurement pair '
-                               f'(ramp {self.get_parameter("engage_ramp_time").value:g} s)')
-        return TransitionCallbackReturn.SUCCESS
+    # -- the hooks of the lifecycle and e-stop contract (nodes/managed.py) ------------------
+    def _controllers(self) -> list:
+        return [] if self.controller is None else [self.controller]
 
-    def on_deactivate(self, state) -> TransitionCallbackReturn:
-        """Ramp the torque to zero over ``stop_ramp_time``, then answer with zero torque."""
-        self._deactivate()
-        return TransitionCallbackReturn.SUCCESS
+    def _arm_engage(self, armed: bool):
+        self._engage_pending = armed
 
-    def _deactivate(self, ramp_time=None):
-        ramp = self.get_parameter('stop_ramp_time').value if ramp_time is None else ramp_time
-        self._engage_pending = False
-        if self.controller is not None:
-            self.controller.disengage(float(ramp))
-        self.lifecycle_state = 'inactive'
-        self.get_logger().info(f'inactive: torque ramps to zero over {ramp:g} s')
-
-    def on_cleanup(self, state) -> TransitionCallbackReturn:
-        """Drop the controller: pairs are no longer answered."""
+    def _drop_controllers(self):
         self.controller = None
-        self.lifecycle_state = 'unconfigured'
-        self.get_logger().info('cleaned up: unconfigured')
-        return TransitionCallbackReturn.SUCCESS
 
-    def on_shutdown(self, state) -> TransitionCallbackReturn:
-        """Command zero torque once and stop answering."""
-        if self.controller is not None and self.context.ok():
-            self._publish_command(self.safety.last_stamp_ns if self.safety.last_stamp_ns > 0
-                                  else 0, 0.0)
-        self.controller = None
-        self.lifecycle_state = 'finalized'
-        return TransitionCallbackReturn.SUCCESS
+    def _command_zero_once(self):
+        self._publish_command(max(self.safety.last_stamp_ns, 0), 0.0)
 
-    def on_error(self, state) -> TransitionCallbackReturn:
-        """Any transition error: zero torque, back to unconfigured."""
-        self.controller = None
-        self.lifecycle_state = 'unconfigured'
-        self.get_logger().error('lifecycle error: zero torque, unconfigured')
-        return TransitionCallbackReturn.SUCCESS
-
-    @property
-    def active(self) -> bool:
-        """Return True in the lifecycle state 'active' (the controller's torque goes out)."""
-        return self.lifecycle_state == 'active'
-
-    # -- emergency stop ----------------------------------------------------------------------
-    def _on_emergency_stop(self, msg: Bool):
-        stop = bool(msg.data)
-        if stop == self.estop_commanded:
-            return
-        self.estop_commanded = stop
-        self.estop_events += 1
-        if stop:
-            self.estop_held = True
-            if self.controller is not None:
-                self.controller.disengage(0.0)
-            self._engage_pending = False
-            if self.active:
-                self.lifecycle_state = 'inactive'
-                self.trigger_deactivate()
-            self.get_logger().error('EMERGENCY STOP: zero torque until released (false) and '
-                                    'activated again')
-        else:
-            self.get_logger().warn('emergency stop released: zero torque until the next '
-                                   'activation')
-        self._publish_diagnostics()
+    def _activation_text(self) -> str:
+        return ('active: soft engage at the next measurement pair '
+                f'(ramp {self.get_parameter("engage_ramp_time").value:g} s)')
 
     # -- parameters ------------------------------------------------------------------------
     def _declare(self):

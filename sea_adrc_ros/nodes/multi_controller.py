@@ -49,6 +49,7 @@ from sea_adrc_ros.nodes.common import (apply_realtime, declare_actuator_settings
                                        declare_settings, destroy_state_machine, GcControl,
                                        guard_change_state_service,
                                        release_state_machine_on_shutdown, Throttle)
+from sea_adrc_ros.nodes.managed import ManagedTorqueNode
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import (configuration_message, forward_command, joints_of,
                                    MessageRejected, named_values, REJECT_REASONS, sec_to_ns,
@@ -111,7 +112,7 @@ class ActuatorState:
                         dict(self.received))
 
 
-class MultiControllerNode(LifecycleNode):
+class MultiControllerNode(ManagedTorqueNode, LifecycleNode):
     """K SEAs controlled by one lifecycle node (see the module docstring)."""
 
     def __init__(self, **kwargs):
@@ -350,84 +351,24 @@ class MultiControllerNode(LifecycleNode):
             f'{a.name} {c.config.variant!r}' for a, c in zip(self.actuators, controllers)))
         return TransitionCallbackReturn.SUCCESS
 
-    def on_activate(self, state) -> TransitionCallbackReturn:
-        """Arm every actuator's soft engage at its next pair; refused during an e-stop."""
-        if self.estop_commanded:
-            self._transition_error = 'emergency stop in force: publish false on ' \
-                f'{topics.EMERGENCY_STOP} first'
-            self.get_logger().error(f'activate refused: {self._transition_error}')
-            return TransitionCallbackReturn.FAILURE
-        if self.estop_held:
-            self.estop_held = False
-            self.get_logger().warn('emergency stop released by activation')
+    # -- the hooks of the lifecycle and e-stop contract (nodes/managed.py) --------------------
+    TORQUE_SCOPE = ' on every actuator'
+
+    def _controllers(self) -> list:
+        return [] if self.bank is None else list(self.bank.controllers)
+
+    def _arm_engage(self, armed: bool):
         for a in self.actuators:
-            a.engage_pending = True
-        self.lifecycle_state = 'active'
-        self.get_logger().info('active: soft engage of each actuator at its next pair')
-        return TransitionCallbackReturn.SUCCESS
+            a.engage_pending = armed
 
-    def on_deactivate(self, state) -> TransitionCallbackReturn:
-        """Ramp every torque to zero over ``stop_ramp_time``."""
-        self._deactivate(float(self.get_parameter('stop_ramp_time').value))
-        return TransitionCallbackReturn.SUCCESS
-
-    def _deactivate(self, ramp_time):
-        for a in self.actuators:
-            a.engage_pending = False
-        if self.bank is not None:
-            for c in self.bank.controllers:
-                c.disengage(ramp_time)
-        self.lifecycle_state = 'inactive'
-
-    def on_cleanup(self, state) -> TransitionCallbackReturn:
-        """Drop the controllers: pairs are no longer answered."""
+    def _drop_controllers(self):
         self.bank = None
-        self.lifecycle_state = 'unconfigured'
-        return TransitionCallbackReturn.SUCCESS
 
-    def on_shutdown(self, state) -> TransitionCallbackReturn:
-        """Command zero torque to every actuator once and stop answering."""
-        if self.bank is not None and self.context.ok():
-            self._publish_zero(self.actuators)
-        self.bank = None
-        self.lifecycle_state = 'finalized'
-        return TransitionCallbackReturn.SUCCESS
+    def _command_zero_once(self):
+        self._publish_zero(self.actuators)
 
-    def on_error(self, state) -> TransitionCallbackReturn:
-        """Any transition error: zero torque, back to unconfigured."""
-        self.bank = None
-        self.lifecycle_state = 'unconfigured'
-        self.get_logger().error('lifecycle error: zero torque, unconfigured')
-        return TransitionCallbackReturn.SUCCESS
-
-    @property
-    def active(self) -> bool:
-        """Return True in the lifecycle state 'active'."""
-        return self.lifecycle_state == 'active'
-
-    # -- emergency stop ------------------------------------------------------------------------
-    def _on_emergency_stop(self, msg: Bool):
-        stop = bool(msg.data)
-        if stop == self.estop_commanded:
-            return
-        self.estop_commanded = stop
-        self.estop_events += 1
-        if stop:
-            self.estop_held = True
-            for a in self.actuators:
-                a.engage_pending = False
-            if self.bank is not None:
-                for c in self.bank.controllers:
-                    c.disengage(0.0)
-            if self.active:
-                self.lifecycle_state = 'inactive'
-                self.trigger_deactivate()
-            self.get_logger().error('EMERGENCY STOP: zero torque on every actuator until '
-                                    'released (false) and activated again')
-        else:
-            self.get_logger().warn('emergency stop released: zero torque until the next '
-                                   'activation')
-        self._publish_diagnostics()
+    def _activation_text(self) -> str:
+        return 'active: soft engage of each actuator at its next pair'
 
     # -- inputs --------------------------------------------------------------------------------
     def _warn(self, key, text):
