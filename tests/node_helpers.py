@@ -10,8 +10,8 @@ from rclpy.parameter import Parameter
 from sea_adrc_ros.nodes.common import make_executor, spin_until  # noqa: F401 (re-export)
 from sea_adrc_ros.nodes.controller_node import ControllerNode
 from sea_adrc_ros.ros.msgs import joint_state, stamp_to_ns
-from sea_adrc_ros.ros.qos import (COMMAND_QOS, DIAGNOSTICS_QOS, EMERGENCY_STOP_QOS, SENSOR_QOS,
-                                  SETPOINT_QOS)
+from sea_adrc_ros.ros.qos import (ANALYSIS_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, EMERGENCY_STOP_QOS,
+                                  SENSOR_QOS, SETPOINT_QOS)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
@@ -56,7 +56,7 @@ MS = 1_000_000
 class ControllerRig:
     """The controller node plus a probe: plant, setpoint source, lifecycle client, e-stop."""
 
-    def __init__(self, ctx, **params):
+    def __init__(self, ctx, listen_estimates=False, **params):
         self.node = ControllerNode(context=ctx, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()])
         self.probe = p = Probe(ctx)
@@ -65,6 +65,8 @@ class ControllerRig:
         self.setpoint = p.publisher('setpoint', Float64, SETPOINT_QOS)
         self.estop = p.publisher('emergency_stop', Bool, EMERGENCY_STOP_QOS)
         p.listen('motor/torque_command', JointState, COMMAND_QOS)
+        if listen_estimates:
+            p.listen('controller/estimates', JointState, ANALYSIS_QOS)
         p.listen('/diagnostics', DiagnosticArray, DIAGNOSTICS_QOS)
         self.change = p.create_client(ChangeState, '/controller_node/change_state')
         self.get = p.create_client(GetState, '/controller_node/get_state')
@@ -73,7 +75,9 @@ class ControllerRig:
         self.ex.add_node(p)
         assert spin_until(self.ex, lambda: self.motor.get_subscription_count()
                           and self.load.get_subscription_count()
+                          and self.setpoint.get_subscription_count()
                           and self.estop.get_subscription_count()
+                          and p.count_publishers('/motor/torque_command')
                           and self.change.service_is_ready(), timeout=5.0)
         self.k = 0
 

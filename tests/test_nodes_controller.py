@@ -1,8 +1,8 @@
 """Controller node alone, fed by a test probe: triggering, parameters, limits, staleness."""
 import math
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from node_helpers import make_executor, Probe, spin_for, spin_until
+from diagnostic_msgs.msg import DiagnosticStatus
+from node_helpers import ControllerRig, spin_for, spin_until
 import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
@@ -10,38 +10,17 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from sea_adrc_ros.core.controllers import ControllerConfig, make_controller
 from sea_adrc_ros.nodes.controller_node import ControllerNode, EXTRA_ESTIMATES
 from sea_adrc_ros.ros.msgs import joint_state, named_values_to_dict, stamp_to_ns
-from sea_adrc_ros.ros.qos import (ANALYSIS_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS,
-                                  SETPOINT_QOS)
-from sensor_msgs.msg import JointState
+from sea_adrc_ros.ros.qos import COMMAND_QOS
 from std_msgs.msg import Float64, Float64MultiArray
 
 MS = 1_000_000
 
 
-class Rig:
-    """The controller node plus a probe playing plant and setpoint source."""
+class Rig(ControllerRig):
+    """The controller node plus a probe playing plant and setpoint source (sample numbers)."""
 
     def __init__(self, ctx, **params):
-        self.node = ControllerNode(context=ctx, parameter_overrides=[
-            Parameter(k, value=v) for k, v in params.items()])
-        self.probe = p = Probe(ctx)
-        self.motor = p.publisher('motor/joint_state', JointState, SENSOR_QOS)
-        self.load = p.publisher('load/joint_state', JointState, SENSOR_QOS)
-        self.setpoint = p.publisher('setpoint', Float64, SETPOINT_QOS)
-        p.listen('motor/torque_command', JointState, COMMAND_QOS)
-        p.listen('controller/estimates', JointState, ANALYSIS_QOS)
-        p.listen('/diagnostics', DiagnosticArray, DIAGNOSTICS_QOS)
-        self.ex = make_executor(ctx)
-        self.ex.add_node(self.node)
-        self.ex.add_node(p)
-        assert spin_until(self.ex, lambda: self.motor.get_subscription_count()
-                          and self.load.get_subscription_count()
-                          and self.setpoint.get_subscription_count()
-                          and p.count_publishers('/motor/torque_command'), timeout=5.0)
-
-    @property
-    def commands(self):
-        return self.probe.received['motor/torque_command']
+        super().__init__(ctx, listen_estimates=True, **params)
 
     def send(self, k, theta_m, theta_l, wait=True):
         self.motor.publish(joint_state(k * MS, 'motor_joint', theta_m))
