@@ -21,6 +21,7 @@ import sys
 
 import numpy as np
 
+from .model_file import read_sea_model
 from ..core.errors import (add_version_argument, check_output_file, help_line, InputError,
                            run_cli)
 from ..core.identify import (DEFAULT_FIXED, frequency_response, identify,
@@ -92,40 +93,8 @@ def build_parser():
 
 
 def read_initial(path) -> SeaParameters:
-    """
-    Read starting values from a params file, a scenario or a plain mapping (YAML).
-
-    Raises
-    ------
-    InputError
-        If the file cannot be read or holds no SEA parameters (the message names it).
-
-    """
-    import yaml
-    try:
-        with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
-    except OSError as error:
-        raise InputError(f'--initial {path}: cannot read: {error.strerror or error}') from None
-    except (yaml.YAMLError, UnicodeDecodeError):
-        raise InputError(f'--initial {path}: not valid YAML') from None
-    values = {}
-    if isinstance(data, dict):
-        for node in data.values():                       # /**: ros__parameters: model.X
-            if isinstance(node, dict) and isinstance(node.get('ros__parameters'), dict):
-                values.update({k[len(MODEL_PREFIX):]: v for k, v in
-                               node['ros__parameters'].items() if k.startswith(MODEL_PREFIX)})
-        if not values and isinstance(data.get('plant'), dict):
-            values = data['plant']
-        if not values:
-            values = {k: v for k, v in data.items() if k in SEA_FIELDS}
-    if not values:
-        raise InputError(f'--initial {path}: no SEA parameters (model.* of a params file, a '
-                         "scenario's plant: or names such as I_M)")
-    try:
-        return SeaParameters.from_mapping(values)
-    except (TypeError, ValueError) as error:
-        raise InputError(f'--initial {path}: {error}') from None
+    """Read starting values from a params file, a scenario or a plain mapping (YAML)."""
+    return read_sea_model(path, '--initial')
 
 
 def load_segments(path):

@@ -23,6 +23,7 @@ from sea_adrc_ros.core.errors import (add_version_argument, check_output_file, I
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.settings import VARIANTS
 from sea_adrc_ros.tools.analyze import analyze_configurations
+from sea_adrc_ros.tools.model_file import read_sea_model
 
 __all__ = ['main', 'build_parser', 'read_model', 'tune', 'params_text', 'DESCRIPTION',
            'DEFAULT_RANGES', 'passes']
@@ -38,49 +39,8 @@ DEFAULT_RANGES = {'force': {'observer': (10.0, 400.0), 'control': (2.0, 60.0)},
 
 
 def read_model(path) -> SeaParameters:
-    """
-    Return the SEA model of a params file, a scenario (its ``plant:``) or a plain mapping.
-
-    A ``controller_node`` params file gives ``model.X`` (flat, as ``sea_identify`` writes
-    it) or a nested ``model:`` mapping under ``/**: ros__parameters:``.
-
-    Raises
-    ------
-    InputError
-        If the file cannot be read, is not YAML or holds no valid SEA parameters.
-
-    """
-    import yaml
-    try:
-        with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
-    except OSError as error:
-        raise InputError(f'--model {path}: cannot read: {error.strerror or error}') from None
-    except (yaml.YAMLError, UnicodeDecodeError):
-        raise InputError(f'--model {path}: not valid YAML') from None
-    values = {}
-    if isinstance(data, dict):
-        for node in data.values():
-            params = node.get('ros__parameters') if isinstance(node, dict) else None
-            if isinstance(params, dict):
-                values.update({k[len('model.'):]: v for k, v in params.items()
-                               if k.startswith('model.')})
-                if isinstance(params.get('model'), dict):
-                    values.update(params['model'])
-        if not values and isinstance(data.get('plant'), dict):
-            values = data['plant']
-        if not values:
-            values = {k: v for k, v in data.items() if k in SEA_FIELDS}
-    if not values:
-        raise InputError(f'--model {path}: no SEA parameters (model.* of a params file, a '
-                         "scenario's plant: or names such as I_M)")
-    unknown = sorted(set(values) - set(SEA_FIELDS))
-    if unknown:
-        raise InputError(f'--model {path}: unknown SEA parameter(s) {unknown}')
-    try:
-        return SeaParameters.from_mapping(values)
-    except (TypeError, ValueError) as error:
-        raise InputError(f'--model {path}: {error}') from None
+    """Return the SEA model of a params file, a scenario or a plain mapping (``--model``)."""
+    return read_sea_model(path, '--model')
 
 
 def passes(result, max_torque_noise, min_phase_margin, inertia_margin):
