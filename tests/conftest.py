@@ -212,6 +212,20 @@ def ros_context(domain_id):
 
 
 @pytest.fixture
+def controller_rig(ros_context):
+    """Return a factory of ``node_helpers.ControllerRig`` s on the test's context; closes them."""
+    from node_helpers import ControllerRig
+    made = []
+
+    def make(**params):
+        made.append(ControllerRig(ros_context, **params))
+        return made[-1]
+    yield make
+    for r in made:
+        r.close()
+
+
+@pytest.fixture
 def ros_env(domain_id):
     """Environment for a ROS subprocess on this test's domain (unbuffered Python output)."""
     env = dict(os.environ)

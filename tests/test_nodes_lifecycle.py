@@ -24,28 +24,16 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
 
-@pytest.fixture
-def rig(ros_context):
-    made = []
-
-    def make(**params):
-        made.append(ControllerRig(ros_context, **params))
-        return made[-1]
-    yield make
-    for r in made:
-        r.close()
-
-
 # -- lifecycle ------------------------------------------------------------------------------
-def test_autostart_is_active_at_once_and_without_it_the_node_waits_unconfigured(rig):
-    auto = rig(engage_ramp_time=0.0)
+def test_autostart_is_active_at_once_and_without_it_the_node_waits_unconfigured(controller_rig):
+    auto = controller_rig(engage_ramp_time=0.0)
     assert auto.state() == 'active'
     assert auto.node.lifecycle_state == 'active'
     assert auto.send(0.1, 0.0) not in (None, 0.0)    # spring torque error: a real command
 
 
-def test_the_standard_transitions_over_the_lifecycle_services(rig):
-    r = rig(autostart=False, engage_ramp_time=0.0, stop_ramp_time=0.0)
+def test_the_standard_transitions_over_the_lifecycle_services(controller_rig):
+    r = controller_rig(autostart=False, engage_ramp_time=0.0, stop_ramp_time=0.0)
     assert r.state() == 'unconfigured'
     assert r.send(0.1, 0.0) is None                   # nothing to answer with
     assert r.transition(Transition.TRANSITION_CONFIGURE)
@@ -61,14 +49,14 @@ def test_the_standard_transitions_over_the_lifecycle_services(rig):
     assert r.send(0.1, 0.0) is None
 
 
-def test_activate_before_configure_is_refused(rig):
-    r = rig(autostart=False)
+def test_activate_before_configure_is_refused(controller_rig):
+    r = controller_rig(autostart=False)
     assert not r.transition(Transition.TRANSITION_ACTIVATE)
     assert r.state() == 'unconfigured'
     assert r.send(0.1, 0.0) is None
 
 
-def test_deactivation_ramps_the_torque_to_zero_over_stop_ramp_time(rig):
+def test_deactivation_ramps_the_torque_to_zero_over_stop_ramp_time(controller_rig):
     """
     Ramp: the law's torque times a scale falling by 1/N per period to exactly 0.
 
@@ -76,8 +64,8 @@ def test_deactivation_ramps_the_torque_to_zero_over_stop_ramp_time(rig):
     applied torques (so its observer sees what the node's saw).
     """
     ramp_steps = 20
-    r = rig(engage_ramp_time=0.0, stop_ramp_time=ramp_steps / 1000.0,
-            torque_limit=math.inf, torque_rate_limit=math.inf)
+    r = controller_rig(engage_ramp_time=0.0, stop_ramp_time=ramp_steps / 1000.0,
+                       torque_limit=math.inf, torque_rate_limit=math.inf)
     r.setpoint.publish(Float64(data=1.0))
     assert spin_until(r.ex, lambda: r.node.has_setpoint, timeout=5.0)
     twin = make_controller(r.node.controller.config)
@@ -99,8 +87,9 @@ def test_deactivation_ramps_the_torque_to_zero_over_stop_ramp_time(rig):
 
 
 # -- emergency stop ------------------------------------------------------------------------
-def test_emergency_stop_zeroes_the_next_command_and_holds_until_false_and_activation(rig):
-    r = rig(engage_ramp_time=0.0)
+def test_emergency_stop_zeroes_the_next_command_and_holds_until_false_and_activation(
+        controller_rig):
+    r = controller_rig(engage_ramp_time=0.0)
     assert r.send(0.1, 0.0) != 0.0
     r.estop.publish(Bool(data=True))
     assert spin_until(r.ex, lambda: r.node.estop_held, timeout=5.0)

@@ -13,8 +13,7 @@ import sys
 import time
 
 from builtin_interfaces.msg import Time
-from node_helpers import ControllerRig, make_executor, MS, spin_until
-import pytest
+from node_helpers import make_executor, MS, spin_until
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.core.scenario import load_scenario
@@ -30,18 +29,6 @@ RESUME_S = 0.5          # issue 8: control resumes within 0.5 s
 YEAR_2033_NS = 1_988_150_400 * 1_000_000_000
 
 
-@pytest.fixture
-def rig(ros_context):
-    made = []
-
-    def make(**params):
-        made.append(ControllerRig(ros_context, **params))
-        return made[-1]
-    yield make
-    for r in made:
-        r.close()
-
-
 def _resume_time(r, stamps):
     """Send pairs stamped ``stamps``; return the wall time [s] until the first is answered."""
     start = time.monotonic()
@@ -51,8 +38,8 @@ def _resume_time(r, stamps):
     return float('inf')
 
 
-def test_one_pair_stamped_in_2033_does_not_lock_control_out(rig):
-    r = rig()
+def test_one_pair_stamped_in_2033_does_not_lock_control_out(controller_rig):
+    r = controller_rig()
     for k in range(1, 20):
         assert r.send(0.01, 0.0, stamp_ns=k * MS) is not None
     assert r.send(0.01, 0.0, stamp_ns=YEAR_2033_NS) is not None   # answered, but then ...
@@ -65,8 +52,8 @@ def test_one_pair_stamped_in_2033_does_not_lock_control_out(rig):
     assert all(r.send(0.01, 0.0, stamp_ns=k * MS) is not None for k in range(40, 45))
 
 
-def test_an_unnormalised_nanosec_is_rejected_as_malformed_and_locks_nothing(rig):
-    r = rig()
+def test_an_unnormalised_nanosec_is_rejected_as_malformed_and_locks_nothing(controller_rig):
+    r = controller_rig()
     for k in range(1, 10):
         assert r.send(0.01, 0.0, stamp_ns=k * MS) is not None
     bad = JointState(name=['motor_joint'], position=[0.0])
@@ -81,8 +68,8 @@ def test_an_unnormalised_nanosec_is_rejected_as_malformed_and_locks_nothing(rig)
     assert r.node.safety.time_resets == 0
 
 
-def test_a_driver_restarting_its_clock_at_zero_resumes(rig):
-    r = rig()
+def test_a_driver_restarting_its_clock_at_zero_resumes(controller_rig):
+    r = controller_rig()
     for k in range(5000, 5020):                       # the driver has run 5 s
         assert r.send(0.01, 0.0, stamp_ns=k * MS) is not None
     waited = _resume_time(r, [k * MS for k in range(1, 30)])   # restarted: clock from 0
@@ -185,8 +172,8 @@ def test_a_restarted_lockstep_plant_never_takes_the_watchdog_zero_as_an_answer(r
         controller.destroy_node()
 
 
-def test_a_second_publisher_on_a_state_topic_or_clock_is_a_warn_and_a_diagnostic(rig):
-    r = rig(diagnostics_period=0.1)
+def test_a_second_publisher_on_a_state_topic_or_clock_is_a_warn_and_a_diagnostic(controller_rig):
+    r = controller_rig(diagnostics_period=0.1)
     intruder = r.probe.create_publisher(JointState, 'motor/joint_state', SENSOR_QOS)
     clocks = [r.probe.create_publisher(Clock, '/clock', CLOCK_QOS) for _ in range(2)]
     try:
