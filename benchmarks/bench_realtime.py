@@ -23,8 +23,8 @@ A tick is on time if it comes 0.5..1.5 periods after the previous one (commands 
 for the loops, timer callbacks for the bare timer); the on-time share is over the ticks the
 run should have had. Printed: medians of the repeats, and each loop's points below the bare
 timer with the same options (the target: within 0.2 points, >= 99.5 % where the bare timer
-reaches it). The K loops also print the measurement->command latency p50/p99 [ms]: the
-probe's arrival time minus the command's stamp (= the answered sample's stamp), both on the
+reaches it). The repeats are interleaved: every case once, then every case again. The K
+loops also print the measurement->command latency p50/p99 [ms]: the probe's arrival time minus the command's stamp (= the answered sample's stamp), both on the
 node clocks of the one process (system time). Then issue 12's two targets with the measured
 figures (PASS/MISS, not asserted): on-time ticks of K = 12 within 0.5 points of K = 1, and
 p99 latency of K = 12 <= 1.5 x that of K = 1.
@@ -220,8 +220,11 @@ def _run_all(rate, cases):
     """Return ``{case: [statistics of each repeat]}``, fresh processes unless BENCH_FRESH=0."""
     runs = {case: [] for case in cases}
     if FRESH:
-        for case in cases:
-            runs[case] = [_run_children(rate, [case])[0] for _ in range(REPEATS)]
+        # repeats interleaved (every case once, then again): a change of the machine's
+        # background load during the run then falls on every case alike
+        for _ in range(REPEATS):
+            for case in cases:
+                runs[case].append(_run_children(rate, [case])[0])
     else:
         repeated = [case for case in cases for _ in range(REPEATS)]
         for case, stats in zip(repeated, _run_children(rate, repeated)):
