@@ -24,8 +24,9 @@ for the loops, timer callbacks for the bare timer); the on-time share is over th
 run should have had. Printed: medians of the repeats, and each loop's points below the bare
 timer with the same options (the target: within 0.2 points, >= 99.5 % where the bare timer
 reaches it). The repeats are interleaved: every case once, then every case again. The K
-loops also print the measurement->command latency p50/p99 [ms]: the probe's arrival time minus the command's stamp (= the answered sample's stamp), both on the
-node clocks of the one process (system time). Then issue 12's two targets with the measured
+loops also print the measurement->command latency p50/p99 [ms]: the probe's arrival time
+minus the command's stamp (= the answered sample's stamp), both on the node clocks of the one
+process (system time). Then issue 12's two targets with the measured
 figures (PASS/MISS, not asserted): on-time ticks of K = 12 within 0.5 points of K = 1, and
 p99 latency of K = 12 <= 1.5 x that of K = 1.
 
