@@ -158,6 +158,19 @@ def test_a_delay_of_one_period_is_the_torques_one_step_late_bit_for_bit():
         assert np.array_equal(delayed.x, twin.x)
 
 
+def test_a_delayed_period_that_is_dt_to_rounding_uses_the_one_period_transition():
+    # from t0 = 0.7 the first period is 0.7999999999999999 - 0.7 = dt - 1.3e-16 s: the
+    # delayed plant takes expm(F dt) for it, as the plain step does (bit for bit)
+    dt, t0 = 0.1, 0.7
+    assert (t0 + dt) - t0 != dt
+    delayed = SeaPlant(P, dt, x0=X0, t0=t0, command_delay=dt)
+    twin = SeaPlant(P, dt, x0=X0, t0=t0)
+    for k, tau in enumerate((0.5, -1.0, 2.0, 0.0)):
+        delayed.step(tau)
+        twin.step((0.0, 0.5, -1.0, 2.0)[k])
+        assert np.array_equal(delayed.x, twin.x)
+
+
 def test_a_delay_of_1_5_periods_holds_zero_then_splits_the_period_where_a_command_acts():
     # dt = 0.1, delay 0.15: [0, 0.1) no command acts (0 N m); [0.1, 0.15) still 0,
     # [0.15, 0.2) the first command; [0.2, 0.25) the first, [0.25, 0.3) the second
