@@ -122,3 +122,16 @@ def test_load_derivatives_exist_up_to_the_third():
     with pytest.raises(ValueError) as error:
         physics.load_derivative(4)
     assert str(error.value) == 'load derivative order must be 0..3, got 4'
+
+
+def test_engage_without_a_ramp_time_gives_the_full_torque_at_once():
+    """``engage``'s default ramp_time is 0 (docstring): the first step is the law's torque."""
+    config = ControllerConfig.default('force', variant='model_eso', torque_limit=np.inf,
+                                      torque_rate_limit=np.inf)
+    ramped, direct = make_controller(config), make_controller(config)
+    ramped.engage((0.0, 0.0))
+    direct.engage((0.0, 0.0), ramp_time=0.0)
+    assert not ramped.ramping
+    torques = [(c.step((0.0, 0.0), 0.5), c.ramp_scale) for c in (ramped, direct)]
+    assert torques[0] == torques[1]
+    assert torques[0][1] == 1.0 and torques[0][0] != 0.0
