@@ -36,6 +36,9 @@ Environment: ``BENCH_REPEATS``, ``BENCH_SECONDS``, ``BENCH_RATES`` change the ru
 ``make bench`` runs it). ``BENCH_FRESH=0`` runs every case in one child process, one after
 the other (the options of one case then stay for the next: the figures are not fresh-process
 figures); the smoke test uses it to run every loop with both option sets in one process.
+``BENCH_TRIGGER`` (``timer``, the default, or ``measurement``: the node's default) is the
+controllers' ``trigger``: with ``timer`` the command leaves at the controller's own tick,
+with ``measurement`` right after each measurement arrives.
 """
 import json
 import os
@@ -70,6 +73,9 @@ def _selection(variable, allowed, default):
 LOOPS = _selection('BENCH_LOOPS', ALL_LOOPS, ALL_LOOPS)
 OPTIONS = [v == 'on' for v in _selection('BENCH_OPTIONS', ('off', 'on'), ('off', 'on'))]
 FRESH = os.environ.get('BENCH_FRESH', '1') != '0'
+TRIGGER = os.environ.get('BENCH_TRIGGER', 'timer')    # the controllers' trigger parameter
+if TRIGGER not in ('timer', 'measurement'):
+    raise SystemExit(f'BENCH_TRIGGER: {TRIGGER!r} not in [timer, measurement]')
 
 
 def _stats(times, rate):
@@ -130,7 +136,7 @@ def child(loop, rate, on):
                 actuators, Parameter('timing', value='realtime'), Parameter('rate', value=rate),
                 Parameter('publish_truth', value=False)] + _rt_parameters(on)))
             controller = ControllerNode(context=ctx, parameter_overrides=[
-                actuators, Parameter('trigger', value='timer'), Parameter('rate', value=rate),
+                actuators, Parameter('trigger', value=TRIGGER), Parameter('rate', value=rate),
                 Parameter('controller', value='model_eso'),
                 Parameter('publish_estimates', value=False)] + _rt_parameters(on))
             applied = controller.realtime
@@ -162,7 +168,7 @@ def child(loop, rate, on):
                      '-p', f'gc_control:={str(on).lower()}'],
                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             controller = ControllerNode(context=ctx, parameter_overrides=[
-                Parameter('trigger', value='timer'), Parameter('rate', value=rate),
+                Parameter('trigger', value=TRIGGER), Parameter('rate', value=rate),
                 Parameter('controller', value='model_eso'),
                 Parameter('publish_estimates', value=False)] + _rt_parameters(on))
             applied = controller.realtime
@@ -250,6 +256,7 @@ def main():
     from sea_adrc_ros.ros.domain import isolate_environment
     domain = isolate_environment()       # a free, locked domain for every child
     print(f'real time: {SECONDS:g} s per run, median of {REPEATS} repeats, events executor, '
+          f'controller trigger {TRIGGER}, '
           f'ROS domain {domain}; options on = SCHED_FIFO {PRIORITY} + mlockall + gc control',
           flush=True)
     for rate in RATES:
