@@ -247,6 +247,18 @@ class ForeignGraph:
         return all(p.poll() is None for p in self.processes)
 
 
+def _die_with_parent():
+    """
+    In the child before exec: SIGTERM when the session's process dies, however it ends.
+
+    A session killed without its teardown (a mutmut worker stopped at its first failing test,
+    a timeout's SIGKILL) would otherwise leave the graph running for good (Linux prctl).
+    """
+    import ctypes
+    import signal
+    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)    # PR_SET_PDEATHSIG = 1
+
+
 @pytest.fixture(scope='session', autouse=True)
 def foreign_graph():
     """
@@ -269,7 +281,8 @@ def foreign_graph():
          '-p', 'publish_truth:=false'],
     ]
     processes = [subprocess.Popen(c, env=env, stdout=subprocess.DEVNULL,
-                                  stderr=subprocess.DEVNULL) for c in commands]
+                                  stderr=subprocess.DEVNULL, preexec_fn=_die_with_parent)
+                 for c in commands]
     try:
         yield ForeignGraph(domain, processes)
     finally:
