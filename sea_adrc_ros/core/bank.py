@@ -99,7 +99,11 @@ class ControllerBank:
         self._max_change = np.array([c.config.torque_rate_limit * c.dt for c in cs])
         self._rate_limited = bool(np.any(np.isfinite(self._max_change)))
         self._shapes = ((K, 2), (K,))
-        self._ones = np.ones(2 * K)
+        self._ones_2k, self._ones_k = np.ones(2 * K), np.ones(K)
+        # views made once: building slices and views costs more than the copies here
+        n = N - 4
+        self._X_meas, self._X_setpoint, self._X_torque = X[:, n:n + 2], X[:, n + 2], X[:, n + 3]
+        self._X_z, self._O_z = X[:, :n], out[:, M - n:]
         self._unbatchable = any(not c.batchable for c in cs)
         self._ramps_seen, self._ramps_plain = None, False    # look at the ramps next step
 
@@ -152,16 +156,15 @@ class ControllerBank:
             raise self._shape_error(measurements, setpoints)
         # NaN and inf propagate through a dot product with ones (the cheapest reduction
         # here); checked before anything is written
-        if not math.isfinite(np.dot(measurements.ravel(), self._ones[:2 * self.size])
-                             + np.dot(setpoints, self._ones[:self.size])):
+        if not math.isfinite(np.dot(measurements.ravel(), self._ones_2k)
+                             + np.dot(setpoints, self._ones_k)):
             raise ValueError('controller input must be finite')
         if self._unbatchable:     # a swap's torque match: every controller's own step, once
             torques = self._step_each(measurements, setpoints)
             self._unbatchable = any(not c.batchable for c in self.controllers)
             return torques
-        X, n = self._X, self._n_max
-        X[:, n:n + 2] = measurements
-        X[:, n + 2] = setpoints
+        self._X_meas[...] = measurements
+        self._X_setpoint[...] = setpoints
         np.matmul(self._U_row, self._X_col, out=self._u)
         u = self.unsaturated_torque
         scale = None
@@ -171,14 +174,14 @@ class ControllerBank:
                 u *= scale
         limited = np.minimum(np.maximum(u, self._minus_limit), self._limit)
         if self._rate_limited:
-            last = X[:, n + 3]                        # the torque applied last period
+            last = self._X_torque                     # the torque applied last period
             limited = np.minimum(np.maximum(limited, last - self._max_change),
                                  last + self._max_change)
         if scale is not None and not scale.all():
             self._stop(scale, limited)
-        X[:, n + 3] = limited                         # each controller's last_torque too
+        self._X_torque[...] = limited                 # each controller's last_torque too
         np.matmul(self._W, self._X_col, out=self._O_col)
-        X[:, :n] = self._O[:, self._m - n:]           # every z+ into place (see the module)
+        np.copyto(self._X_z, self._O_z)               # every z+ into place (see the module)
         np.not_equal(limited, u, out=self.saturated)
         return limited
 
@@ -216,7 +219,7 @@ class ControllerBank:
     @property
     def last_torques(self) -> np.ndarray:
         """Return every controller's last applied torque [N m], in actuator order."""
-        return self._X[:, self._n_max + 3].copy()
+        return self._X_torque.copy()
 
     def __len__(self):
         return self.size
