@@ -214,15 +214,8 @@ def ros_context(domain_id):
 @pytest.fixture
 def controller_rig(ros_context):
     """Return a factory of ``node_helpers.ControllerRig`` s on the test's context; closes them."""
-    from node_helpers import ControllerRig
-    made = []
-
-    def make(**params):
-        made.append(ControllerRig(ros_context, **params))
-        return made[-1]
-    yield make
-    for r in made:
-        r.close()
+    from node_helpers import closing_factory, ControllerRig
+    yield from closing_factory(ros_context, ControllerRig)
 
 
 @pytest.fixture

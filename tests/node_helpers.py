@@ -127,3 +127,19 @@ class ControllerRig:
         self.ex.shutdown()
         self.node.destroy_node()
         self.probe.destroy_node()
+
+
+def closing_factory(ctx, rig_class):
+    """
+    Yield a factory of ``rig_class(ctx, **params)`` rigs, then close every one (a fixture body).
+
+    Use as ``yield from closing_factory(ros_context, SomeRig)`` in a fixture.
+    """
+    made = []
+
+    def make(**params):
+        made.append(rig_class(ctx, **params))
+        return made[-1]
+    yield make
+    for r in made:
+        r.close()

@@ -141,8 +141,12 @@ def test_an_immediate_stop_of_one_controller_zeroes_only_its_torque_in_the_bank(
 
 
 def test_a_refused_input_leaves_the_last_measurement_a_swap_starts_from():
-    """A bumpless swap matches the torque from the last step's inputs: a refused step
-    (NaN) must not have written its measurement into them."""
+    """
+    Keep the inputs a bumpless swap starts from when a step is refused.
+
+    A swap matches the torque from the last step's inputs: a refused step (NaN) must not
+    have written its measurement into them.
+    """
     y, r = np.array([[0.01, 0.02], [0.0, 0.03]]), np.array([0.2, 0.1])
     torques = []
     for refuse in (False, True):

@@ -10,7 +10,7 @@ import subprocess
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
-from node_helpers import make_executor, Probe, spin_until
+from node_helpers import closing_factory, make_executor, Probe, spin_until
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
@@ -83,14 +83,7 @@ class MultiRig:
 
 @pytest.fixture
 def rig(ros_context):
-    made = []
-
-    def make(**params):
-        made.append(MultiRig(ros_context, **params))
-        return made[-1]
-    yield make
-    for r in made:
-        r.close()
+    yield from closing_factory(ros_context, MultiRig)
 
 
 def _all_joints(k):
