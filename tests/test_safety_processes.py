@@ -34,6 +34,7 @@ Timer trigger, one encoder dead: the held pair is used while its OLDER sample is
 sample (plus a timer period and delivery). The watchdog counts from that last step, so zero
 torque follows ``timeout + W`` later: ``2 timeout + W + 2 periods`` in all (212.5 ms here).
 """
+import gc
 import math
 import os
 import signal
@@ -43,6 +44,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from node_helpers import make_executor, spin_until
+import pytest
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -69,6 +71,22 @@ DEEP_SENSOR = QoSProfile(depth=1000, reliability=SENSOR_QOS.reliability,
 DEEP_COMMAND = QoSProfile(depth=1000, reliability=COMMAND_QOS.reliability,
                           durability=COMMAND_QOS.durability)
 STARTUP = 30.0   # [s] generous: importing python-control on a loaded machine takes seconds
+
+
+@pytest.fixture(autouse=True)
+def no_collector_pauses():
+    """
+    Keep the test process's garbage collector out of the measured arrival times.
+
+    The monitor stamps each arrival in its callback: late in a full suite, a collection of
+    the session's heap in this process (seen: 329 ms) would count against the controller.
+    """
+    gc.collect()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.enable()
 
 
 class Monitor(Node):
@@ -188,8 +206,10 @@ def test_killed_plant_process_gives_zero_torque_error_then_resumes(
     controller = _start('controller_node', ros_env, logs[0], *CONTROLLER_ARGS)
     plants = [_start('plant_node', ros_env, logs[1], *PLANT_ARGS)]
     try:
-        # running: a closed loop with non-zero torque for 15 periods
-        assert spin_until(ex, lambda: len(monitor.nonzero_after(0.0)) >= 15
+        # running: a closed loop with non-zero torque for 15 periods, and the plant's samples
+        # seen here too (the test discovers the plant on its own)
+        assert spin_until(ex, lambda: (len(monitor.nonzero_after(0.0)) >= 15
+                                       and len(monitor.measurements) >= 10)
                           or controller.poll() is not None, timeout=STARTUP), _logs(*logs)
         assert controller.poll() is None, _logs(*logs)
         plants[0].kill()   # SIGKILL: the driver dies without a word
