@@ -154,3 +154,18 @@ def write_user_bag(path, scenario, record, origin_ns=0, transient=0, truth_delay
                 msg.header.stamp = _stamp(ns)
                 put('/diagnostics', msg, ns + latency)
     return path
+
+
+FLOAT64 = serialize_message(Float64(data=1.0))
+"""One serialised ``std_msgs/Float64``: a valid message of the wrong type for state topics."""
+
+NOT_CDR = b'\x00\x01\x00\x00 not CDR'
+"""Bytes behind a CDR header that no message type deserialises."""
+
+
+def raw_bag(path, records):
+    """Write a bag of ``records`` ((topic, type name, serialised bytes)), all at log time 0."""
+    with BagWriter(str(path)) as bag:
+        for topic, type_name, data in records:
+            bag.write(bag.add_topic(topic, type_name), data, log_time=0)
+    return path

@@ -8,7 +8,8 @@ whose answer is known.
 """
 import math
 
-from _report_bags import offline_run, WALL_ORIGIN_NS, write_user_bag
+from _report_bags import (FLOAT64, NOT_CDR, offline_run, raw_bag, WALL_ORIGIN_NS,
+                          write_user_bag)
 import numpy as np
 import pytest
 from sea_adrc_ros.core.errors import InputError
@@ -94,25 +95,16 @@ def test_a_bag_that_names_nothing_is_an_unknown_controller_not_its_file(force_ru
 
 
 def test_a_joint_state_topic_holding_float64_is_one_input_error(tmp_path):
-    from rclpy.serialization import serialize_message
-    from sea_adrc_ros.bag.writer import BagWriter
-    from std_msgs.msg import Float64
-    path = tmp_path / 'float.mcap'
-    with BagWriter(str(path)) as bag:
-        for topic in ('/motor/joint_state', '/load/joint_state'):
-            channel = bag.add_topic(topic, 'std_msgs/msg/Float64')
-            bag.write(channel, serialize_message(Float64(data=1.0)), log_time=0)
+    path = raw_bag(tmp_path / 'float.mcap', [(topic, 'std_msgs/msg/Float64', FLOAT64) for topic
+                                             in ('/motor/joint_state', '/load/joint_state')])
     with pytest.raises(InputError, match='/motor/joint_state holds std_msgs/msg/Float64, not '
                                          'sensor_msgs/msg/JointState'):
         load_recorded_run(path)
 
 
 def test_a_damaged_message_is_one_input_error_naming_the_topic(tmp_path):
-    from sea_adrc_ros.bag.writer import BagWriter
-    path = tmp_path / 'damaged.mcap'
-    with BagWriter(str(path)) as bag:
-        channel = bag.add_topic('/motor/joint_state', 'sensor_msgs/msg/JointState')
-        bag.write(channel, b'\x00\x01\x00\x00 not CDR', log_time=0)
+    path = raw_bag(tmp_path / 'damaged.mcap',
+                   [('/motor/joint_state', 'sensor_msgs/msg/JointState', NOT_CDR)])
     with pytest.raises(InputError, match=r'damaged.mcap: /motor/joint_state: a message is not '
                                          r'a valid sensor_msgs/msg/JointState'):
         load_recorded_run(path)

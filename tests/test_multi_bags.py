@@ -10,6 +10,7 @@ import math
 import subprocess
 import sys
 
+from _report_bags import FLOAT64, NOT_CDR, raw_bag
 import numpy as np
 import pytest
 from sea_adrc_ros.core.errors import InputError
@@ -88,24 +89,15 @@ def test_the_single_loader_keeps_reading_single_bags_only(leg_bag, tmp_path):
 
 
 def test_a_foreign_joint_states_topic_is_one_input_error(tmp_path):
-    from rclpy.serialization import serialize_message
-    from sea_adrc_ros.bag.writer import BagWriter
-    from std_msgs.msg import Float64
-    path = tmp_path / 'float.mcap'
-    with BagWriter(str(path)) as bag:
-        channel = bag.add_topic('/joint_states', 'std_msgs/msg/Float64')
-        bag.write(channel, serialize_message(Float64(data=1.0)), log_time=0)
+    path = raw_bag(tmp_path / 'float.mcap', [('/joint_states', 'std_msgs/msg/Float64', FLOAT64)])
     with pytest.raises(InputError, match='/joint_states holds std_msgs/msg/Float64, not '
                                          'sensor_msgs/msg/JointState'):
         load_multi_bag(path)
 
 
 def test_a_damaged_k_message_is_one_input_error_naming_the_topic(tmp_path):
-    from sea_adrc_ros.bag.writer import BagWriter
-    path = tmp_path / 'damaged.mcap'
-    with BagWriter(str(path)) as bag:
-        channel = bag.add_topic('/torque_commands', 'sensor_msgs/msg/JointState')
-        bag.write(channel, b'\x00\x01\x00\x00 not CDR', log_time=0)
+    path = raw_bag(tmp_path / 'damaged.mcap',
+                   [('/torque_commands', 'sensor_msgs/msg/JointState', NOT_CDR)])
     assert is_multi_actuator_bag(path)
     with pytest.raises(InputError, match=r'damaged.mcap: /torque_commands: a message is not '
                                          r'a valid sensor_msgs/msg/JointState'):

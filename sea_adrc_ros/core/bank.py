@@ -87,7 +87,6 @@ class ControllerBank:
             W[k, o + e:, N - 1] = lin.B_u[:, 0]
             c.bind_storage(X[k, a:], out[k, o:])
         self._X, self._O, self._W, self._U = X, out, W, U
-        self._n_max, self._m, self._n = N - 4, M, N
         self._X_col, self._O_col = X[:, :, None], out[:, :, None]   # (K, N, 1), (K, M, 1)
         self._U_row = U[:, None, :]                                 # (K, 1, N)
         self._u = np.zeros((K, 1, 1))

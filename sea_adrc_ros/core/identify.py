@@ -528,12 +528,11 @@ class _Problem:
         """Return the Coulomb friction torque [N m] of the vector (0 without friction)."""
         return float(values[-1]) * self.torque_scale if self.friction else 0.0
 
-    def fit_one(self, p, d, friction=0.0, index=None):
-        """Return the prediction with ``x0`` (and offsets) solved by linear least squares."""
+    def fit_one(self, p, i, friction=0.0):
+        """Return recording ``i``'s prediction, ``x0`` (and offsets) by linear least squares."""
+        d = self.datasets[i]
         torque = d.torque
         if self.friction:
-            i = index if index is not None else next(
-                j for j, other in enumerate(self.datasets) if other is d)
             torque = torque - friction * self.signs[i]
         forced, basis = _responses(p, d.dt, torque)
         T, w = d.samples, self.weights
@@ -556,7 +555,7 @@ class _Problem:
     def update_signs(self, values):
         """Take ``sign(omega_M)`` from the model's noise-free prediction at ``values``."""
         p, friction = self.params(values), self.coulomb(values)
-        self.signs = [motor_velocity_sign(self.fit_one(p, d, friction, i)[0][:, 0], d.dt,
+        self.signs = [motor_velocity_sign(self.fit_one(p, i, friction)[0][:, 0], d.dt,
                                           smooth=False)
                       for i, d in enumerate(self.datasets)]
 
@@ -568,7 +567,7 @@ class _Problem:
         friction = self.coulomb(values)
         out = []
         for i, d in enumerate(self.datasets):
-            y_hat, _ = self.fit_one(p, d, friction, i)
+            y_hat, _ = self.fit_one(p, i, friction)
             r = ((d.outputs - y_hat) * self.weights[None, :]).reshape(-1)
             out.append(np.where(np.isfinite(r), r, 1e6))
         return np.concatenate(out)
@@ -683,7 +682,7 @@ def identify(datasets: Sequence[IdentificationData], initial: Optional[SeaParame
         problem.update_signs(best.x)
     if reweight:
         p, friction = problem.params(best.x), problem.coulomb(best.x)
-        residual = np.vstack([d.outputs - problem.fit_one(p, d, friction, i)[0]
+        residual = np.vstack([d.outputs - problem.fit_one(p, i, friction)[0]
                               for i, d in enumerate(datasets)])
         problem.weights = 1.0 / np.maximum(residual.std(axis=0), 1e-15)
     if reweight or coulomb_friction:
@@ -711,7 +710,7 @@ def identify(datasets: Sequence[IdentificationData], initial: Optional[SeaParame
 
     predictions, states, offs, nrmse, vaf, residuals = [], [], [], [], [], []
     for i, d in enumerate(datasets):
-        y_hat, theta = problem.fit_one(params, d, friction, i)
+        y_hat, theta = problem.fit_one(params, i, friction)
         predictions.append(y_hat)
         states.append(theta[:4])
         offs.append(theta[4:6] if offsets else np.zeros(2))

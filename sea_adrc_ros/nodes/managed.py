@@ -29,35 +29,19 @@ class ManagedTorqueNode:
 
     A mixin placed before ``LifecycleNode`` in the bases. The node keeps
     ``lifecycle_state`` (a name), ``estop_commanded``, ``estop_held``, ``estop_events`` and
-    ``_transition_error``, and implements the hooks below.
+    ``_transition_error``, and defines these hooks over its controllers:
+
+    * ``_controllers() -> list``: the live controllers (empty when unconfigured);
+    * ``_arm_engage(armed)``: arm (or disarm) the soft engage at each actuator's next pair;
+    * ``_drop_controllers()``: forget the controllers (no pair is answered until the next
+      configure);
+    * ``_command_zero_once()``: publish one zero-torque command to every actuator;
+    * ``_activation_text() -> str``: the log line of a successful activation;
+    * ``_publish_diagnostics()``: publish the node's status now.
     """
 
     TORQUE_SCOPE = ''
     """What the e-stop zeroes, in its log line ('' one actuator, ' on every actuator' K)."""
-
-    # -- hooks -------------------------------------------------------------------------------
-    def _controllers(self) -> list:
-        """Return the live controllers (empty when unconfigured)."""
-        raise NotImplementedError
-
-    def _arm_engage(self, armed: bool):
-        """Arm (or disarm) the soft engage at each actuator's next pair."""
-        raise NotImplementedError
-
-    def _drop_controllers(self):
-        """Forget the controllers: no pair is answered until the next configure."""
-        raise NotImplementedError
-
-    def _command_zero_once(self):
-        """Publish one zero-torque command to every actuator."""
-        raise NotImplementedError
-
-    def _activation_text(self) -> str:
-        """Return the log line of a successful activation."""
-        raise NotImplementedError
-
-    def _publish_diagnostics(self):
-        raise NotImplementedError
 
     # -- lifecycle ---------------------------------------------------------------------------
     def on_activate(self, state) -> TransitionCallbackReturn:
