@@ -360,3 +360,86 @@ def test_saturation_is_counted_per_actuator_from_the_batched_step(rig):
     assert knee.saturated_steps == 10 and hip.saturated_steps == ankle.saturated_steps == 0
     values = {kv.key: kv.value for kv in r.node.diagnostic_statuses()[1].values}
     assert values['actuator'] == 'knee' and float(values['saturated_fraction']) > 0.9
+
+
+def _joint_states(stamp_ns, joints, velocities=None, nanosec=None):
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 10**9)
+    if nanosec is not None:
+        msg.header.stamp.nanosec = nanosec
+    msg.name = list(joints)
+    msg.position = [float(v) for v in joints.values()]
+    if velocities is not None:
+        msg.velocity = [float(velocities.get(n, 0.0)) for n in joints]
+    return msg
+
+
+def _decisions(node):
+    """Return what the node decided so far: counters, stamps and torques, per actuator."""
+    return [node.rejected] + [
+        (a.received, a.rejected, a.steps, a.sent_torque, a.velocities, a.engage_pending,
+         a.safety.last_stamp_ns, a.safety.time_resets,
+         a.safety.motor and a.safety.motor[:2], a.safety.load and a.safety.load[:2])
+        for a in node.actuators]
+
+
+def test_the_pair_path_decides_as_the_joint_path(ros_context):
+    """
+    The usual message (one layout, all finite) is taken pair by pair; others joint by joint.
+
+    Both paths must decide alike: a twin node whose pair layout is switched off takes every
+    message joint by joint, and after each message of a hostile sequence (old and future
+    stamps, a clock that jumps back, a malformed stamp, a NaN angle or velocity, a foreign
+    joint, a partial message) both nodes hold the same counters, stamps, samples and torques.
+    """
+    params = [Parameter(k, value=v) for k, v in {**LEG, 'soft_engage': True}.items()]
+    pairs = ControllerNode(context=ros_context, parameter_overrides=params)
+    joints_only = ControllerNode(context=ros_context, parameter_overrides=params)
+    joints_only._pair_layout = lambda names: None
+    published = {}
+    for node in (pairs, joints_only):
+        # every torque_commands message, in order (still published)
+        sent = published[id(node)] = []
+        publish = node._pub_cmd.publish
+        node._pub_cmd.publish = lambda msg, sent=sent, publish=publish: (
+            sent.append((list(msg.name), list(msg.effort))), publish(msg))
+    try:
+        base = 1_700_000_000 * 10**9
+        velocity = {'hip_motor': 0.5, 'hip_load': 0.1, 'knee_motor': -0.2}
+        hostile = {
+            7: {'stamp_ns': base + 5 * MS},                              # old: answered
+            9: {'stamp_ns': base + 10**9 * 10**8},                       # far future
+            10: {'stamp_ns': base + 10 * MS},                            # back: time reset
+            12: {'nanosec': 4294967295},                                 # malformed stamp
+            13: {'joints': {'knee_load': math.nan}},                     # NaN angle
+            14: {'velocities': {'hip_motor': math.inf}},                 # inf velocity
+            15: {'joints': {'elbow_motor': 1.0}},                        # a foreign joint
+            16: {'only': ('knee_motor', 'hip_load', 'hip_motor')},       # partial
+            20: {'only': ('ankle_load', 'hip_motor', 'ankle_motor', 'hip_load')},  # reversed
+            18: {'stamp_ns': base + 17 * MS},                            # old again
+        }
+        used = {'pairs': 0}
+        for k in range(1, 25):
+            case = hostile.get(k, {})
+            joints = {**_all_joints(k), **case.get('joints', {})}
+            if 'only' in case:
+                joints = {n: joints[n] for n in case['only']}
+            msg = _joint_states(case.get('stamp_ns', base + k * MS), joints,
+                                {**velocity, **case.get('velocities', {})}, case.get('nanosec'))
+            for node in (pairs, joints_only):
+                node._on_joint_states(msg)
+            used['pairs'] += pairs._layout is not None and pairs._layout_names == msg.name
+            assert _decisions(pairs) == _decisions(joints_only), k
+            assert published[id(pairs)] == published[id(joints_only)], k
+        # the sequence did exercise what it is for
+        hip = pairs.actuators[0]
+        assert hip.safety.time_resets == 1 and hip.rejected['motor']['old_stamp'] == 2
+        assert pairs.rejected['joint_states']['malformed_stamp'] == 1
+        assert pairs.actuators[1].rejected['load']['non_finite'] == 1
+        assert all(a.steps >= 15 for a in pairs.actuators)
+        assert used['pairs'] >= 17          # most messages went pair by pair
+        # the reversed partial message is answered in its own order (unbatched)
+        assert ['ankle_motor', 'hip_motor'] in [names for names, _ in published[id(pairs)]]
+    finally:
+        pairs.destroy_node()
+        joints_only.destroy_node()

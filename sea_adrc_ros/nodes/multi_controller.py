@@ -51,9 +51,9 @@ from sea_adrc_ros.nodes.common import (apply_realtime, declare_actuator_settings
                                        release_state_machine_on_shutdown, Throttle)
 from sea_adrc_ros.nodes.managed import ManagedTorqueNode
 from sea_adrc_ros.ros import contract as topics
-from sea_adrc_ros.ros.msgs import (configuration_message, forward_command, joints_of,
-                                   MessageRejected, named_values, REJECT_REASONS, sec_to_ns,
-                                   set_stamp, setpoints_values, torque_commands)
+from sea_adrc_ros.ros.msgs import (checked_stamp_ns, configuration_message, forward_command,
+                                   joints_of, MessageRejected, named_values, REJECT_REASONS,
+                                   sec_to_ns, set_stamp, setpoints_values, torque_commands)
 from sea_adrc_ros.ros.qos import (ANALYSIS_QOS, COMMAND_QOS, CONFIGURATION_QOS, DIAGNOSTICS_QOS,
                                   EMERGENCY_STOP_QOS, SENSOR_QOS, SETPOINT_QOS)
 from sensor_msgs.msg import JointState
@@ -163,6 +163,10 @@ class MultiControllerNode(ManagedTorqueNode, LifecycleNode):
         for a in self.actuators:
             self._by_joint[a.motor_joint] = (a, 'motor')
             self._by_joint[a.load_joint] = (a, 'load')
+        # the joint layout of the last joint_states (its names) and, if it holds both joints
+        # of each actuator it names, (actuator, motor index, load index) per actuator
+        self._layout_names = None
+        self._layout = None
         self.bank = None
         self.lifecycle_state = 'unconfigured'
         self._candidates = {}
@@ -387,6 +391,86 @@ class MultiControllerNode(ManagedTorqueNode, LifecycleNode):
         self.has_setpoint = True
 
     def _on_joint_states(self, msg: JointState):
+        names = msg.name
+        if names != self._layout_names:
+            self._layout_names, self._layout = list(names), self._pair_layout(names)
+        # the usual message (the layout of the last one, both joints of each actuator, all
+        # finite) is taken pair by pair: one classification per actuator instead of one per
+        # joint; anything else goes joint by joint, with its rejections
+        if self._layout is None or not self._take_pairs(msg):
+            self._take_joints(msg)
+
+    def _pair_layout(self, names):
+        """
+        Return ``[(actuator, motor index, load index)]`` for the joints ``names``, or None.
+
+        None unless the names are unique and hold both joints of every actuator they name
+        (at least one); the actuators in the order their first joint comes in ``names``, as
+        :meth:`_take_joints` takes them.
+        """
+        index = {name: i for i, name in enumerate(names)}
+        if len(index) != len(names):
+            return None
+        layout = []
+        for a in self.actuators:
+            i_motor, i_load = index.get(a.motor_joint), index.get(a.load_joint)
+            if i_motor is None and i_load is None:
+                continue
+            if i_motor is None or i_load is None:
+                return None
+            layout.append((a, i_motor, i_load))
+        layout.sort(key=lambda entry: min(entry[1], entry[2]))
+        return layout or None
+
+    def _take_pairs(self, msg: JointState) -> bool:
+        """
+        Take a message of the known layout pair by pair; False (nothing taken) if unusual.
+
+        The same decisions as :meth:`_take_joints` for this message: one stamp for all its
+        joints, so an actuator's second joint is classified as its first was (``new`` after
+        ``new`` or ``reset``, ``old`` after ``old``).
+        """
+        positions, velocities = msg.position, msg.velocity
+        size = len(self._layout_names)
+        if len(positions) != size or len(velocities) not in (0, size) \
+                or not math.isfinite(sum(positions)) \
+                or (velocities and not math.isfinite(sum(velocities))):
+            return False
+        try:
+            stamp_ns = checked_stamp_ns(msg.header.stamp)
+        except MessageRejected:
+            return False
+        now = time.monotonic()
+        measurement = self.trigger == 'measurement'
+        ready = []
+        for a, i_motor, i_load in self._layout:
+            safety = a.safety
+            verdict = safety.classify(stamp_ns)
+            if verdict == 'old':
+                self._reject_old(a, 'motor', stamp_ns)
+                self._reject_old(a, 'load', stamp_ns)
+                continue
+            if verdict == 'reset':
+                self._time_reset(a, stamp_ns)
+            a.received['motor'] += 1
+            a.received['load'] += 1
+            if velocities:
+                a.velocities['motor'] = velocities[i_motor]
+                a.velocities['load'] = velocities[i_load]
+            else:
+                a.velocities['motor'] = a.velocities['load'] = None
+            safety.motor = Sample(stamp_ns, positions[i_motor], now)
+            safety.load = Sample(stamp_ns, positions[i_load], now)
+            if measurement:
+                pair = safety.measurement_pair()
+                if pair is not None:
+                    ready.append((a, pair))
+        if ready:
+            self._step(ready)
+        return True
+
+    def _take_joints(self, msg: JointState):
+        """Take a ``joint_states`` message joint by joint (any layout; rejections per joint)."""
         try:
             stamp_ns, joints = joints_of(msg)
         except MessageRejected as exc:
@@ -420,20 +504,26 @@ class MultiControllerNode(ManagedTorqueNode, LifecycleNode):
             if ready:
                 self._step(ready)
 
+    def _reject_old(self, actuator, role, stamp_ns):
+        actuator.rejected[role]['old_stamp'] += 1
+        self._warn('joint_states', f'rejected {actuator.name} {role} sample: stamp '
+                   f'{stamp_ns} ns is not newer than the last answered '
+                   f'{actuator.safety.last_stamp_ns}')
+
+    def _time_reset(self, actuator, stamp_ns):
+        self.get_logger().warn(f'{actuator.name}: time reset (stamp {stamp_ns * 1e-9:.9f} s far '
+                               'behind the last answered one): observer re-initialised, soft '
+                               'engage')
+        if self.active:
+            actuator.engage_pending = True
+
     def _take(self, actuator, role, stamp_ns, position, velocity, now) -> bool:
         verdict = actuator.safety.classify(stamp_ns)
         if verdict == 'old':
-            actuator.rejected[role]['old_stamp'] += 1
-            self._warn('joint_states', f'rejected {actuator.name} {role} sample: stamp '
-                       f'{stamp_ns} ns is not newer than the last answered '
-                       f'{actuator.safety.last_stamp_ns}')
+            self._reject_old(actuator, role, stamp_ns)
             return False
         if verdict == 'reset':
-            self.get_logger().warn(f'{actuator.name}: time reset (stamp {stamp_ns * 1e-9:.9f} s '
-                                   'far behind the last answered one): observer re-initialised, '
-                                   'soft engage')
-            if self.active:
-                actuator.engage_pending = True
+            self._time_reset(actuator, stamp_ns)
         actuator.received[role] += 1
         actuator.velocities[role] = velocity
         sample = Sample(stamp_ns, position, now)
@@ -459,12 +549,11 @@ class MultiControllerNode(ManagedTorqueNode, LifecycleNode):
         bank = self.bank
         if bank is None:
             return
-        soft = bool(self.get_parameter('soft_engage').value)
         for a, (stamp_ns, theta_m, theta_l) in ready:
             if a.engage_pending:
                 a.engage_pending = False
                 controller = bank.controllers[a.index]
-                if soft:
+                if self.get_parameter('soft_engage').value:
                     velocities = (a.velocities['motor'], a.velocities['load'])
                     controller.engage((theta_m, theta_l),
                                       None if None in velocities else velocities,
