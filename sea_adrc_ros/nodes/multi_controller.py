@@ -577,10 +577,13 @@ class MultiControllerNode(ManagedTorqueNode, LifecycleNode):
                 except ValueError:
                     torques.append(math.nan)
         now = time.monotonic()
+        # a batched step's flags are the bank's, in actuator order = the order of ``ready``
+        # (each controller's flags are its own steps')
+        saturated = bank.saturated.tolist() if batched else None
         groups = {}
-        for (a, (stamp_ns, _, _)), tau in zip(ready, torques):
-            controller = bank.controllers[a.index]
+        for i, ((a, (stamp_ns, _, _)), tau) in enumerate(zip(ready, torques)):
             if not math.isfinite(tau):
+                controller = bank.controllers[a.index]
                 a.output_faults += 1
                 self._warn('fault', f'{a.name}: controller output not finite ({tau}); zero '
                            'torque, controller reset')
@@ -592,8 +595,7 @@ class MultiControllerNode(ManagedTorqueNode, LifecycleNode):
                 self.get_logger().info(f'{a.name}: fresh measurements again')
                 self._clear_fault(a)
             a.steps += 1
-            # a batched step's flags are the bank's (each controller's are its own steps')
-            if (bank.saturated[a.index] if batched else controller.saturated):
+            if saturated[i] if batched else bank.controllers[a.index].saturated:
                 a.saturated_steps += 1
             groups.setdefault(stamp_ns, []).append((a, tau))
         for stamp_ns, entries in groups.items():
