@@ -2,12 +2,19 @@
 Every benchmark script still runs (tiny settings, own ROS domain); no timing is asserted.
 
 Benchmarks measure speed and print figures; this only guards them against bit rot, e.g. a
-removed import, so that ``make bench`` keeps working.
+removed import, so that ``make bench`` keeps working. The scripts run two at a time (the
+machine's two cores; each process mostly starts up, imports and discovers), each on its own
+domain, so the module costs about half of their summed time; each test waits for its own.
+``bench_realtime.py`` runs alone: its loops run at SCHED_FIFO, which must not compete with
+another benchmark for the two cores.
 """
+from concurrent.futures import ThreadPoolExecutor
+import os
 from pathlib import Path
 import subprocess
 import sys
 
+from conftest import check_domain_id, next_domain_id
 import pytest
 
 BENCH = Path(__file__).resolve().parents[1] / 'benchmarks'
@@ -36,12 +43,35 @@ def test_every_benchmark_is_covered():
     assert {p.name for p in BENCH.glob('bench_*.py')} == set(CASES)
 
 
-@pytest.mark.parametrize('script', sorted(CASES))
-def test_benchmark_runs(script, ros_env, domain_id):
-    args, extra, expected = CASES[script]
-    env = dict(ros_env, BENCH_DOMAIN=str(domain_id), SEA_BENCH_DOMAIN=str(domain_id), **extra)
-    done = subprocess.run([sys.executable, str(BENCH / script), *args], capture_output=True,
+def _run(script, domain_id):
+    args, extra, _ = CASES[script]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(check_domain_id(domain_id)), PYTHONUNBUFFERED='1',
+               BENCH_DOMAIN=str(domain_id), SEA_BENCH_DOMAIN=str(domain_id), **extra)
+    env.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
+    return subprocess.run([sys.executable, str(BENCH / script), *args], capture_output=True,
                           text=True, timeout=300, env=env, cwd=str(BENCH.parent))
+
+
+ALONE = ('bench_realtime.py',)
+
+
+@pytest.fixture(scope='module')
+def started():
+    """Start the benchmarks, two at a time; ``{script: future of its CompletedProcess}``."""
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        yield {script: pool.submit(_run, script, next_domain_id())
+               for script in sorted(CASES) if script not in ALONE}
+
+
+@pytest.mark.parametrize('script', sorted(CASES))
+def test_benchmark_runs(script, started, domain_id):
+    if script in ALONE:
+        for others in started.values():
+            others.exception()           # wait until the others are done
+        done = _run(script, domain_id)
+    else:
+        done = started[script].result()
+    expected = CASES[script][2]
     assert done.returncode in ALLOWED_CODES.get(script, (0,)), \
         done.stdout[-3000:] + done.stderr[-3000:]
     assert 'Traceback' not in done.stderr, done.stderr[-3000:]

@@ -220,47 +220,17 @@ def test_real_time_options_are_applied_and_a_refusal_is_a_warn(tmp_path, ros_env
         text = _wait_for(log, 'realtime SEA plant at 50 Hz')
         policy = os.sched_getscheduler(plant.pid)
         priority = os.sched_getparam(plant.pid).sched_priority
-        # every thread, the DDS threads that deliver the samples included
-        threads = {int(t): (os.sched_getscheduler(int(t)), os.sched_getparam(int(t))
-                            .sched_priority) for t in os.listdir(f'/proc/{plant.pid}/task')}
+        task = f'/proc/{plant.pid}/task'
+        dds = {os.sched_getscheduler(int(t)) for t in os.listdir(task)
+               if open(f'{task}/{t}/comm').read().startswith('dds.')}
     finally:
         code, text = _stop(plant, log, signal.SIGINT)
     assert code == 0, text
     assert (policy, priority) == (os.SCHED_FIFO, 10)
-    assert len(threads) > 3 and set(threads.values()) == {(os.SCHED_FIFO, 10)}, threads
+    # the executor's thread (and the threads it starts later) only: the DDS threads, created
+    # with the node before the option is applied, stay SCHED_OTHER (with them at SCHED_FIFO
+    # too, two busy-waiting events executors livelocked the 2-core machine; docs/ros.md)
+    assert dds == {os.SCHED_OTHER}, dds
     assert "'realtime_priority': 'SCHED_FIFO 10'" in text and "'lock_memory': 'on'" in text
     warns = [line for line in text.splitlines() if '[WARN]' in line]
     assert len(warns) == 1 and 'cpu_affinity 4095 refused by the OS' in warns[0], text
-
-
-def test_the_cpu_affinity_reaches_every_thread_of_the_process():
-    """``cpu_affinity`` pins every thread that exists, not only the caller (Linux: per thread)."""
-    import threading
-    from rclpy.logging import get_logger
-    from sea_adrc_ros.nodes.common import apply_realtime
-    started, release = threading.Event(), threading.Event()
-    native = {}
-
-    def worker():
-        native['tid'] = threading.get_native_id()
-        started.set()
-        release.wait(10.0)
-    other = threading.Thread(target=worker)
-    other.start()
-    started.wait(10.0)
-    tids = [int(t) for t in os.listdir('/proc/self/task')]
-    masks = {tid: os.sched_getaffinity(tid) for tid in tids}
-    cpu = min(masks[native['tid']])
-    try:
-        applied = apply_realtime(get_logger('test'), 0, False, str(cpu))
-        assert applied['cpu_affinity'] == str(cpu)
-        assert os.sched_getaffinity(native['tid']) == {cpu}
-        assert os.sched_getaffinity(0) == {cpu}
-    finally:
-        for tid, mask in masks.items():
-            try:
-                os.sched_setaffinity(tid, mask)
-            except OSError:
-                pass
-        release.set()
-        other.join()

@@ -325,16 +325,14 @@ NODE_SETTINGS = (
 
 REALTIME_SETTINGS = (
     Setting('realtime_priority', 'int', 0, '',
-            'SCHED_FIFO priority of every thread of the process, the DDS threads included '
-            '(1-99; 0: leave the scheduler alone). Needs '
+            'SCHED_FIFO priority of the process (1-99; 0: leave the scheduler alone). Needs '
             'root or CAP_SYS_NICE / an rtprio limit; a refusal is a WARN', minimum=0,
             maximum=99, read_only=True),
     Setting('lock_memory', 'bool', False, '',
             'mlockall(MCL_CURRENT | MCL_FUTURE): no page faults in the loop (needs a memlock '
             'limit); a refusal is a WARN', read_only=True),
     Setting('cpu_affinity', 'spec', '', '',
-            "CPUs every thread of the process may run on: a number, a list [0, 2] or a "
-            "string '0,2-3' "
+            "CPUs the process may run on: a number, a list [0, 2] or a string '0,2-3' "
             '(empty: any); a refusal is a WARN', read_only=True),
     Setting('gc_control', 'bool', True, '',
             'Freeze the objects built at start (gc.freeze) and run the garbage collector only '

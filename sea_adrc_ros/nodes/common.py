@@ -3,7 +3,6 @@ import math
 import os
 import signal
 import sys
-import threading
 import time
 from typing import Callable, Optional
 
@@ -536,36 +535,10 @@ def parse_cpu_list(value) -> set:
     return cpus
 
 
-def _for_every_thread(apply):
-    """
-    Call ``apply(tid)`` for this thread first (its error propagates), then every other one.
-
-    The others are the entries of ``/proc/self/task``; one that ended meanwhile, or that the
-    OS refuses after it accepted this thread, is left as it is.
-    """
-    apply(0)
-    try:
-        threads = [int(tid) for tid in os.listdir('/proc/self/task')]
-    except OSError:
-        return                                  # no /proc: this thread only
-    own = threading.get_native_id()
-    for tid in threads:
-        if tid != own:
-            try:
-                apply(tid)
-            except OSError:
-                pass
-
-
 def apply_realtime(logger, priority: int = 0, lock_memory: bool = False,
                    cpu_affinity='') -> dict:
     """
     Apply the real-time options to this process; a refusal by the OS is a WARN, not an error.
-
-    Linux applies a scheduling policy and a CPU mask per thread, so both go to every thread
-    the process has when this is called: the DDS threads that receive the samples (created
-    with the node, before this call) are on the control path as much as the executor's.
-    Threads created later inherit them from their creator.
 
     Parameters
     ----------
@@ -588,7 +561,7 @@ def apply_realtime(logger, priority: int = 0, lock_memory: bool = False,
     cpus = parse_cpu_list(cpu_affinity)
     if cpus:
         try:
-            _for_every_thread(lambda tid: os.sched_setaffinity(tid, cpus))
+            os.sched_setaffinity(0, cpus)
             applied['cpu_affinity'] = ','.join(map(str, sorted(cpus)))
         except OSError as exc:
             applied['cpu_affinity'] = f'refused: {exc.strerror or exc}'
@@ -606,8 +579,7 @@ def apply_realtime(logger, priority: int = 0, lock_memory: bool = False,
                         'memlock limit (ulimit -l) or run with CAP_IPC_LOCK')
     if priority:
         try:
-            param = os.sched_param(int(priority))
-            _for_every_thread(lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO, param))
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
             applied['realtime_priority'] = f'SCHED_FIFO {int(priority)}'
         except (OSError, AttributeError) as exc:
             applied['realtime_priority'] = f'refused: {getattr(exc, "strerror", None) or exc}'
