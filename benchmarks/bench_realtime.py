@@ -1,7 +1,7 @@
 """
 Real-time mode: on-time ticks at 1 kHz with the real-time options on and off (issues 8 and 12).
 
-Five loops, each with the options off and on, each in fresh processes (SCHED_FIFO, mlockall
+Seven loops, each with the options off and on, each in fresh processes (SCHED_FIFO, mlockall
 and the garbage-collector setting are per process):
 
 * ``bare timer``: one rclpy steady-clock timer, nothing else (the baseline);
@@ -12,7 +12,10 @@ and the garbage-collector setting are per process):
 * ``K form, 1 actuator, 1 process`` and ``12 actuators, 1 process`` (issue 12 item 6): the
   K-form plant node (``actuators: [a0, ...]``, timing=realtime) and the K-form controller node
   (trigger=timer, one batched bank) in one events executor, the probe counting
-  ``torque_commands``; K = 1 is the reference K = 12 is compared with.
+  ``torque_commands``; K = 1 is the reference K = 12 is compared with;
+* ``K form, 1 actuator, 2 processes`` and ``12 actuators, 2 processes``: the same with the
+  K-form ``plant_node`` as its own process, as a robot's driver would be (the controller and
+  the probe in the benchmark's child).
 
 Options on = ``realtime_priority`` 50 (SCHED_FIFO), ``lock_memory`` (mlockall) and
 ``gc_control`` (gc frozen after start, collected at the diagnostics tick); the bare timer gets
@@ -27,11 +30,12 @@ reaches it). The repeats are interleaved: every case once, then every case again
 loops also print the measurement->command latency p50/p99 [ms]: the probe's arrival time
 minus the command's stamp (= the answered sample's stamp), both on the node clocks of the one
 process (system time). Then issue 12's two targets with the measured
-figures (PASS/MISS, not asserted): on-time ticks of K = 12 within 0.5 points of K = 1, and
-p99 latency of K = 12 <= 1.5 x that of K = 1.
+figures (PASS/MISS, not asserted), in one and in two processes: on-time ticks of K = 12
+within 0.5 points of K = 1, and p99 latency of K = 12 <= 1.5 x that of K = 1.
 
 Environment: ``BENCH_REPEATS``, ``BENCH_SECONDS``, ``BENCH_RATES`` change the run;
-``BENCH_LOOPS`` (comma list of ``bare, one_process, two_processes, k1, k12``) and
+``BENCH_LOOPS`` (comma list of ``bare, one_process, two_processes, k1, k12, k1_2p,
+k12_2p``) and
 ``BENCH_OPTIONS`` (``off``, ``on`` or ``off,on``) select what runs (default: everything, as
 ``make bench`` runs it). ``BENCH_FRESH=0`` runs every case in one child process, one after
 the other (the options of one case then stay for the next: the figures are not fresh-process
@@ -51,11 +55,14 @@ REPEATS = int(os.environ.get('BENCH_REPEATS', 3))
 SECONDS = float(os.environ.get('BENCH_SECONDS', 3.0))
 RATES = [float(r) for r in os.environ.get('BENCH_RATES', '1000').split(',')]
 PRIORITY = 50
-ALL_LOOPS = ('bare', 'one_process', 'two_processes', 'k1', 'k12')
+ALL_LOOPS = ('bare', 'one_process', 'two_processes', 'k1', 'k12', 'k1_2p', 'k12_2p')
 LABELS = {'bare': 'bare timer', 'one_process': 'plant+controller, 1 process',
           'two_processes': 'plant | controller, 2 processes',
-          'k1': 'K form, 1 actuator, 1 process', 'k12': '12 actuators, 1 process'}
-ACTUATOR_COUNTS = {'k1': 1, 'k12': 12}      # K-form loops: number of actuators
+          'k1': 'K form, 1 actuator, 1 process', 'k12': '12 actuators, 1 process',
+          'k1_2p': 'K form, 1 actuator, 2 processes', 'k12_2p': '12 actuators, 2 processes'}
+ACTUATOR_COUNTS = {'k1': 1, 'k12': 12, 'k1_2p': 1, 'k12_2p': 12}  # K-form loops: actuators
+K_PAIRS = (('k1', 'k12'), ('k1_2p', 'k12_2p'))   # (K = 1, K = 12) compared by the targets
+PLANT_PROCESS = ('two_processes', 'k1_2p', 'k12_2p')   # loops whose plant_node is a process
 ON_TIME_TARGET_POINTS = 0.5                 # K = 12 on time within this of K = 1 [points]
 LATENCY_TARGET_RATIO = 1.5                  # K = 12 p99 latency <= this x K = 1's
 
@@ -101,6 +108,18 @@ def _rt_parameters(on):
             Parameter('lock_memory', value=bool(on)), Parameter('gc_control', value=bool(on))]
 
 
+def _plant_process(rate, on, extra):
+    """Start ``plant_node`` (timing=realtime) as its own process, as a driver would be."""
+    bin_dir = os.path.dirname(sys.executable)
+    return subprocess.Popen(
+        [f'{bin_dir}/plant_node', '--ros-args', '-p', 'timing:=realtime',
+         '-p', f'rate:={rate}', '-p', 'publish_truth:=false',
+         '-p', f'realtime_priority:={PRIORITY if on else 0}',
+         '-p', f'lock_memory:={str(on).lower()}',
+         '-p', f'gc_control:={str(on).lower()}', *extra],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
 def child(loop, rate, on):
     """Run one loop in this (fresh) process; return its statistics."""
     import rclpy
@@ -129,12 +148,17 @@ def child(loop, rate, on):
             gc_control.start()
         elif loop in ACTUATOR_COUNTS:
             from sea_adrc_ros.nodes.controller_node import ControllerNode
-            from sea_adrc_ros.nodes.plant_node import PlantNode
-            actuators = Parameter('actuators', value=[
-                f'a{i}' for i in range(ACTUATOR_COUNTS[loop])])
-            nodes.append(PlantNode(context=ctx, parameter_overrides=[
-                actuators, Parameter('timing', value='realtime'), Parameter('rate', value=rate),
-                Parameter('publish_truth', value=False)] + _rt_parameters(on)))
+            names = [f'a{i}' for i in range(ACTUATOR_COUNTS[loop])]
+            actuators = Parameter('actuators', value=names)
+            if loop in PLANT_PROCESS:
+                plant_process = _plant_process(rate, on, [
+                    '-p', f'actuators:=[{", ".join(names)}]'])
+            else:
+                from sea_adrc_ros.nodes.plant_node import PlantNode
+                nodes.append(PlantNode(context=ctx, parameter_overrides=[
+                    actuators, Parameter('timing', value='realtime'),
+                    Parameter('rate', value=rate),
+                    Parameter('publish_truth', value=False)] + _rt_parameters(on)))
             controller = ControllerNode(context=ctx, parameter_overrides=[
                 actuators, Parameter('trigger', value=TRIGGER), Parameter('rate', value=rate),
                 Parameter('controller', value='model_eso'),
@@ -159,14 +183,7 @@ def child(loop, rate, on):
                     Parameter('timing', value='realtime'), Parameter('rate', value=rate),
                     Parameter('publish_truth', value=False)] + _rt_parameters(on)))
             else:
-                bin_dir = os.path.dirname(sys.executable)
-                plant_process = subprocess.Popen(
-                    [f'{bin_dir}/plant_node', '--ros-args', '-p', 'timing:=realtime',
-                     '-p', f'rate:={rate}', '-p', 'publish_truth:=false',
-                     '-p', f'realtime_priority:={PRIORITY if on else 0}',
-                     '-p', f'lock_memory:={str(on).lower()}',
-                     '-p', f'gc_control:={str(on).lower()}'],
-                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                plant_process = _plant_process(rate, on, [])
             controller = ControllerNode(context=ctx, parameter_overrides=[
                 Parameter('trigger', value=TRIGGER), Parameter('rate', value=rate),
                 Parameter('controller', value='model_eso'),
@@ -239,9 +256,9 @@ def _run_all(rate, cases):
     return runs
 
 
-def _target_lines(rate, on, k1, k12):
+def _target_lines(rate, on, label, k1, k12):
     """Return issue 12's two target lines for K = 12 against K = 1 (medians of the repeats)."""
-    head = f'  {rate:6g} Hz options {"on " if on else "off"} target'
+    head = f'  {rate:6g} Hz options {"on " if on else "off"} target ({label})'
     gap = 100 * (k1['on_time'] - k12['on_time'])
     ratio = k12['latency_p99_ms'] / k1['latency_p99_ms']
     return [f'{head} on time: K = 12 {100 * k12["on_time"]:6.2f} %, K = 1 '
@@ -285,9 +302,11 @@ def main():
                       f'{behind}{latency}'
                       f'{"  (refused: " + ", ".join(refused) + ")" if refused else ""}',
                       flush=True)
-            if ('k1', on) in results and ('k12', on) in results:
-                for line in _target_lines(rate, on, results[('k1', on)], results[('k12', on)]):
-                    print(line, flush=True)
+            for one, twelve in K_PAIRS:
+                if (one, on) in results and (twelve, on) in results:
+                    for line in _target_lines(rate, on, LABELS[twelve], results[(one, on)],
+                                              results[(twelve, on)]):
+                        print(line, flush=True)
     return 0
 
 

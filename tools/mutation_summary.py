@@ -8,10 +8,18 @@ listed there, then the names listed there that are no longer survivors (killed n
 renumbered by a change of their function: mutmut numbers the mutants of a function in order).
 Exits 1 if the score is below the target (90 %).
 
-Usage: ``tools/mutation_summary.py [ROOT [DOCS]]``: ROOT holds ``mutants/`` (default: the
-working directory), DOCS is the page with the accepted names (default: ROOT's
-``docs/testing.md``; give this tree's page to summarise a run made in another clone).
+Usage: ``tools/mutation_summary.py [ROOT [DOCS]] [--fill-from OLDER ...]``: ROOT holds
+``mutants/`` (default: the working directory), DOCS is the page with the accepted names
+(default: ROOT's ``docs/testing.md``; give this tree's page to summarise a run made in
+another clone). ``--fill-from`` names the roots of earlier runs: a mutant that ROOT's run did
+not reach takes the result an earlier run had for it, but only if that run mutated the same
+source, i.e. the mutant's function and the original function read exactly the same in both
+``mutants/`` trees (mutmut numbers a function's mutants in order, so a changed function
+renumbers them and takes nothing). Tests were only added since, so a kill carried over
+stands; a survivor carried over may be killed now. The first root that has it wins; the
+table's "from earlier runs" column counts them.
 """
+import ast
 import json
 from pathlib import Path
 import re
@@ -23,18 +31,57 @@ KILLED = {1, 3, 36, 24, -24, 152, 255}          # killed, or the tests hung (mut
 NAME = re.compile(r'`(sea_adrc_ros\.[^`\s]+__mutmut_\d+)`')
 
 
-def main(root='.', docs=None):
+def function_texts(source: Path, module: str) -> dict:
+    """Return ``{mutant or orig key: its function's source}`` of one mutated module file."""
+    if not source.exists():
+        return {}
+    text = source.read_text()
+    lines = text.splitlines()
+    return {f'{module}.{node.name}': '\n'.join(lines[node.lineno - 1:node.end_lineno])
+            for node in ast.walk(ast.parse(text))
+            if isinstance(node, ast.FunctionDef) and '__mutmut_' in node.name}
+
+
+def carried_over(module_path: str, missing, current: dict, older_roots) -> dict:
+    """Return ``{key: code}`` for ``missing`` keys an earlier run ran on the same source."""
+    found = {}
+    module = module_path[:-len('.py')].replace('/', '.')
+    for older in older_roots:
+        meta = older / 'mutants' / (module_path + '.meta')
+        if not meta.exists():
+            continue
+        codes = json.loads(meta.read_text())['exit_code_by_key']
+        texts = function_texts(older / 'mutants' / module_path, module)
+        for key in missing:
+            if key in found or codes.get(key) is None:
+                continue
+            orig = key.rsplit('__mutmut_', 1)[0] + '__mutmut_orig'
+            if texts.get(key) is not None and texts.get(key) == current.get(key) \
+                    and texts.get(orig) == current.get(orig):
+                found[key] = codes[key]
+    return found
+
+
+def main(root='.', docs=None, older=()):
     root = Path(root)
+    older_roots = [Path(o) for o in older]
     docs = Path(docs) if docs else root / 'docs' / 'testing.md'
     accepted = set(NAME.findall(docs.read_text())) if docs.exists() else set()
     rows, unexplained, alive_all = [], [], set()
-    totals = [0, 0, 0, 0, 0, 0]
+    totals = [0, 0, 0, 0, 0, 0, 0]
     for meta in sorted((root / 'mutants').rglob('*.py.meta')):
         codes = json.loads(meta.read_text())['exit_code_by_key']
         if not codes:
             continue
         module = str(meta.relative_to(root / 'mutants'))[:-len('.meta')]
         checked = {k: c for k, c in codes.items() if c is not None}   # None: not run
+        filled = {}
+        if older_roots and len(checked) < len(codes):
+            current = function_texts(root / 'mutants' / module,
+                                     module[:-len('.py')].replace('/', '.'))
+            filled = carried_over(module, [k for k in codes if k not in checked], current,
+                                  older_roots)
+            checked.update(filled)
         killed = sum(1 for c in checked.values() if c in KILLED)
         timeouts = sum(1 for c in checked.values() if c in KILLED - {1, 3})
         alive = sorted(k for k, c in checked.items() if c not in KILLED)
@@ -42,19 +89,20 @@ def main(root='.', docs=None):
         equivalent = [k for k in alive if k in accepted]
         unexplained += [(k, checked[k]) for k in alive if k not in accepted]
         scored = len(checked) - len(equivalent)
-        row = (len(codes), len(codes) - len(checked), killed, timeouts, len(equivalent), scored)
+        row = (len(codes), len(codes) - len(checked), len(filled), killed, timeouts,
+               len(equivalent), scored)
         rows.append((module, *row))
         totals = [a + b for a, b in zip(totals, row)]
-    print('| module | mutants | not run | killed (timeouts) | accepted survivors '
-          '| other survivors | kill rate of the non-accepted |')
-    print('|---|---:|---:|---:|---:|---:|---:|')
-    for module, n, not_run, killed, timeouts, equivalent, scored in rows:
+    print('| module | mutants | not run | from earlier runs | killed (timeouts) '
+          '| accepted survivors | other survivors | kill rate of the non-accepted |')
+    print('|---|---:|---:|---:|---:|---:|---:|---:|')
+    for module, n, not_run, filled, killed, timeouts, equivalent, scored in rows:
         rate = f'{100.0 * killed / scored:.1f} %' if scored else '–'      # '–': none run
-        print(f'| `{module}` | {n} | {not_run} | {killed} ({timeouts}) | {equivalent} '
-              f'| {scored - killed} | {rate} |')
-    n, not_run, killed, timeouts, equivalent, scored = totals
+        print(f'| `{module}` | {n} | {not_run} | {filled} | {killed} ({timeouts}) '
+              f'| {equivalent} | {scored - killed} | {rate} |')
+    n, not_run, filled, killed, timeouts, equivalent, scored = totals
     score = 100.0 * killed / max(scored, 1)
-    print(f'| **all** | {n} | {not_run} | {killed} ({timeouts}) | {equivalent} '
+    print(f'| **all** | {n} | {not_run} | {filled} | {killed} ({timeouts}) | {equivalent} '
           f'| {scored - killed} | **{score:.1f} %** |')
     print(f'\nkilled {killed} of {n - not_run} run ({100.0 * killed / max(n - not_run, 1):.1f} %);'
           f' over the non-accepted {score:.1f} % (target {TARGET:g} %)')
@@ -73,4 +121,6 @@ def main(root='.', docs=None):
 
 
 if __name__ == '__main__':
-    sys.exit(main(*sys.argv[1:]))
+    arguments = sys.argv[1:]
+    fill = arguments.index('--fill-from') if '--fill-from' in arguments else len(arguments)
+    sys.exit(main(*arguments[:fill], older=arguments[fill + 1:]))
