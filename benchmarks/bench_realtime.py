@@ -1,10 +1,12 @@
 """
 Real-time mode: on-time ticks at 1 kHz with the real-time options on and off (issues 8 and 12).
 
-Seven loops, each with the options off and on, each in fresh processes (SCHED_FIFO, mlockall
+Eight loops, each with the options off and on, each in fresh processes (SCHED_FIFO, mlockall
 and the garbage-collector setting are per process):
 
 * ``bare timer``: one rclpy steady-clock timer, nothing else (the baseline);
+* ``bare timer -> probe``: the same timer publishing a one-joint JointState, its arrivals at a
+  probe in the same process counted, as the loops' commands are (one DDS hop, no work);
 * ``plant+controller, 1 process``: plant node (timing=realtime) and controller node
   (trigger=timer) in one events executor, the test probe beside them;
 * ``plant | controller, 2 processes``: ``plant_node`` as its own process (as a driver would
@@ -26,16 +28,17 @@ A tick is on time if it comes 0.5..1.5 periods after the previous one (commands 
 for the loops, timer callbacks for the bare timer); the on-time share is over the ticks the
 run should have had. Printed: medians of the repeats, and each loop's points below the bare
 timer with the same options (the target: within 0.2 points, >= 99.5 % where the bare timer
-reaches it). The repeats are interleaved: every case once, then every case again. The K
-loops also print the measurement->command latency p50/p99 [ms]: the probe's arrival time
-minus the command's stamp (= the answered sample's stamp), both on the node clocks of the one
-process (system time). Then issue 12's two targets with the measured
+reaches it), and below the bare timer -> probe (the same hop the loops' commands take, so
+the rest is the loops' own work). The repeats are interleaved: every case once, then every
+case again. The K loops also print the measurement->command latency p50/p99 [ms]: the
+probe's arrival time minus the command's stamp (= the answered sample's stamp), both system
+time on one machine. Then issue 12's two targets with the measured
 figures (PASS/MISS, not asserted), in one and in two processes: on-time ticks of K = 12
 within 0.5 points of K = 1, and p99 latency of K = 12 <= 1.5 x that of K = 1.
 
 Environment: ``BENCH_REPEATS``, ``BENCH_SECONDS``, ``BENCH_RATES`` change the run;
-``BENCH_LOOPS`` (comma list of ``bare, one_process, two_processes, k1, k12, k1_2p,
-k12_2p``) and
+``BENCH_LOOPS`` (comma list of ``bare, bare_hop, one_process, two_processes, k1, k12,
+k1_2p, k12_2p``) and
 ``BENCH_OPTIONS`` (``off``, ``on`` or ``off,on``) select what runs (default: everything, as
 ``make bench`` runs it). ``BENCH_FRESH=0`` runs every case in one child process, one after
 the other (the options of one case then stay for the next: the figures are not fresh-process
@@ -55,8 +58,10 @@ REPEATS = int(os.environ.get('BENCH_REPEATS', 3))
 SECONDS = float(os.environ.get('BENCH_SECONDS', 3.0))
 RATES = [float(r) for r in os.environ.get('BENCH_RATES', '1000').split(',')]
 PRIORITY = 50
-ALL_LOOPS = ('bare', 'one_process', 'two_processes', 'k1', 'k12', 'k1_2p', 'k12_2p')
-LABELS = {'bare': 'bare timer', 'one_process': 'plant+controller, 1 process',
+ALL_LOOPS = ('bare', 'bare_hop', 'one_process', 'two_processes', 'k1', 'k12', 'k1_2p',
+             'k12_2p')
+LABELS = {'bare': 'bare timer', 'bare_hop': 'bare timer -> probe (1 DDS hop)',
+          'one_process': 'plant+controller, 1 process',
           'two_processes': 'plant | controller, 2 processes',
           'k1': 'K form, 1 actuator, 1 process', 'k12': '12 actuators, 1 process',
           'k1_2p': 'K form, 1 actuator, 2 processes', 'k12_2p': '12 actuators, 2 processes'}
@@ -145,6 +150,21 @@ def child(loop, rate, on):
             node.create_timer(1.0 / rate, lambda: times.append(time.perf_counter()),
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
             nodes.append(node)
+            gc_control.start()
+        elif loop == 'bare_hop':
+            # the bare timer measured as the loops are: its messages' arrivals at a probe
+            node = Node('bare', context=ctx)
+            applied = apply_realtime(node.get_logger(), PRIORITY if on else 0, on, '')
+            gc_control = GcControl(on)
+            publisher = node.create_publisher(JointState, topics.TORQUE_COMMANDS, COMMAND_QOS)
+            message = JointState(name=['bare'], effort=[0.0])
+            node.create_timer(1.0 / rate, lambda: publisher.publish(message),
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+            probe = Node('probe', context=ctx)
+            probe.create_subscription(JointState, topics.TORQUE_COMMANDS,
+                                      lambda m: times.append(time.perf_counter()),
+                                      COMMAND_QOS)
+            nodes += [node, probe]
             gc_control.start()
         elif loop in ACTUATOR_COUNTS:
             from sea_adrc_ros.nodes.controller_node import ControllerNode
@@ -293,6 +313,9 @@ def main():
                 if loop != 'bare' and ('bare', on) in results:
                     gap = 100 * (results[('bare', on)]['on_time'] - med['on_time'])
                     behind = f', {gap:+.2f} points below the bare timer'
+                if loop not in ('bare', 'bare_hop') and ('bare_hop', on) in results:
+                    gap = 100 * (results[('bare_hop', on)]['on_time'] - med['on_time'])
+                    behind += f' ({gap:+.2f} below it -> probe)'
                 if loop in ACTUATOR_COUNTS:
                     latency = (f', measurement->command p50 {med["latency_p50_ms"]:.3f} ms, '
                                f'p99 {med["latency_p99_ms"]:.3f} ms')
