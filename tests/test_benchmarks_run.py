@@ -25,7 +25,7 @@ CASES = {
     'bench_latency.py': ([], {'BENCH_REPEATS': '1', 'BENCH_SAMPLES': '20'}, 'controller/echo'),
     # every loop with both option sets, all in one child process (BENCH_FRESH=0): ~6 s, not ~18
     'bench_realtime.py': ([], {'BENCH_REPEATS': '1', 'BENCH_SECONDS': '0.1', 'BENCH_FRESH': '0'},
-                          'target p99 latency'),
+                          'target (12 actuators, 2 processes) p99 latency'),
     'bench_recorder.py': (['--seconds', '1', '--repeats', '1', '--messages', '2000'], {},
                           'file size:'),
     'bench_analyze.py': (['--configurations', '12', '--baseline', '2', '--jobs', '2'], {},
