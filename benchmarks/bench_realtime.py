@@ -113,8 +113,19 @@ def _rt_parameters(on):
             Parameter('lock_memory', value=bool(on)), Parameter('gc_control', value=bool(on))]
 
 
+def _ordinary_scheduling():
+    """Give a new process SCHED_OTHER (it applies its own options, on its executor's thread)."""
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+
+
 def _plant_process(rate, on, extra):
-    """Start ``plant_node`` (timing=realtime) as its own process, as a driver would be."""
+    """
+    Start ``plant_node`` (timing=realtime) as its own process, as a driver would be.
+
+    It starts at SCHED_OTHER even when this process is at SCHED_FIFO already (an earlier case
+    with ``BENCH_FRESH=0``): inherited, SCHED_FIFO would reach every thread of the plant, the
+    DDS threads too, and two such processes livelocked the 2-core machine (docs/ros.md).
+    """
     bin_dir = os.path.dirname(sys.executable)
     return subprocess.Popen(
         [f'{bin_dir}/plant_node', '--ros-args', '-p', 'timing:=realtime',
@@ -122,7 +133,7 @@ def _plant_process(rate, on, extra):
          '-p', f'realtime_priority:={PRIORITY if on else 0}',
          '-p', f'lock_memory:={str(on).lower()}',
          '-p', f'gc_control:={str(on).lower()}', *extra],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, preexec_fn=_ordinary_scheduling)
 
 
 def child(loop, rate, on):

@@ -23,8 +23,10 @@ CASES = {
     'bench_core.py': (['--repeats', '1', '--steps', '300'], {}, 'us/step'),
     'bench_lockstep.py': ([], {'BENCH_REPEATS': '1', 'BENCH_DURATION': '0.05'}, 'best:'),
     'bench_latency.py': ([], {'BENCH_REPEATS': '1', 'BENCH_SAMPLES': '20'}, 'controller/echo'),
-    # every loop with both option sets, all in one child process (BENCH_FRESH=0): ~6 s, not ~18
-    'bench_realtime.py': ([], {'BENCH_REPEATS': '1', 'BENCH_SECONDS': '0.1', 'BENCH_FRESH': '0'},
+    # every loop with the options on (off only leaves them out), all in one child process
+    # (BENCH_FRESH=0): about 8 s, not 30
+    'bench_realtime.py': ([], {'BENCH_REPEATS': '1', 'BENCH_SECONDS': '0.1', 'BENCH_FRESH': '0',
+                               'BENCH_OPTIONS': 'on'},
                           'target (12 actuators, 2 processes) p99 latency'),
     'bench_recorder.py': (['--seconds', '1', '--repeats', '1', '--messages', '2000'], {},
                           'file size:'),
