@@ -175,6 +175,16 @@ def test_crossings_are_strict_sign_changes_refined_in_their_own_interval():
     assert lti._crossings(touch, grid, touch(grid)) == []
 
 
+def test_a_sign_change_through_a_zero_at_a_grid_point_is_a_crossing_there():
+    """-, 0, +: the root is the grid point itself (was lost: both products are 0, not < 0)."""
+    def f(w):
+        return (w - 2.0) * (w - 3.5)
+    grid = np.array([1.0, 2.0, 3.0, 4.0])              # f = 2.5, 0, -0.5, 1
+    np.testing.assert_allclose(lti._crossings(f, grid, f(grid)), [2.0, 3.5], rtol=1e-6)
+    assert lti._crossings(lambda w: w - 2.0, np.array([1.0, 2.0, 3.0]),
+                          np.array([-1.0, 0.0, 1.0])) == [2.0]
+
+
 # -- _peak -----------------------------------------------------------------------------------
 def test_peak_of_a_resonance_between_grid_points_is_its_closed_form():
     # |1 / (1 - (w/w0)^2 + 2j zeta w/w0)| peaks at 1 / (2 zeta sqrt(1 - zeta^2)); w0 lies

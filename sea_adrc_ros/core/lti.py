@@ -274,9 +274,18 @@ def _root(f, lo, hi, rounds=2, points=16):
 
 
 def _crossings(f, grid, values):
-    """Return the roots of ``f`` where ``values = f(grid)`` changes sign (refined)."""
+    """
+    Return the roots of ``f`` where ``values = f(grid)`` changes sign (refined), in order.
+
+    A sign change through an exact zero at a grid point (``-, 0, +``) is a root at that
+    point; a zero that the neighbours do not change sign across is a touch, not a crossing.
+    """
     sign = np.sign(values)
-    return [_root(f, grid[i], grid[i + 1]) for i in np.flatnonzero(sign[:-1] * sign[1:] < 0)]
+    roots = [(i, _root(f, grid[i], grid[i + 1]))
+             for i in np.flatnonzero(sign[:-1] * sign[1:] < 0)]
+    roots += [(i, float(grid[i])) for i in
+              np.flatnonzero((sign[1:-1] == 0) & (sign[:-2] * sign[2:] < 0)) + 1]
+    return [root for _, root in sorted(roots)]
 
 
 def _peak(f, grid, values) -> float:
