@@ -234,3 +234,21 @@ def test_real_time_options_are_applied_and_a_refusal_is_a_warn(tmp_path, ros_env
     assert "'realtime_priority': 'SCHED_FIFO 10'" in text and "'lock_memory': 'on'" in text
     warns = [line for line in text.splitlines() if '[WARN]' in line]
     assert len(warns) == 1 and 'cpu_affinity 4095 refused by the OS' in warns[0], text
+
+
+def test_a_node_started_under_a_real_time_policy_warns(tmp_path, ros_env):
+    """Started under ``chrt -f`` every thread inherits SCHED_FIFO: the node says so (a WARN)."""
+    log = open(tmp_path / 'plant_chrt.log', 'w+')
+    plant = subprocess.Popen(
+        [f'{BIN}/plant_node', '--ros-args', '-p', 'timing:=realtime', '-p', 'rate:=50.0',
+         '-p', 'realtime_priority:=10'], env=ros_env, stdout=log, stderr=subprocess.STDOUT,
+        text=True, cwd=tmp_path,
+        preexec_fn=lambda: os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10)))
+    try:
+        _wait_for(log, 'realtime SEA plant at 50 Hz')
+    finally:
+        code, text = _stop(plant, log, signal.SIGINT)
+    assert code == 0, text
+    warns = [line for line in text.splitlines() if '[WARN]' in line]
+    assert len(warns) == 1 and 'already run at a real-time policy (started under chrt -f?)' \
+        in warns[0], text

@@ -3,6 +3,7 @@ import math
 import os
 import signal
 import sys
+import threading
 import time
 from typing import Callable, Optional
 
@@ -535,6 +536,29 @@ def parse_cpu_list(value) -> set:
     return cpus
 
 
+def real_time_threads() -> int:
+    """
+    Count the other threads of this process that run at SCHED_FIFO or SCHED_RR.
+
+    :func:`apply_realtime` raises only the calling thread; threads at a real-time policy
+    before it were started so (inherited from a parent under ``chrt -f``, for instance).
+    0 where ``/proc`` cannot tell.
+    """
+    own = threading.get_native_id()
+    try:
+        threads = [int(tid) for tid in os.listdir('/proc/self/task')]
+    except OSError:
+        return 0
+    count = 0
+    for tid in threads:
+        try:
+            if tid != own and os.sched_getscheduler(tid) in (os.SCHED_FIFO, os.SCHED_RR):
+                count += 1
+        except OSError:
+            pass                                 # the thread ended meanwhile
+    return count
+
+
 def apply_realtime(logger, priority: int = 0, lock_memory: bool = False,
                    cpu_affinity='') -> dict:
     """
@@ -577,6 +601,12 @@ def apply_realtime(logger, priority: int = 0, lock_memory: bool = False,
             applied['lock_memory'] = f'refused: {reason}'
             logger.warn(f'lock_memory: mlockall refused by the OS ({reason}); raise the '
                         'memlock limit (ulimit -l) or run with CAP_IPC_LOCK')
+    inherited = real_time_threads()
+    if inherited:
+        logger.warn(f'{inherited} other thread(s) of this process already run at a real-time '
+                    'policy (started under chrt -f?): with the DDS threads at real-time priority '
+                    'a busy-waiting executor can starve them under load; start the node at '
+                    'SCHED_OTHER and set realtime_priority instead')
     if priority:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
