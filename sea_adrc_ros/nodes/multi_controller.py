@@ -441,8 +441,7 @@ class MultiControllerNode(ManagedTorqueNode, LifecycleNode):
         except MessageRejected:
             return False
         now = time.monotonic()
-        measurement = self.trigger == 'measurement'
-        ready = []
+        taken = []
         for a, i_motor, i_load in self._layout:
             safety = a.safety
             verdict = safety.classify(stamp_ns)
@@ -452,21 +451,13 @@ class MultiControllerNode(ManagedTorqueNode, LifecycleNode):
                 continue
             if verdict == 'reset':
                 self._time_reset(a, stamp_ns)
-            a.received['motor'] += 1
-            a.received['load'] += 1
-            if velocities:
-                a.velocities['motor'] = velocities[i_motor]
-                a.velocities['load'] = velocities[i_load]
-            else:
-                a.velocities['motor'] = a.velocities['load'] = None
-            safety.motor = Sample(stamp_ns, positions[i_motor], now)
-            safety.load = Sample(stamp_ns, positions[i_load], now)
-            if measurement:
-                pair = safety.measurement_pair()
-                if pair is not None:
-                    ready.append((a, pair))
-        if ready:
-            self._step(ready)
+            self._store(a, 'motor', stamp_ns, positions[i_motor],
+                        velocities[i_motor] if velocities else None, now)
+            self._store(a, 'load', stamp_ns, positions[i_load],
+                        velocities[i_load] if velocities else None, now)
+            taken.append(a)
+        if self.trigger == 'measurement':
+            self._step_paired(taken)
         return True
 
     def _take_joints(self, msg: JointState):
@@ -495,14 +486,18 @@ class MultiControllerNode(ManagedTorqueNode, LifecycleNode):
         if not touched and not any(j in self._by_joint for j in joints):
             self.rejected['joint_states']['unknown_joint'] += 1
             self._warn('joint_states', f'joint_states holds none of our joints: {list(joints)}')
-        if self.trigger == 'measurement' and touched:
-            ready = []
-            for a in touched:
-                pair = a.safety.measurement_pair()
-                if pair is not None:
-                    ready.append((a, pair))
-            if ready:
-                self._step(ready)
+        if self.trigger == 'measurement':
+            self._step_paired(touched)
+
+    def _step_paired(self, actuators):
+        """Measurement trigger: step those of ``actuators`` whose held samples now pair."""
+        ready = []
+        for a in actuators:
+            pair = a.safety.measurement_pair()
+            if pair is not None:
+                ready.append((a, pair))
+        if ready:
+            self._step(ready)
 
     def _reject_old(self, actuator, role, stamp_ns):
         actuator.rejected[role]['old_stamp'] += 1
@@ -524,6 +519,12 @@ class MultiControllerNode(ManagedTorqueNode, LifecycleNode):
             return False
         if verdict == 'reset':
             self._time_reset(actuator, stamp_ns)
+        self._store(actuator, role, stamp_ns, position, velocity, now)
+        return True
+
+    @staticmethod
+    def _store(actuator, role, stamp_ns, position, velocity, now):
+        """Hold an accepted sample of ``role`` ('motor' or 'load') and count it."""
         actuator.received[role] += 1
         actuator.velocities[role] = velocity
         sample = Sample(stamp_ns, position, now)
@@ -531,7 +532,6 @@ class MultiControllerNode(ManagedTorqueNode, LifecycleNode):
             actuator.safety.motor = sample
         else:
             actuator.safety.load = sample
-        return True
 
     def _on_timer(self):
         now = time.monotonic()
