@@ -62,11 +62,27 @@ def test_velocity_sign_of_a_sine_is_the_sign_of_its_cosine(smooth):
 
 def test_velocity_sign_of_a_standing_motor_by_differences_is_zero():
     # zero velocity gives 0 (no friction torque), not +1 or -1: np.gradient of a constant
-    # is exactly 0, for a short record and for the prediction (smooth=False). (The
-    # Savitzky-Golay branch gives +-1e-13 rad/s of rounding there, so +-1: not pinned.)
+    # is exactly 0, for a short record and for the prediction (smooth=False)
     for samples, smooth in ((3, True), (11, True), (200, False)):
         sign = motor_velocity_sign(np.full(samples, 0.25), 1e-3, smooth=smooth)
         assert np.array_equal(sign, np.zeros(samples))
+
+
+@pytest.mark.parametrize('angle', [0.25, 10.0, -37.3, 1000.0])
+def test_a_measured_motor_at_rest_has_no_friction_sign(angle):
+    # The Savitzky-Golay derivative of a constant angle is rounding (1e-13 rad/s at 10 rad),
+    # whose sign used to come out as a random mix of +1 and -1: an encoder at rest got the
+    # full +-F_c friction torque. At rest it is 0, before, between and after motion, while a
+    # slow real motion (1e-2 rad/s, the velocity resolution of a 1e-4 rad encoder over the
+    # 11 ms window) keeps its sign.
+    dt = 1e-3
+    t = np.arange(300) * dt
+    ramp = np.clip(t - 0.1, 0.0, 0.1) * 1e-2            # rest, 0.1 s at 1e-2 rad/s, rest
+    sign = motor_velocity_sign(angle + ramp, dt)
+    assert np.array_equal(sign[:90], np.zeros(90))       # the window is 11 samples
+    assert np.array_equal(sign[115:195], np.ones(80))
+    assert np.array_equal(sign[210:], np.zeros(90))
+    assert np.array_equal(motor_velocity_sign(np.full(300, angle), dt), np.zeros(300))
 
 
 def test_measured_angles_are_differentiated_by_an_11_ms_quadratic_savgol_filter():

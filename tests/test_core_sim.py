@@ -56,6 +56,16 @@ def test_sim_cli_prints_metrics_and_writes_csv_and_plot(tmp_path, capsys):
     assert out_png.stat().st_size > 20000 and out_png.read_bytes()[:4] == b'\x89PNG'
 
 
+def test_sim_cli_prints_the_design_of_an_open_loop_scenario(capsys):
+    # --design on the identification scenario once ended in an AttributeError after the run
+    # (the summary read a spectral radius that open_loop controllers never compute)
+    code = main([str(SCENARIOS / 'identify_open_loop.yaml'), '--rate', '250', '--design'])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert 'force open_loop at 250 Hz' in out
+    assert '  open loop: the setpoint is the motor torque, no closed loop to check' in out
+
+
 def test_sim_cli_rejects_a_bad_scenario_with_a_message(tmp_path, capsys):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('name: x\nmode: force\nduration: 1\ncontrollers: [gpio]\n')

@@ -102,3 +102,12 @@ def test_eladrc_summary_canonical_coefficients_and_binomial_gains():
     assert _vector(text, 'a') == pytest.approx(a, rel=1e-5)
     assert _vector(text, 'k') == pytest.approx([1e4, 4e3, 600.0, 40.0])   # (s + 10)^4
     assert '  eso: states theta_l, ' in text and len(_vector(text, 'L_pred[:, theta_l]')) == 5
+
+
+@pytest.mark.parametrize('mode', ['force', 'position'])
+def test_an_open_loop_summary_says_there_is_no_loop_to_check(mode):
+    # open_loop has no observer, no gains and no nominal loop (SeaController does not check
+    # one): the summary says so instead of failing on the missing spectral radius
+    text = _summary(mode, 'open_loop')
+    assert text.splitlines()[1:] == [
+        '  open loop: the setpoint is the motor torque, no closed loop to check']

@@ -578,7 +578,8 @@ def motor_velocity_sign(theta_m, dt, smooth=True) -> np.ndarray:
     Return ``sign(omega_M)`` at each sample from motor angles [rad] (the friction regressor).
 
     ``smooth``: measured angles, differentiated by a Savitzky-Golay filter (quadratic,
-    11 ms window); else a noise-free prediction, by central differences.
+    11 ms window); else a noise-free prediction, by central differences. A motor that stands
+    still gives 0 (no friction torque) in both.
     """
     theta_m = np.asarray(theta_m, dtype=float)
     if smooth:
@@ -586,6 +587,11 @@ def motor_velocity_sign(theta_m, dt, smooth=True) -> np.ndarray:
         if theta_m.size <= window:
             return np.sign(np.gradient(theta_m, dt))
         omega = signal.savgol_filter(theta_m, window, 2, deriv=1, delta=dt)
+        # The filter of a constant angle leaves rounding (~1e-13 rad/s at 10 rad, 1 kHz), whose
+        # sign is random; below 1e3 eps |theta|/dt it is rounding, far below any encoder's
+        # velocity resolution (1e-4 rad over the 11 ms window is 1e-2 rad/s).
+        rounding = 1e3 * np.finfo(float).eps * np.max(np.abs(theta_m)) / dt
+        omega[np.abs(omega) <= rounding] = 0.0
     else:
         omega = np.gradient(theta_m, dt)
     return np.sign(omega)

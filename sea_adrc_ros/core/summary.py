@@ -2,6 +2,7 @@
 import numpy as np
 
 from .controllers import SeaController
+from .settings import EXCITATION_VARIANTS
 
 __all__ = ['design_summary']
 
@@ -38,5 +39,9 @@ def design_summary(controller: SeaController) -> str:
     if 'u_d' in info:
         lines.append('  u_d = ' + ' + '.join(f'({v:.6g}) {name}_hat'
                                              for name, v in info['u_d'].items()))
-    lines.append(f'  nominal closed-loop spectral radius {controller.nominal_spectral_radius:.6f}')
+    if cfg.variant in EXCITATION_VARIANTS:       # SeaController checks no loop for these
+        lines.append('  open loop: the setpoint is the motor torque, no closed loop to check')
+    else:
+        lines.append('  nominal closed-loop spectral radius '
+                     f'{controller.nominal_spectral_radius:.6f}')
     return '\n'.join(lines)
