@@ -193,11 +193,16 @@ def test_killed_plant_process_gives_zero_torque_error_then_resumes(
 
     Zero torque arrives within ``TIMEOUT + 2 PERIOD`` (150 ms) of the last measurement's
     arrival, an ERROR status within 1 s. A restarted plant is controlled again: the first
-    non-zero command arrives within ``TIMEOUT`` of the sampling instant of the pair it answers
-    (the plant's system-clock stamp, converted to our monotonic clock), and none of the new
-    plant's samples is rejected. Discovering the new process takes the DDS its own time
-    (seconds, and the controller and the test discover it independently), so the time from
-    the restart to control is reported, bounded only by ``STARTUP``.
+    non-zero command answers a pair the new plant sampled (its system-clock stamp, converted
+    to our monotonic clock, lies after the restart) and arrives after that sampling instant,
+    within a generous 1 s; none of the new plant's samples is rejected. How soon is not the
+    controller's to guarantee: it judges staleness by arrival times (a driver's clock need
+    not be ours), so a sample the new process sent late, or a delivery the loaded machine
+    delayed, is answered on arrival (325 ms from sampling to the command's arrival here, seen
+    once beside two CPU burners and a mutation run; 2 ms usually). Discovering the new process
+    takes the DDS its own time (seconds, and the controller and the test discover it
+    independently), so the time from the restart to control is reported, bounded only by
+    ``STARTUP``.
     """
     monitor = Monitor(ros_context)
     ex = make_executor(ros_context)
@@ -258,7 +263,7 @@ def test_killed_plant_process_gives_zero_torque_error_then_resumes(
     # minus a little for the two commands' different DDS delays
     assert TIMEOUT - 0.01 < in_controller, in_controller
     assert t_error - t_last <= 1.0, t_error - t_last
-    assert 0.0 < t_resumed - sampled <= TIMEOUT, t_resumed - sampled
+    assert restarted < sampled < t_resumed <= sampled + 1.0, (restarted, sampled, t_resumed)
 
 
 def test_timer_trigger_one_dead_encoder_gives_zero_torque_and_stale(
