@@ -185,6 +185,22 @@ def test_a_sign_change_through_a_zero_at_a_grid_point_is_a_crossing_there():
                           np.array([-1.0, 0.0, 1.0])) == [2.0]
 
 
+def test_a_sign_change_across_a_run_of_zeros_is_one_crossing_and_a_touch_is_none():
+    """-, 0, 0, +: one root at the first zero (was lost: no neighbour product is < 0)."""
+    def never(w):
+        raise AssertionError('no refinement across exact zeros')
+    grid = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0])
+    values = np.array([-1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -2.0])   # up at 2, down at 6
+    assert lti._crossings(never, grid, values) == [2.0, 6.0]
+    assert lti._crossings(never, grid, -values) == [2.0, 6.0]
+    # the same runs without a sign change across them: touches, no crossing
+    assert lti._crossings(never, grid, np.array([1.0, 0, 0, 1, 0, 0, 0, 2])) == []
+    assert lti._crossings(never, grid, np.array([-1.0, 0, 0, -1, 0, 0, 0, -2])) == []
+    # zeros at the ends of the grid have no value beyond them to change sign against
+    assert lti._crossings(never, grid, np.array([0.0, 0, 1, 1, 1, 1, 0, 0])) == []
+    assert lti._crossings(never, grid, np.zeros(8)) == []
+
+
 # -- _peak -----------------------------------------------------------------------------------
 def test_peak_of_a_resonance_between_grid_points_is_its_closed_form():
     # |1 / (1 - (w/w0)^2 + 2j zeta w/w0)| peaks at 1 / (2 zeta sqrt(1 - zeta^2)); w0 lies

@@ -277,15 +277,16 @@ def _crossings(f, grid, values):
     """
     Return the roots of ``f`` where ``values = f(grid)`` changes sign (refined), in order.
 
-    A sign change through an exact zero at a grid point (``-, 0, +``) is a root at that
-    point; a zero that the neighbours do not change sign across is a touch, not a crossing.
+    Crossings are sign changes between consecutive non-zero values: between neighbours the
+    root is refined, across exact zeros at grid points (``-, 0, +`` or ``-, 0, 0, +``) it is
+    the middle zero (the first of an even run). Zeros that the values on both sides do not
+    change sign across are a touch, not a crossing.
     """
     sign = np.sign(values)
-    roots = [(i, _root(f, grid[i], grid[i + 1]))
-             for i in np.flatnonzero(sign[:-1] * sign[1:] < 0)]
-    roots += [(i, float(grid[i])) for i in
-              np.flatnonzero((sign[1:-1] == 0) & (sign[:-2] * sign[2:] < 0)) + 1]
-    return [root for _, root in sorted(roots)]
+    nonzero = np.flatnonzero(sign)
+    change = np.flatnonzero(sign[nonzero[:-1]] * sign[nonzero[1:]] < 0)
+    return [_root(f, grid[i], grid[j]) if j == i + 1 else float(grid[(i + j) // 2])
+            for i, j in zip(nonzero[change], nonzero[change + 1])]
 
 
 def _peak(f, grid, values) -> float:
