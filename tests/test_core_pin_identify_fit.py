@@ -149,6 +149,28 @@ def test_columns_split_at_unanswered_samples_and_time_gaps():
         assert np.array_equal(s.theta_l, yl[a:b])
 
 
+def test_a_step_exactly_a_quarter_period_off_is_no_gap_and_a_last_step_gap_ends_a_segment():
+    # period 1 s (the median; binary-exact times): a step of 1.25 s is exactly 25 % off, the
+    # limit of "more than 25 %", so no gap; a gap in the very last step still ends the
+    # segment before it (the last sample alone is too short and dropped)
+    t = np.array([0.0, 1.0, 2.0, 3.25, 4.25, 5.25, 6.25, 7.25, 8.25, 20.0])
+    u = np.sin(np.arange(10.0))
+    ym, yl = 0.1 * np.arange(10.0), -0.2 * np.arange(10.0)
+    segments = segments_from_columns(t, u, ym, yl, label='bag', min_samples=3)
+    assert [s.samples for s in segments] == [9]
+    assert np.array_equal(segments[0].torque, u[:9])
+
+
+def test_no_long_enough_stretch_is_refused_with_its_length_in_seconds():
+    # min_samples 4 at a 10 ms period: 0.04 s, named in the message (each stretch has 3)
+    t = np.arange(7) * 0.01
+    u = np.array([0.0, 1.0, 0.5, np.nan, 0.2, 0.1, 0.3])
+    with pytest.raises(InputError) as error:
+        segments_from_columns(t, u, np.zeros(7), np.zeros(7), label='run.mcap', min_samples=4)
+    assert str(error.value) == ('run.mcap: too short to identify: no contiguous stretch of '
+                                '4 answered samples (0.04 s)')
+
+
 def test_two_samples_are_enough_when_min_samples_allows_and_the_label_defaults_to_empty():
     segments = segments_from_columns([0.0, 0.01], [0.0, 1.0], [0.0, 0.5], [0.0, 0.1],
                                      min_samples=2)
