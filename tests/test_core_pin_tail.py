@@ -1,0 +1,45 @@
+"""
+Core (no ROS): ``multisine_harmonics``' default spacing and its too-narrow-band message.
+
+Written against the mutation run's survivors (docs/testing.md): the default ``spacing`` is
+geometric (callers that leave it out get log-spaced lines), the band check counts the
+harmonics ``h/period`` in ``[f_min, f_max]`` exactly (a band holding one line fewer than asked
+for is refused, one holding exactly enough is not), and the message a user reads names the
+count and the line spacing ``1/period`` in Hz. Expected values are worked out by hand below.
+"""
+import re
+
+import numpy as np
+import pytest
+from sea_adrc_ros.core.profiles import multisine_harmonics
+
+
+def test_the_default_spacing_is_geometric():
+    # band [1, 100] Hz, period 1 s: harmonics 1..100; geomspace(1, 100, 5) = 10^(0, .5, 1,
+    # 1.5, 2) = 1, 3.162, 10, 31.62, 100 -> rounded 1, 3, 10, 32, 100 (linear spacing would
+    # give 1, 26, 50, 75, 100)
+    h = multisine_harmonics(1.0, 100.0, 5, 1.0)
+    np.testing.assert_array_equal(h, [1, 3, 10, 32, 100])
+
+
+def test_a_band_with_exactly_enough_harmonics_gives_all_of_them():
+    # period 2 s: lines at multiples of 0.5 Hz; [5, 6] Hz holds h = 10, 11, 12 (three)
+    np.testing.assert_array_equal(multisine_harmonics(5.0, 6.0, 3, 2.0), [10, 11, 12])
+    np.testing.assert_array_equal(multisine_harmonics(5.0, 6.0, 3, 2.0, spacing='linear'),
+                                  [10, 11, 12])
+
+
+def test_a_band_one_harmonic_short_is_refused_with_the_count_and_spacing():
+    # the same band asked for four lines: three harmonics of 1/period = 0.5 Hz, one too few
+    message = ('multisine band [5, 6] Hz holds 3 harmonics of 1/period = 0.5 Hz, fewer than '
+               'the 4 lines asked for (lengthen the period or widen the band)')
+    with pytest.raises(ValueError, match=f'^{re.escape(message)}$'):
+        multisine_harmonics(5.0, 6.0, 4, 2.0)
+
+
+def test_a_band_between_two_harmonics_holds_none():
+    # period 2 s, band [0.6, 0.9] Hz = h in [1.2, 1.8]: no integer, so 0 harmonics (not 1)
+    message = ('multisine band [0.6, 0.9] Hz holds 0 harmonics of 1/period = 0.5 Hz, fewer '
+               'than the 1 lines asked for (lengthen the period or widen the band)')
+    with pytest.raises(ValueError, match=f'^{re.escape(message)}$'):
+        multisine_harmonics(0.6, 0.9, 1, 2.0)
