@@ -43,3 +43,12 @@ def test_a_band_between_two_harmonics_holds_none():
                'than the 1 lines asked for (lengthen the period or widen the band)')
     with pytest.raises(ValueError, match=f'^{re.escape(message)}$'):
         multisine_harmonics(0.6, 0.9, 1, 2.0)
+
+
+def test_one_line_is_the_lowest_harmonic_and_two_lines_are_the_band_edges():
+    # period 2 s, band [2.5, 7] Hz = h in [5, 14]: one line is h = 5; two lines are the two
+    # ends of the geometric (and of the linear) grid, h = 5 and 14
+    np.testing.assert_array_equal(multisine_harmonics(2.5, 7.0, 1, 2.0), [5])
+    np.testing.assert_array_equal(multisine_harmonics(2.5, 7.0, 2, 2.0), [5, 14])
+    np.testing.assert_array_equal(multisine_harmonics(2.5, 7.0, 2, 2.0, spacing='linear'),
+                                  [5, 14])
