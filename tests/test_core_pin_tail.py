@@ -52,3 +52,23 @@ def test_one_line_is_the_lowest_harmonic_and_two_lines_are_the_band_edges():
     np.testing.assert_array_equal(multisine_harmonics(2.5, 7.0, 2, 2.0), [5, 14])
     np.testing.assert_array_equal(multisine_harmonics(2.5, 7.0, 2, 2.0, spacing='linear'),
                                   [5, 14])
+
+
+def test_crowded_low_lines_are_pushed_up_to_distinct_harmonics():
+    # band [1, 100] Hz, period 1 s, 20 log-spaced lines: 10^(2k/19) = 1, 1.27, 1.62, 2.07,
+    # 2.64, 3.36, 4.28, 5.46, 6.95, 8.86, 11.29, 14.38, 18.33, 23.36, 29.76, 37.93, 48.33,
+    # 61.59, 78.48, 100 rounds to 1, 1, 2, 2, 3, 3, 4, 5, 7, 9, 11, ...: the repeats are moved
+    # up one by one (each line at least one harmonic above the one before) until the grid is
+    # above the pushed lines again at 11
+    h = multisine_harmonics(1.0, 100.0, 20, 1.0)
+    np.testing.assert_array_equal(
+        h, [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 14, 18, 23, 30, 38, 48, 62, 78, 100])
+    assert h.dtype.kind == 'i'        # harmonic numbers, as documented: integers
+
+
+def test_linear_spacing_spreads_the_lines_evenly():
+    # h in [1, 100], five lines: linspace = 1, 25.75, 50.5, 75.25, 100 -> 1, 26, 50 (half to
+    # even), 75, 100; the geometric default gives 1, 3, 10, 32, 100 (above)
+    h = multisine_harmonics(1.0, 100.0, 5, 1.0, spacing='linear')
+    np.testing.assert_array_equal(h, [1, 26, 50, 75, 100])
+    assert h.dtype.kind == 'i'
