@@ -1,17 +1,19 @@
 """
-Core (no ROS): ``multisine_harmonics``' default spacing and its too-narrow-band message.
+Core (no ROS): ``multisine_harmonics``' spacing, line repair and band message; ``Multisine``.
 
 Written against the mutation run's survivors (docs/testing.md): the default ``spacing`` is
 geometric (callers that leave it out get log-spaced lines), the band check counts the
 harmonics ``h/period`` in ``[f_min, f_max]`` exactly (a band holding one line fewer than asked
 for is refused, one holding exactly enough is not), and the message a user reads names the
-count and the line spacing ``1/period`` in Hz. Expected values are worked out by hand below.
+count and the line spacing ``1/period`` in Hz. ``Multisine`` checks its fields with
+messages that name the field, and takes ``lines`` from 1 to 100000 as an ``int``. Expected
+values are worked out by hand below.
 """
 import re
 
 import numpy as np
 import pytest
-from sea_adrc_ros.core.profiles import multisine_harmonics
+from sea_adrc_ros.core.profiles import Multisine, multisine_harmonics
 
 
 def test_the_default_spacing_is_geometric():
@@ -72,3 +74,33 @@ def test_linear_spacing_spreads_the_lines_evenly():
     h = multisine_harmonics(1.0, 100.0, 5, 1.0, spacing='linear')
     np.testing.assert_array_equal(h, [1, 26, 50, 75, 100])
     assert h.dtype.kind == 'i'
+
+
+# -- Multisine's field checks ------------------------------------------------------------------
+def _message(text):
+    return f'^{re.escape(text)}$'
+
+
+def test_multisine_names_a_field_that_is_not_finite():
+    with pytest.raises(ValueError, match=_message('profile field period must be finite, got inf')):
+        Multisine(period=float('inf'))
+
+
+def test_multisine_lines_run_from_one_to_100000_and_are_stored_as_int():
+    # a whole float count is taken (as the int 4); h = 1..4 for [1, 4] Hz over 1 s
+    m = Multisine(f_min=1.0, f_max=4.0, lines=4.0, period=1.0)
+    assert m.lines == 4 and type(m.lines) is int
+    np.testing.assert_array_equal(m.frequencies, [1.0, 2.0, 3.0, 4.0])
+    # one line is allowed: the lowest harmonic, 1 Hz
+    np.testing.assert_array_equal(Multisine(f_min=1.0, f_max=4.0, lines=1, period=1.0)
+                                  .frequencies, [1.0])
+    for bad in (0, 100001):
+        text = f'profile field lines must be an integer in [1, 100000], got {bad}'
+        with pytest.raises(ValueError, match=_message(text)):
+            Multisine(f_min=1.0, f_max=4.0, lines=bad, period=1.0)
+
+
+def test_multisine_names_an_unknown_spacing():
+    text = "profile field spacing must be one of ['log', 'linear'], got 'cubic'"
+    with pytest.raises(ValueError, match=_message(text)):
+        Multisine(spacing='cubic')
