@@ -104,3 +104,11 @@ def test_multisine_names_an_unknown_spacing():
     text = "profile field spacing must be one of ['log', 'linear'], got 'cubic'"
     with pytest.raises(ValueError, match=_message(text)):
         Multisine(spacing='cubic')
+
+
+def test_multisine_refuses_a_period_that_is_not_positive():
+    # 0 s is refused too (the lines would be multiples of 1/0 Hz)
+    for bad in (0.0, -1.0):
+        with pytest.raises(ValueError,
+                           match=_message(f'multisine period must be > 0 s, got {bad}')):
+            Multisine(period=bad)
