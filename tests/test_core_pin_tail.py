@@ -112,3 +112,11 @@ def test_multisine_refuses_a_period_that_is_not_positive():
         with pytest.raises(ValueError,
                            match=_message(f'multisine period must be > 0 s, got {bad}')):
             Multisine(period=bad)
+
+
+def test_multisine_refuses_a_band_from_zero_or_upside_down():
+    # f_min = 0 is refused (a DC line is not a sine), as is f_min > f_max
+    for low, high in ((0.0, 4.0), (-1.0, 4.0), (5.0, 4.0)):
+        text = f'multisine band needs 0 < f_min <= f_max [Hz], got [{low}, {high}]'
+        with pytest.raises(ValueError, match=_message(text)):
+            Multisine(f_min=low, f_max=high, lines=2, period=1.0)
