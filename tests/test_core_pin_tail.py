@@ -120,3 +120,9 @@ def test_multisine_refuses_a_band_from_zero_or_upside_down():
         text = f'multisine band needs 0 < f_min <= f_max [Hz], got [{low}, {high}]'
         with pytest.raises(ValueError, match=_message(text)):
             Multisine(f_min=low, f_max=high, lines=2, period=1.0)
+
+
+def test_multisine_takes_a_band_of_one_frequency():
+    # f_min == f_max = 2 Hz over 1 s: the single harmonic h = 2
+    np.testing.assert_array_equal(Multisine(f_min=2.0, f_max=2.0, lines=1, period=1.0)
+                                  .frequencies, [2.0])
