@@ -126,3 +126,12 @@ def test_multisine_takes_a_band_of_one_frequency():
     # f_min == f_max = 2 Hz over 1 s: the single harmonic h = 2
     np.testing.assert_array_equal(Multisine(f_min=2.0, f_max=2.0, lines=1, period=1.0)
                                   .frequencies, [2.0])
+
+
+def test_multisine_passes_its_spacing_on():
+    # the same five lines as multisine_harmonics above: log by default, linear when asked
+    np.testing.assert_array_equal(Multisine(f_min=1.0, f_max=100.0, lines=5, period=1.0)
+                                  .frequencies, [1.0, 3.0, 10.0, 32.0, 100.0])
+    np.testing.assert_array_equal(Multisine(f_min=1.0, f_max=100.0, lines=5, period=1.0,
+                                            spacing='linear').frequencies,
+                                  [1.0, 26.0, 50.0, 75.0, 100.0])
