@@ -271,3 +271,16 @@ def test_relative_errors_are_of_the_free_parameters_against_the_truth():
     assert set(errors) == {'I_M', 'k'}
     assert errors['I_M'] == pytest.approx(0.25, rel=1e-12)
     assert errors['k'] == pytest.approx(-0.2, rel=1e-12)
+
+
+@pytest.mark.parametrize('dt', [0.0, -1e-3, math.nan, math.inf, '0.001'])
+def test_a_sample_period_that_is_not_a_positive_number_is_refused_by_name(dt):
+    # each of the three conditions on its own refuses (a negative period is a finite float,
+    # zero is not > 0), and the message names the recording, or "data" without a label
+    samples = np.zeros(3)
+    with pytest.raises(InputError) as error:
+        IdentificationData(dt, samples, samples, samples, 'run.mcap')
+    assert str(error.value) == f'run.mcap: sample period must be > 0 s, got {dt!r}'
+    with pytest.raises(InputError) as error:
+        IdentificationData(dt, samples, samples, samples)
+    assert str(error.value) == f'data: sample period must be > 0 s, got {dt!r}'
