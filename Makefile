@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench mutate mutate-resume stress venv clean
+.PHONY: demo test bench mutate stress venv clean
 
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -46,14 +46,6 @@ MUTMUT_RUN = start=$$(date +%s); OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 SEA_TE
 
 mutate: $(MUTATE_STAMP)
 	rm -rf mutants && mkdir mutants
-	$(MUTMUT_RUN)
-	$(PY) tools/mutation_summary.py
-
-# Go on with the run in mutants/ (stopped, or made before a change): mutmut 3.8 keeps the
-# result of every mutant whose function is unchanged, resets those of changed functions,
-# times new tests, and runs only the mutants without a result (docs/testing.md).
-mutate-resume: $(MUTATE_STAMP)
-	test -d mutants || { echo "mutate-resume: no mutants/ to go on with (make mutate)"; exit 1; }
 	$(MUTMUT_RUN)
 	$(PY) tools/mutation_summary.py
 

@@ -17,7 +17,10 @@ source, i.e. the mutant's function and the original function read exactly the sa
 ``mutants/`` trees (mutmut numbers a function's mutants in order, so a changed function
 renumbers them and takes nothing). Tests were only added since, so a kill carried over
 stands; a survivor carried over may be killed now. The first root that has it wins; the
-table's "from earlier runs" column counts them.
+table's "from earlier runs" column counts them. ``--missing FILE`` writes the names of the
+mutants that still have no result to FILE, one per line: a fresh tree of the current commit
+runs them with ``mutmut run $(cat FILE)`` and becomes the next ROOT, with this one among the
+``--fill-from`` roots (docs/testing.md).
 """
 import ast
 import json
@@ -62,12 +65,12 @@ def carried_over(module_path: str, missing, current: dict, older_roots) -> dict:
     return found
 
 
-def main(root='.', docs=None, older=()):
+def main(root='.', docs=None, older=(), missing=None):
     root = Path(root)
     older_roots = [Path(o) for o in older]
     docs = Path(docs) if docs else root / 'docs' / 'testing.md'
     accepted = set(NAME.findall(docs.read_text())) if docs.exists() else set()
-    rows, unexplained, alive_all = [], [], set()
+    rows, unexplained, alive_all, without = [], [], set(), []
     totals = [0, 0, 0, 0, 0, 0, 0]
     for meta in sorted((root / 'mutants').rglob('*.py.meta')):
         codes = json.loads(meta.read_text())['exit_code_by_key']
@@ -82,6 +85,7 @@ def main(root='.', docs=None, older=()):
             filled = carried_over(module, [k for k in codes if k not in checked], current,
                                   older_roots)
             checked.update(filled)
+        without += [k for k in codes if k not in checked]
         killed = sum(1 for c in checked.values() if c in KILLED)
         timeouts = sum(1 for c in checked.values() if c in KILLED - {1, 3})
         alive = sorted(k for k, c in checked.items() if c not in KILLED)
@@ -117,10 +121,18 @@ def main(root='.', docs=None, older=()):
               f'(killed now, not run, or renumbered):')
         for name in stale:
             print(f'  {name}')
+    if missing:
+        Path(missing).write_text(''.join(f'{k}\n' for k in without))
+        print(f'\n{len(without)} mutants without a result: names in {missing}')
     return 0 if score >= TARGET else 1
 
 
 if __name__ == '__main__':
     arguments = sys.argv[1:]
+    missing_file = None
+    if '--missing' in arguments:
+        at = arguments.index('--missing')
+        missing_file = arguments[at + 1]
+        del arguments[at:at + 2]
     fill = arguments.index('--fill-from') if '--fill-from' in arguments else len(arguments)
-    sys.exit(main(*arguments[:fill], older=arguments[fill + 1:]))
+    sys.exit(main(*arguments[:fill], older=arguments[fill + 1:], missing=missing_file))
