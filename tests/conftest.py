@@ -137,6 +137,19 @@ def next_domain_id():
 _BASE = None    # validated SEA_TEST_DOMAIN_BASE (pytest_configure)
 
 
+def pytest_make_parametrize_id(config, val, argname):
+    """
+    Drop the backslashes of regex patterns from generated test ids.
+
+    pytest writes a backslash in an id as two and cannot select such an id again by node id,
+    which mutmut does for each mutant's tests (its run stops with
+    BadTestExecutionCommandsException).
+    """
+    if isinstance(val, str) and '\\' in val:
+        return val.replace('\\', '')
+    return None
+
+
 def pytest_configure(config):
     """Validate ``SEA_TEST_DOMAIN_BASE``; stray ROS use gets a locked domain, localhost only."""
     global _BASE

@@ -209,7 +209,8 @@ BAD_FILES = [
 ]
 
 
-@pytest.mark.parametrize('data, message', BAD_FILES, ids=[m for _, m in BAD_FILES])
+@pytest.mark.parametrize('data, message', BAD_FILES,
+                         ids=[m.replace('\\', '') for _, m in BAD_FILES])   # conftest.py
 def test_every_bad_file_is_one_input_error_naming_the_file_and_the_key(
         tmp_path, data, message):
     import yaml
