@@ -284,3 +284,26 @@ def test_a_sample_period_that_is_not_a_positive_number_is_refused_by_name(dt):
     with pytest.raises(InputError) as error:
         IdentificationData(dt, samples, samples, samples)
     assert str(error.value) == f'data: sample period must be > 0 s, got {dt!r}'
+
+
+def test_identification_data_stores_flat_float_columns_and_a_float_period():
+    # a (3, 1) column of integers becomes a flat float64 array; an integer period a float
+    data = IdentificationData(1, [[1], [2], [3]], [0, 1, 2], np.array([[0], [0], [1]]), 'a')
+    for column in (data.torque, data.theta_m, data.theta_l):
+        assert column.shape == (3,) and column.dtype == np.float64
+    assert type(data.dt) is float and data.dt == 1.0
+    assert np.array_equal(data.torque, [1.0, 2.0, 3.0])
+
+
+@pytest.mark.parametrize('label, who', [('run.mcap', 'run.mcap'), ('', 'data')])
+def test_identification_data_names_a_length_mismatch_and_a_non_finite_column(label, who):
+    ok, short = np.zeros(3), np.zeros(2)
+    with pytest.raises(InputError) as error:
+        IdentificationData(1e-3, ok, short, ok, label)
+    assert str(error.value) == f'{who}: torque and angles differ in length'
+    for name in ('torque', 'theta_m', 'theta_l'):
+        columns = {'torque': ok, 'theta_m': ok, 'theta_l': ok, name: np.array([0.0, np.nan, 0.0])}
+        with pytest.raises(InputError) as error:
+            IdentificationData(1e-3, columns['torque'], columns['theta_m'], columns['theta_l'],
+                               label)
+        assert str(error.value) == f'{who}: {name} holds non-finite values'
