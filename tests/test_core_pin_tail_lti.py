@@ -1,0 +1,108 @@
+"""
+Core (no ROS): the robustness scan's ZOH stack and its one-parameter wrapper, pinned.
+
+Written against the survivors of the mutation run's expensive end (docs/testing.md). Every
+test plant of the suite has four eigenvalues well away from zero, so the branch of
+:func:`lti._zoh_stack` for ``|lambda dt| < 1e-8`` (a plant with a free rigid-body mode,
+``K_L = 0``) never ran. Here diagonal stacks have closed-form ZOHs
+(``Phi = exp(lambda dt)``, ``Gamma = b (exp(lambda dt) - 1)/lambda``, ``b dt`` at 0), and
+the free plant is compared with ``scipy.linalg.expm`` of the augmented matrix.
+"""
+from dataclasses import replace
+import math
+from pathlib import Path
+import warnings
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+from sea_adrc_ros.core import lti
+from sea_adrc_ros.core.controllers import SeaController
+from sea_adrc_ros.core.model import SeaParameters, state_space
+from sea_adrc_ros.core.scenario import load_scenario
+
+DT = 1e-3
+SCENARIOS = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'
+
+
+def exact_diagonal_zoh(eigenvalues, b, dt):
+    """Closed-form ZOH of ``x' = diag(eigenvalues) x + b u``, with ``math.expm1``."""
+    phi = np.diag([math.exp(v * dt) for v in eigenvalues])
+    gamma = np.array([bi * (dt if v == 0.0 else math.expm1(v * dt) / v)
+                      for v, bi in zip(eigenvalues, b)])
+    return phi, gamma
+
+
+def augmented_zoh(A, b, dt):
+    """ZOH from ``expm([[A, b], [0, 0]] dt)`` (Van Loan), independent of eigenvectors."""
+    n = A.shape[0]
+    big = np.zeros((n + 1, n + 1))
+    big[:n, :n] = A
+    big[:n, n] = b
+    e = expm(big * dt)
+    return e[:n, :n], e[:n, n]
+
+
+@pytest.mark.parametrize('eigenvalues', [
+    (0.0, -20.0, -0.3, -700.0),          # an exact zero: the guarded branch alone
+    (-5e-6, 0.0, -20.0, 3.0),            # |lambda dt| = 5e-9: the series 1 + x/2 matters
+    (-900.0, -19.8, -0.35, 2e-6),        # every mode of the large branch but one tiny one
+])
+def test_zoh_stack_of_diagonal_systems_matches_the_closed_form(eigenvalues):
+    b = np.array([1.0, -2.0, 0.5, 3.0])
+    A = np.stack([np.diag(eigenvalues), np.diag(eigenvalues[::-1])])
+    with warnings.catch_warnings():
+        # the guard exists so that a zero eigenvalue divides nothing by zero
+        warnings.simplefilter('error')
+        Phi, Gamma = lti._zoh_stack(A, b, DT)
+    for i, values in enumerate((eigenvalues, eigenvalues[::-1])):
+        phi, gamma = exact_diagonal_zoh(values, b, DT)
+        np.testing.assert_allclose(Phi[i], phi, rtol=1e-14, atol=0)
+        # tiny modes: the series differs from dt by |x|/2 = 2.5e-9 relative; the error of
+        # a wrong coefficient is of that order, far above rounding
+        np.testing.assert_allclose(Gamma[i], gamma, rtol=1e-13, atol=0)
+
+
+def test_zoh_stack_of_a_plant_with_a_free_rigid_body_mode_matches_van_loan():
+    free = SeaParameters(K_L=0.0)            # load not tied to ground: one eigenvalue 0
+    A = state_space(free).A
+    values = np.linalg.eigvals(A)
+    assert np.min(np.abs(values)) < 1e-9 < np.sort(np.abs(values))[1]
+    b = state_space(free).B_u[:, 0]
+    stack = np.stack([A, state_space(SeaParameters()).A])
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        Phi, Gamma = lti._zoh_stack(stack, b, DT)
+    for i in range(2):
+        phi, gamma = augmented_zoh(stack[i], b, DT)
+        np.testing.assert_allclose(Phi[i], phi, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(Gamma[i], gamma, rtol=1e-9, atol=1e-15)
+
+
+def test_stable_factor_range_passes_its_options_on():
+    scenario = load_scenario(SCENARIOS / 'force_dob_comparison.yaml')
+    controller = SeaController(replace(scenario.controller_config('model_eso')))
+    wide = lti.stable_factor_range(controller, scenario.plant, 'k')
+    narrow = lti.stable_factor_range(controller, scenario.plant, 'k', search=(0.9, 1.1),
+                                     steps_per_decade=4)
+    # the default search reaches past +-10 %: the narrow one stops at its own limits
+    assert wide[0] < 0.9 and wide[1] > 1.1
+    assert narrow == [0.9, 1.1]
+    assert narrow == lti.stable_factor_ranges(controller, scenario.plant, ('k',),
+                                              search=(0.9, 1.1))['k']
+
+
+def test_zoh_stack_of_a_defective_matrix_takes_the_direct_zoh():
+    # a Jordan block: the eigenvectors are parallel, V^-1 is useless, and the stack must
+    # fall back to the per-matrix ZOH (condition number above 1e6)
+    jordan = np.array([[-20.0, 1.0, 0.0, 0.0],
+                       [0.0, -20.0, 0.0, 0.0],
+                       [0.0, 0.0, -3.0, 0.0],
+                       [0.0, 0.0, 0.0, 0.0]])
+    b = np.array([0.5, 1.0, -1.0, 2.0])
+    stack = np.stack([np.diag([-1.0, -2.0, -3.0, -4.0]), jordan])
+    Phi, Gamma = lti._zoh_stack(stack, b, DT)
+    for i in range(2):
+        phi, gamma = augmented_zoh(stack[i], b, DT)
+        np.testing.assert_allclose(Phi[i], phi, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(Gamma[i], gamma, rtol=1e-12, atol=1e-18)
