@@ -106,3 +106,8 @@ def test_zoh_stack_of_a_defective_matrix_takes_the_direct_zoh():
         phi, gamma = augmented_zoh(stack[i], b, DT)
         np.testing.assert_allclose(Phi[i], phi, rtol=1e-12, atol=1e-15)
         np.testing.assert_allclose(Gamma[i], gamma, rtol=1e-12, atol=1e-18)
+
+
+def test_plant_stack_names_the_parameters_it_can_scale():
+    with pytest.raises(ValueError, match=r"^robustness factor of 'C_L': I_L or k$"):
+        lti._plant_stack(SeaParameters(), 'C_L', np.array([1.0]))
