@@ -111,3 +111,16 @@ def test_zoh_stack_of_a_defective_matrix_takes_the_direct_zoh():
 def test_plant_stack_names_the_parameters_it_can_scale():
     with pytest.raises(ValueError, match=r"^robustness factor of 'C_L': I_L or k$"):
         lti._plant_stack(SeaParameters(), 'C_L', np.array([1.0]))
+
+
+def test_factor_radii_reports_an_overflowing_zoh_as_unstable_and_keeps_the_others():
+    # k 1e300 times the model's: the ZOH overflows to inf/nan; that factor's radius is inf
+    # and the finite loops of the same stacked call are unchanged
+    scenario = load_scenario(SCENARIOS / 'force_dob_comparison.yaml')
+    controller = SeaController(scenario.controller_config('model_eso'))
+    alone = lti.factor_radii(controller, scenario.plant, 'k', [1.0, 0.5])
+    with np.errstate(all='ignore'):
+        radii = lti.factor_radii(controller, scenario.plant, 'k', [1.0, 1e-300, 0.5])
+    assert radii[1] == np.inf
+    np.testing.assert_array_equal(radii[[0, 2]], alone)
+    assert np.all(alone < 1.0)
