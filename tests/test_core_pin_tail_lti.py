@@ -15,6 +15,7 @@ import warnings
 
 import numpy as np
 import pytest
+from closed_loop import closed_loop as oracle_loop
 from scipy.linalg import expm
 from sea_adrc_ros.core import lti
 from sea_adrc_ros.core.controllers import SeaController
@@ -124,3 +125,49 @@ def test_factor_radii_reports_an_overflowing_zoh_as_unstable_and_keeps_the_other
     assert radii[1] == np.inf
     np.testing.assert_array_equal(radii[[0, 2]], alone)
     assert np.all(alone < 1.0)
+
+
+def oracle_radius(controller, plant, name, factor):
+    """Spectral radius of the oracle loop (tests/closed_loop.py) with plant.<name> scaled."""
+    scaled = replace(plant, **{name: getattr(controller.config.model, name) / factor})
+    return float(np.max(np.abs(np.linalg.eigvals(oracle_loop(controller, scaled).M))))
+
+
+def test_stable_factor_ranges_end_where_the_oracle_loop_turns_unstable():
+    # model_eso in force_dob_comparison loses stability at both ends of its k range
+    scenario = load_scenario(SCENARIOS / 'force_dob_comparison.yaml')
+    controller = SeaController(scenario.controller_config('model_eso'))
+    ranges = lti.stable_factor_ranges(controller, scenario.plant)
+    assert ranges['I_L'] == list(lti.FACTOR_RANGE)    # no boundary: the search limits
+    low, high = ranges['k']
+    assert 1e-2 < low < 0.1 and 2.0 < high < 1e3
+    for factor in np.geomspace(low, high, 25):
+        assert oracle_radius(controller, scenario.plant, 'k', factor) < 1.0, factor
+    rtol = 1e-3
+    for boundary, outward in ((low, 1.0 / (1.0 + 2 * rtol)), (high, 1.0 + 2 * rtol)):
+        assert oracle_radius(controller, scenario.plant, 'k', boundary * outward) >= 1.0
+
+
+def test_stable_factor_ranges_go_on_after_a_name_unstable_at_its_model_value():
+    # the plant's k is 20x too small (factor 20, beyond the upper boundary near 11): with the
+    # model's own I_L that loop is unstable, so I_L has no range; k's own scan sets k and
+    # keeps the plant's I_L, which is the model's, so its range is the nominal one
+    scenario = load_scenario(SCENARIOS / 'force_dob_comparison.yaml')
+    controller = SeaController(scenario.controller_config('model_eso'))
+    nominal = lti.stable_factor_ranges(controller, scenario.plant, ('k',))['k']
+    soft = replace(scenario.plant, k=scenario.plant.k / 20.0)
+    assert oracle_radius(controller, soft, 'I_L', 1.0) > 1.0
+    ranges = lti.stable_factor_ranges(controller, soft, ('I_L', 'k'))
+    assert ranges == {'I_L': [None, None], 'k': nominal}
+
+
+def test_stable_factor_ranges_read_each_side_of_an_uneven_scan():
+    # search (0.5, 1e3): 4 scan points below 1 and 25 above; the upper boundary (near 11)
+    # lies beyond the first 4 points of the upper side
+    scenario = load_scenario(SCENARIOS / 'force_dob_comparison.yaml')
+    controller = SeaController(scenario.controller_config('model_eso'))
+    default = lti.stable_factor_ranges(controller, scenario.plant, ('k',))['k']
+    low, high = lti.stable_factor_ranges(controller, scenario.plant, ('k',),
+                                         search=(0.5, 1e3))['k']
+    assert low == 0.5
+    assert high == pytest.approx(default[1], rel=2e-3)
