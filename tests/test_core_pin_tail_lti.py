@@ -13,9 +13,9 @@ import math
 from pathlib import Path
 import warnings
 
+from closed_loop import closed_loop as oracle_loop
 import numpy as np
 import pytest
-from closed_loop import closed_loop as oracle_loop
 from scipy.linalg import expm
 from sea_adrc_ros.core import lti
 from sea_adrc_ros.core.controllers import SeaController
