@@ -133,18 +133,23 @@ def oracle_radius(controller, plant, name, factor):
     return float(np.max(np.abs(np.linalg.eigvals(oracle_loop(controller, scaled).M))))
 
 
-def test_stable_factor_ranges_end_where_the_oracle_loop_turns_unstable():
-    # model_eso in force_dob_comparison loses stability at both ends of its k range
+@pytest.mark.parametrize('rtol', [1e-3, 1e-7])
+@pytest.mark.parametrize('variant', ['model_eso', 'ladrc'])
+def test_stable_factor_ranges_end_where_the_oracle_loop_turns_unstable(variant, rtol):
+    # force_dob_comparison: model_eso loses stability at both ends of its k range, ladrc at
+    # the lower one; the reported factor is stable and the one rtol outward is not
     scenario = load_scenario(SCENARIOS / 'force_dob_comparison.yaml')
-    controller = SeaController(scenario.controller_config('model_eso'))
-    ranges = lti.stable_factor_ranges(controller, scenario.plant)
+    controller = SeaController(scenario.controller_config(variant))
+    ranges = lti.stable_factor_ranges(controller, scenario.plant, rtol=rtol)
     assert ranges['I_L'] == list(lti.FACTOR_RANGE)    # no boundary: the search limits
     low, high = ranges['k']
-    assert 1e-2 < low < 0.1 and 2.0 < high < 1e3
+    assert 1e-2 < low < 0.1 and 2.0 < high <= 1e3
     for factor in np.geomspace(low, high, 25):
         assert oracle_radius(controller, scenario.plant, 'k', factor) < 1.0, factor
-    rtol = 1e-3
-    for boundary, outward in ((low, 1.0 / (1.0 + 2 * rtol)), (high, 1.0 + 2 * rtol)):
+    boundaries = [(low, 1.0 / (1.0 + 2 * rtol))]
+    if high < lti.FACTOR_RANGE[1]:
+        boundaries.append((high, 1.0 + 2 * rtol))
+    for boundary, outward in boundaries:
         assert oracle_radius(controller, scenario.plant, 'k', boundary * outward) >= 1.0
 
 
