@@ -1,0 +1,44 @@
+"""
+Core (no ROS): the identification's expensive end, pinned (mutation survivors, docs/testing.md).
+
+The recordings are simulated here, independently of the package's plant: eqs 1-2 written out
+in ``tests/closed_loop.py`` and discretized by ``scipy.signal.cont2discrete``, driven by a
+sum of sines.
+"""
+from closed_loop import discrete_plant
+import numpy as np
+import pytest
+from sea_adrc_ros.core.identify import equation_error_fit, IdentificationData
+from sea_adrc_ros.core.model import SeaParameters
+
+TRUE = SeaParameters()
+
+
+def recording(dt, seconds=2.0):
+    """Simulated open-loop run at period ``dt`` [s]: torque [N m] and the two angles [rad]."""
+    t = np.arange(int(round(seconds / dt))) * dt
+    torque = 0.02 * (np.sin(2 * np.pi * 1.3 * t) + 0.6 * np.sin(2 * np.pi * 4.1 * t)
+                     + 0.3 * np.sin(2 * np.pi * 9.7 * t))
+    Phi, Gamma = discrete_plant(TRUE, dt)
+    x = np.zeros(4)
+    theta = np.empty((t.size, 2))
+    for i, u in enumerate(torque):
+        theta[i] = x[:2]
+        x = Phi @ x + Gamma[:, 0] * u
+    return IdentificationData(dt, torque, theta[:, 0], theta[:, 1])
+
+
+@pytest.mark.parametrize('rate, cutoff', [(500.0, 50.0), (1000.0, 100.0), (2000.0, 100.0)])
+def test_equation_error_fit_low_pass_defaults_to_a_tenth_of_the_rate_at_most_100_hz(
+        rate, cutoff):
+    data = recording(1.0 / rate)
+    start = TRUE.replace(I_L=2 * TRUE.I_L, C_L=0.5 * TRUE.C_L, k=1.5 * TRUE.k)
+    free = ('I_L', 'C_L', 'k', 'K_L')
+    default = equation_error_fit([data], start, free).as_dict()
+    explicit = equation_error_fit([data], start, free, cutoff=cutoff).as_dict()
+    assert default == explicit
+    # the estimates moved from the start, so the low pass did shape them
+    for name in free:
+        assert default[name] != start.as_dict()[name]
+    other = equation_error_fit([data], start, free, cutoff=0.8 * cutoff).as_dict()
+    assert other != default
