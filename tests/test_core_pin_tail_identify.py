@@ -15,7 +15,7 @@ TRUE = SeaParameters()
 
 
 def recording(dt, seconds=2.0):
-    """Simulated open-loop run at period ``dt`` [s]: torque [N m] and the two angles [rad]."""
+    """Simulate an open-loop run at period ``dt`` [s]: torque [N m], the two angles [rad]."""
     t = np.arange(int(round(seconds / dt))) * dt
     torque = 0.02 * (np.sin(2 * np.pi * 1.3 * t) + 0.6 * np.sin(2 * np.pi * 4.1 * t)
                      + 0.3 * np.sin(2 * np.pi * 9.7 * t))
