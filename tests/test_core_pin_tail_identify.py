@@ -42,3 +42,27 @@ def test_equation_error_fit_low_pass_defaults_to_a_tenth_of_the_rate_at_most_100
         assert default[name] != start.as_dict()[name]
     other = equation_error_fit([data], start, free, cutoff=0.8 * cutoff).as_dict()
     assert other != default
+
+
+def test_equation_error_fit_recovers_a_noise_free_plant_from_a_wrong_start():
+    # noise-free, 1 kHz, every parameter free and started 0.5-2x off: the regressions on the
+    # filtered derivatives land within 0.1 % for k and the load (0.02 % seen), 0.5 % for
+    # I_M (0.14 % seen) and 10 % for the tiny motor damping C_M (4.3 % seen: the filter's
+    # bias on w_M)
+    start = TRUE.replace(I_M=2 * TRUE.I_M, C_M=2 * TRUE.C_M, I_L=2 * TRUE.I_L,
+                         C_L=0.5 * TRUE.C_L, k=1.5 * TRUE.k, K_L=0.5 * TRUE.K_L)
+    free = ('I_M', 'C_M', 'k', 'I_L', 'C_L', 'K_L')
+    estimate = equation_error_fit([recording(1e-3)], start, free).as_dict()
+    tolerance = {'I_M': 5e-3, 'C_M': 0.1, 'k': 1e-3, 'I_L': 1e-3, 'C_L': 1e-3, 'K_L': 1e-3}
+    for name in free:
+        assert estimate[name] == pytest.approx(TRUE.as_dict()[name], rel=tolerance[name]), name
+
+
+@pytest.mark.parametrize('samples', [40, 76, 499])
+def test_equation_error_fit_takes_a_short_recording(samples):
+    # under 76 samples the filter's padding shrinks to the data (samples - 1); under 500
+    # the trim is a tenth of the samples at each end
+    data = recording(1e-3, seconds=samples * 1e-3)
+    assert data.samples == samples
+    estimate = equation_error_fit([data], TRUE, ('I_L', 'C_L', 'k', 'K_L')).as_dict()
+    assert all(np.isfinite(v) and v > 0 for v in estimate.values())
