@@ -66,3 +66,28 @@ def test_equation_error_fit_takes_a_short_recording(samples):
     assert data.samples == samples
     estimate = equation_error_fit([data], TRUE, ('I_L', 'C_L', 'k', 'K_L')).as_dict()
     assert all(np.isfinite(v) and v > 0 for v in estimate.values())
+
+
+def test_equation_error_fit_subtracts_the_known_parameters():
+    # the motor's I_M and C_M known (true), the rest free from a 0.5-2x start: the known
+    # terms are moved to the right-hand side, and the free ones land as in the all-free fit
+    start = TRUE.replace(I_L=2 * TRUE.I_L, C_L=0.5 * TRUE.C_L, k=1.5 * TRUE.k,
+                         K_L=0.5 * TRUE.K_L)
+    free = ('k', 'I_L', 'C_L', 'K_L')
+    estimate = equation_error_fit([recording(1e-3)], start, free).as_dict()
+    assert estimate['I_M'] == TRUE.I_M and estimate['C_M'] == TRUE.C_M
+    for name in free:
+        assert estimate[name] == pytest.approx(TRUE.as_dict()[name], rel=1e-3), name
+
+
+def test_equation_error_fit_keeps_the_start_of_a_regressor_that_is_all_zero():
+    # a locked motor (theta_M = 0): the I_M and C_M columns are zero and keep their start
+    # values; the spring column alone gives k from u = -k theta_L / N (the load equation
+    # has no free parameter here)
+    t = np.arange(2000) * 1e-3
+    theta_l = 0.05 * np.sin(2 * np.pi * 2.0 * t) + 0.02 * np.sin(2 * np.pi * 7.0 * t)
+    data = IdentificationData(1e-3, -TRUE.k * theta_l / TRUE.N, np.zeros_like(t), theta_l)
+    start = TRUE.replace(I_M=2 * TRUE.I_M, C_M=2 * TRUE.C_M, k=1.5 * TRUE.k)
+    estimate = equation_error_fit([data], start, ('I_M', 'C_M', 'k')).as_dict()
+    assert estimate['I_M'] == start.I_M and estimate['C_M'] == start.C_M
+    assert estimate['k'] == pytest.approx(TRUE.k, rel=1e-6)
