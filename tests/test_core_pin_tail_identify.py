@@ -8,7 +8,7 @@ sum of sines.
 from closed_loop import discrete_plant
 import numpy as np
 import pytest
-from sea_adrc_ros.core.identify import equation_error_fit, IdentificationData
+from sea_adrc_ros.core.identify import equation_error_fit, IdentificationData, identify
 from sea_adrc_ros.core.model import SeaParameters
 
 TRUE = SeaParameters()
@@ -91,3 +91,36 @@ def test_equation_error_fit_keeps_the_start_of_a_regressor_that_is_all_zero():
     estimate = equation_error_fit([data], start, ('I_M', 'C_M', 'k')).as_dict()
     assert estimate['I_M'] == start.I_M and estimate['C_M'] == start.C_M
     assert estimate['k'] == pytest.approx(TRUE.k, rel=1e-6)
+
+
+def test_identify_recovers_the_angle_offsets_of_each_encoder():
+    # noise-free run with the encoders' zeros off by +0.3 rad (motor) and -0.1 rad (load):
+    # each offset is its own regressor, weighted like its own angle
+    d = recording(1e-3)
+    shifted = IdentificationData(d.dt, d.torque, d.theta_m + 0.3, d.theta_l - 0.1)
+    result = identify([shifted], TRUE.replace(I_L=1.3 * TRUE.I_L, k=0.8 * TRUE.k),
+                      fixed=('N', 'I_M', 'C_M'))
+    np.testing.assert_allclose(result.offsets[0], [0.3, -0.1], rtol=0, atol=1e-9)
+    for name in ('I_L', 'C_L', 'K_L', 'k'):
+        assert getattr(result.params, name) == pytest.approx(getattr(TRUE, name), rel=1e-6)
+
+
+def test_identify_with_coulomb_friction_takes_a_motor_at_rest():
+    # the first 0.3 s without torque: the motor stands still, sign(omega_M) is 0 there and
+    # the friction regressor must be 0, not a division; friction-free data give ~0 friction
+    d = recording(1e-3)
+    torque = d.torque.copy()
+    rest = 300
+    torque[:rest] = 0.0
+    Phi, Gamma = discrete_plant(TRUE, d.dt)
+    x, theta = np.zeros(4), np.empty((d.samples, 2))
+    for i, u in enumerate(torque):
+        theta[i] = x[:2]
+        x = Phi @ x + Gamma[:, 0] * u
+    data = IdentificationData(d.dt, torque, theta[:, 0], theta[:, 1])
+    with np.errstate(divide='raise', invalid='raise'):
+        result = identify([data], TRUE.replace(I_L=1.3 * TRUE.I_L, k=0.8 * TRUE.k),
+                          fixed=('N', 'I_M', 'C_M'), coulomb_friction=True)
+    assert abs(result.coulomb_friction) < 1e-6 * np.std(torque)
+    for name in ('I_L', 'C_L', 'K_L', 'k'):
+        assert getattr(result.params, name) == pytest.approx(getattr(TRUE, name), rel=1e-5)
