@@ -20,11 +20,18 @@ stands; a survivor carried over may be killed now. The first root that has it wi
 table's "from earlier runs" column counts them. ``--missing FILE`` writes the names of the
 mutants that still have no result to FILE, one per line: a fresh tree of the current commit
 runs them with ``mutmut run $(cat FILE)`` and becomes the next ROOT, with this one among the
-``--fill-from`` roots (docs/testing.md).
+``--fill-from`` roots (docs/testing.md). With ``--sample FRACTION`` (and ``--seed N``, default
+0) FILE gets a random sample of them instead, that fraction of each module's (at least 5):
+when the whole tail costs too long to run, the sample's results estimate its kill rate.
+``--sampled FILE`` names such a sample of an earlier summary: its results are then reported
+apart, with the kill rate of its non-accepted mutants and a 95 % Wilson interval.
 """
 import ast
+import collections
 import json
+import math
 from pathlib import Path
+import random
 import re
 import sys
 
@@ -65,12 +72,37 @@ def carried_over(module_path: str, missing, current: dict, older_roots) -> dict:
     return found
 
 
-def main(root='.', docs=None, older=(), missing=None):
+def stratified_sample(names, fraction, seed=0, minimum=5):
+    """Return a sorted random sample of ``names``: ``fraction`` of each module's, >= minimum."""
+    by_module = collections.defaultdict(list)
+    for name in sorted(names):
+        by_module[name.split('.')[2]].append(name)
+    rng = random.Random(seed)
+    sample = []
+    for module in sorted(by_module):
+        group = by_module[module]
+        size = max(minimum, math.ceil(fraction * len(group)))
+        sample += rng.sample(group, min(len(group), size))
+    return sorted(sample)
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.96):
+    """Return the Wilson score interval ``(low, high)`` of a binomial proportion (95 %)."""
+    if trials == 0:
+        return 0.0, 1.0
+    p = successes / trials
+    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) \
+        / (1 + z * z / trials)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def main(root='.', docs=None, older=(), missing=None, sample=None, seed=0, sampled=None):
     root = Path(root)
     older_roots = [Path(o) for o in older]
     docs = Path(docs) if docs else root / 'docs' / 'testing.md'
     accepted = set(NAME.findall(docs.read_text())) if docs.exists() else set()
-    rows, unexplained, alive_all, without = [], [], set(), []
+    rows, unexplained, alive_all, without, results = [], [], set(), [], {}
     totals = [0, 0, 0, 0, 0, 0, 0]
     for meta in sorted((root / 'mutants').rglob('*.py.meta')):
         codes = json.loads(meta.read_text())['exit_code_by_key']
@@ -86,6 +118,7 @@ def main(root='.', docs=None, older=(), missing=None):
                                   older_roots)
             checked.update(filled)
         without += [k for k in codes if k not in checked]
+        results.update(checked)
         killed = sum(1 for c in checked.values() if c in KILLED)
         timeouts = sum(1 for c in checked.values() if c in KILLED - {1, 3})
         alive = sorted(k for k, c in checked.items() if c not in KILLED)
@@ -121,18 +154,35 @@ def main(root='.', docs=None, older=(), missing=None):
               f'(killed now, not run, or renumbered):')
         for name in stale:
             print(f'  {name}')
+    if sampled:
+        names = Path(sampled).read_text().split()
+        codes = [results[k] for k in names if k in results]
+        k = sum(1 for c in codes if c in KILLED)
+        a = sum(1 for name in names if results.get(name) is not None
+                and results[name] not in KILLED and name in accepted)
+        other = len(codes) - k - a
+        low, high = wilson_interval(k, k + other)
+        print(f'\nsample {sampled}: {len(codes)} of {len(names)} with a result: {k} killed, '
+              f'{a} accepted, {other} other survivors; kill rate of the non-accepted '
+              f'{100.0 * k / max(k + other, 1):.1f} % (95 % Wilson interval '
+              f'{100.0 * low:.1f}-{100.0 * high:.1f} %)')
     if missing:
-        Path(missing).write_text(''.join(f'{k}\n' for k in without))
-        print(f'\n{len(without)} mutants without a result: names in {missing}')
+        chosen = stratified_sample(without, sample, seed) if sample else without
+        Path(missing).write_text(''.join(f'{k}\n' for k in chosen))
+        what = f'a {sample:g} sample (seed {seed}) of ' if sample else ''
+        print(f'\n{len(without)} mutants without a result: {what}their names '
+              f'({len(chosen)}) in {missing}')
     return 0 if score >= TARGET else 1
 
 
 if __name__ == '__main__':
     arguments = sys.argv[1:]
-    missing_file = None
-    if '--missing' in arguments:
-        at = arguments.index('--missing')
-        missing_file = arguments[at + 1]
-        del arguments[at:at + 2]
+    options = {}
+    for flag, convert in (('--missing', str), ('--sample', float), ('--seed', int),
+                          ('--sampled', str)):
+        if flag in arguments:
+            at = arguments.index(flag)
+            options[flag[2:]] = convert(arguments[at + 1])
+            del arguments[at:at + 2]
     fill = arguments.index('--fill-from') if '--fill-from' in arguments else len(arguments)
-    sys.exit(main(*arguments[:fill], older=arguments[fill + 1:], missing=missing_file))
+    sys.exit(main(*arguments[:fill], older=arguments[fill + 1:], **options))
