@@ -8,6 +8,8 @@ sum of sines.
 from closed_loop import discrete_plant
 import numpy as np
 import pytest
+from sea_adrc_ros.core import identify as identify_module
+from sea_adrc_ros.core.errors import InputError
 from sea_adrc_ros.core.identify import equation_error_fit, IdentificationData, identify
 from sea_adrc_ros.core.model import SeaParameters
 
@@ -124,3 +126,50 @@ def test_identify_with_coulomb_friction_takes_a_motor_at_rest():
     assert abs(result.coulomb_friction) < 1e-6 * np.std(torque)
     for name in ('I_L', 'C_L', 'K_L', 'k'):
         assert getattr(result.params, name) == pytest.approx(getattr(TRUE, name), rel=1e-5)
+
+
+def test_fit_statistics_by_hand():
+    # y = [sin, 2 + cos] over whole periods, y_hat off by 0.1 sin and by a constant 0.2
+    t = np.linspace(0.0, 2 * np.pi, 1000, endpoint=False)
+    y = np.column_stack([np.sin(t), 2.0 + np.cos(t)])
+    y_hat = np.column_stack([0.9 * np.sin(t), 2.2 + np.cos(t)])
+    nrmse, vaf = identify_module._fit_statistics(y, y_hat)
+    # NRMSE = |e| / |y - mean y|: 0.1 for the sine, 0.2 sqrt(1000) / sqrt(500) for the cosine
+    assert nrmse['theta_m'] == pytest.approx(0.1, rel=1e-12)
+    assert nrmse['theta_l'] == pytest.approx(0.2 * np.sqrt(2.0), rel=1e-12)
+    # VAF = 100 (1 - var e / var y): var e = 0.01 * 0.5 of var y = 0.5; a constant error has
+    # no variance
+    assert vaf['theta_m'] == pytest.approx(99.0, rel=1e-12)
+    assert vaf['theta_l'] == pytest.approx(100.0, rel=1e-12)
+    flat = np.ones((10, 2))
+    nrmse, vaf = identify_module._fit_statistics(flat, flat)
+    assert nrmse == {'theta_m': np.inf, 'theta_l': np.inf}
+    assert vaf == {'theta_m': -np.inf, 'theta_l': -np.inf}
+
+
+def test_identify_names_an_empty_list_of_recordings():
+    with pytest.raises(InputError, match=r'^no recordings to identify from$'):
+        identify([])
+
+
+def test_identify_starts_from_the_initial_values_alone_without_the_equation_error_start():
+    data = recording(1e-3)
+    start = TRUE.replace(I_L=1.3 * TRUE.I_L, k=0.8 * TRUE.k)
+    fixed = ('N', 'I_M', 'C_M')
+    alone = identify([data], start, fixed=fixed, equation_error_start=False)
+    assert alone.start is start
+    both = identify([data], start, fixed=fixed)
+    # noise-free: the equation-error start already explains the data, so it is the one used
+    assert both.start == equation_error_fit([data], start, ('I_L', 'C_L', 'K_L', 'k'))
+    assert both.start != start
+
+
+def test_residuals_of_an_invalid_parameter_vector_are_a_flat_1e6_of_full_length():
+    # exp(800) overflows and exp(-800) is 0: not valid SeaParameters; the optimiser gets a
+    # flat residual of the usual length (2 angles x samples, all recordings) and steps back
+    data = recording(1e-3, seconds=0.5)
+    problem = identify_module._Problem([data, data], TRUE, ('I_L', 'k'), True)
+    for vector in ([800.0, 0.0], [-800.0, 0.0]):
+        with np.errstate(over='ignore'):
+            r = problem.residuals(np.array(vector))
+        np.testing.assert_array_equal(r, np.full(2 * 2 * 500, 1e6))
