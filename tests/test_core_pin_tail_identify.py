@@ -173,3 +173,46 @@ def test_residuals_of_an_invalid_parameter_vector_are_a_flat_1e6_of_full_length(
         with np.errstate(over='ignore'):
             r = problem.residuals(np.array(vector))
         np.testing.assert_array_equal(r, np.full(2 * 2 * 500, 1e6))
+
+
+def test_simulate_angles_of_a_plant_with_a_free_rigid_body_mode_matches_the_recursion():
+    # K_L = 0: the load is not tied to ground, one eigenvalue is exactly 0 (its hold is dt)
+    free = TRUE.replace(K_L=0.0)
+    dt = 1e-3
+    torque = recording(dt, seconds=0.5).torque
+    Phi, Gamma = discrete_plant(free, dt)
+    x, expected = np.zeros(4), np.empty((torque.size, 2))
+    for i, u in enumerate(torque):
+        expected[i] = x[:2]
+        x = Phi @ x + Gamma[:, 0] * u
+    angles = identify_module.simulate_angles(free, dt, torque)
+    np.testing.assert_allclose(angles, expected, rtol=1e-9, atol=1e-12 * np.abs(expected).max())
+
+
+def test_identify_counts_the_evaluations_of_the_reweighted_refit_too():
+    data = recording(1e-3)
+    start = TRUE.replace(I_L=1.3 * TRUE.I_L, k=0.8 * TRUE.k)
+    fixed = ('N', 'I_M', 'C_M')
+    once = identify([data], start, fixed=fixed, reweight=False)
+    refit = identify([data], start, fixed=fixed)
+    assert once.evaluations > 0
+    assert refit.evaluations > once.evaluations
+    assert once.coulomb_friction is None and once.coulomb_friction_se is None
+
+
+def test_identify_warns_of_a_band_below_the_resonance_with_both_band_edges():
+    # sines at 0.3 and 0.6 Hz, far below the spring resonance (2.52 Hz for Table 1)
+    dt = 1e-3
+    t = np.arange(4000) * dt
+    torque = 0.02 * (np.sin(2 * np.pi * 0.3 * t) + np.sin(2 * np.pi * 0.6 * t))
+    Phi, Gamma = discrete_plant(TRUE, dt)
+    x, theta = np.zeros(4), np.empty((t.size, 2))
+    for i, u in enumerate(torque):
+        theta[i] = x[:2]
+        x = Phi @ x + Gamma[:, 0] * u
+    result = identify([IdentificationData(dt, torque, theta[:, 0], theta[:, 1])], TRUE,
+                      fixed=('N', 'I_M', 'C_M'))
+    low, high = identify_module.excitation_band(torque, dt)
+    assert 0.0 <= low < high < 2.0
+    assert (f'the excitation band {low:.3g}-{high:.3g} Hz does not cover the spring '
+            f'resonance at 2.52 Hz: excite across it') in result.warnings

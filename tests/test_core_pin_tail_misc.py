@@ -1,0 +1,25 @@
+"""
+Core (no ROS): what the mutation run's expensive end found unpinned outside identification.
+
+The scenario reader's messages for a folder and an unreadable path (docs/errors.md: the
+message names the file and what is wrong), written out in full.
+"""
+import re
+
+import pytest
+from sea_adrc_ros.core.errors import InputError
+from sea_adrc_ros.core.scenario import read_scenario_yaml
+
+
+def test_reading_a_folder_as_a_scenario_names_it(tmp_path):
+    with pytest.raises(InputError, match=f'^{re.escape(str(tmp_path))}: is a folder, not a scenario file$'):
+        read_scenario_yaml(tmp_path)
+
+
+def test_reading_below_a_file_names_the_path_and_the_reason(tmp_path):
+    # a path through a regular file: NotADirectoryError, an OSError other than "not found"
+    plain = tmp_path / 'plain.yaml'
+    plain.write_text('a: 1\n')
+    expected = f'{plain / "x.yaml"}: cannot read: Not a directory'
+    with pytest.raises(InputError, match=f'^{re.escape(expected)}$'):
+        read_scenario_yaml(plain / 'x.yaml')
