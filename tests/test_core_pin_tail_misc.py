@@ -12,7 +12,8 @@ from sea_adrc_ros.core.scenario import read_scenario_yaml
 
 
 def test_reading_a_folder_as_a_scenario_names_it(tmp_path):
-    with pytest.raises(InputError, match=f'^{re.escape(str(tmp_path))}: is a folder, not a scenario file$'):
+    expected = f'{tmp_path}: is a folder, not a scenario file'
+    with pytest.raises(InputError, match=f'^{re.escape(expected)}$'):
         read_scenario_yaml(tmp_path)
 
 
