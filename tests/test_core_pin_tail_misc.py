@@ -27,7 +27,7 @@ def test_reading_below_a_file_names_the_path_and_the_reason(tmp_path):
 
 
 @pytest.mark.parametrize('text, where', [
-    ('a: 1\n  b: 2\n', "at line 2, column 4: mapping values are not allowed here"),
+    ('a: 1\n  b: 2\n', 'at line 2, column 4: mapping values are not allowed here'),
     ('a: 1\nb: [1, 2\n', "at line 3, column 1: expected ',' or ']', but got '<stream end>'"),
     ('a:\n\tb: 1\n', "at line 2, column 1: found character '\\t' that cannot start any token"
                      ' (YAML does not allow tabs for indentation)'),
