@@ -1,13 +1,19 @@
 """
 Core (no ROS): what the mutation run's expensive end found unpinned outside identification.
 
-The scenario reader's messages for a folder and an unreadable path (docs/errors.md: the
-message names the file and what is wrong), written out in full.
+The scenario reader's messages for a folder, an unreadable path and invalid YAML
+(docs/errors.md: the message names the file and what is wrong), written out in full; a
+transfer into every position variant at a static equilibrium; the controller's storage
+message.
 """
 import re
 
+import numpy as np
 import pytest
+from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VARIANTS
 from sea_adrc_ros.core.errors import InputError
+from sea_adrc_ros.core.params import SeaParameters
+from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.scenario import read_scenario_yaml
 
 
@@ -38,3 +44,38 @@ def test_invalid_yaml_is_named_with_its_line_column_and_problem(tmp_path, text, 
     with pytest.raises(InputError) as caught:
         read_scenario_yaml(path)
     assert str(caught.value) == f'{path}: not valid YAML {where}'
+
+
+@pytest.mark.parametrize('variant', VARIANTS['position'])
+def test_a_transfer_at_an_equilibrium_continues_with_the_holding_torque(variant):
+    """
+    A transfer from a settled model_eso into ``variant`` (torque not matched) holds the load.
+
+    Position mode, the load at 0.5 rad without load torque: the spring carries the load
+    spring, ``k (theta_M/N - theta_L) = K_L theta_L``, and the motor holds it with
+    ``K_L theta_L / N`` (Table 1: 0.16 * 0.5 / 20 = 0.004 N m). Every estimate taken over
+    from model_eso's physical state (the ELADRC total disturbance includes the held torque
+    with coefficient 0) must give that torque again.
+    """
+    p = SeaParameters()
+    theta_l = 0.5
+    x = [p.N * theta_l * (p.k + p.K_L) / p.k, theta_l, 0.0, 0.0]
+    holding = p.K_L * theta_l / p.N
+    source = make_controller(ControllerConfig.default('position', variant='model_eso'))
+    plant = SeaPlant(p, source.dt, x0=x)
+    source.engage(plant.measure())
+    for _ in range(2000):
+        plant.step(source.step(plant.measure(), theta_l))
+    np.testing.assert_allclose(plant.x, x, rtol=0, atol=1e-12)
+    target = make_controller(ControllerConfig.default('position', variant=variant))
+    target.transfer_state_from(source, match_torque=False)
+    assert target.step(plant.measure(), theta_l) == pytest.approx(holding, rel=1e-9)
+
+
+def test_binding_storage_of_the_wrong_shapes_names_both():
+    controller = make_controller(ControllerConfig.default('force', variant='ladrc'))
+    n_z, n_e = controller._n_z, controller._n_e
+    expected = (f'storage must have shapes ({n_z + 4},) and ({n_e + n_z},), '
+                'got (3,) and (2, 2)')
+    with pytest.raises(ValueError, match=f'^{re.escape(expected)}$'):
+        controller.bind_storage(np.zeros(3), np.zeros((2, 2)))
