@@ -14,7 +14,7 @@ from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VAR
 from sea_adrc_ros.core.errors import InputError
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
-from sea_adrc_ros.core.scenario import read_scenario_yaml
+from sea_adrc_ros.core.scenario import load_scenario, read_scenario_yaml
 
 
 def test_reading_a_folder_as_a_scenario_names_it(tmp_path):
@@ -79,3 +79,31 @@ def test_binding_storage_of_the_wrong_shapes_names_both():
                 'got (3,) and (2, 2)')
     with pytest.raises(ValueError, match=f'^{re.escape(expected)}$'):
         controller.bind_storage(np.zeros(3), np.zeros((2, 2)))
+
+
+MINIMAL = ('name: pinned\nmode: force\nduration: 0.01\nrate: 1000.0\n'
+           'setpoint: {type: step, time: 0.0, initial: 0.0, final: 1.0}\n')
+
+
+@pytest.mark.parametrize('extra, message', [
+    ('controller: {eso_form: 3}', 'controller eso_form must be a string, got 3'),
+    ('controller: {observer_bandwidth: fast}',
+     "controller observer_bandwidth must be a number, got 'fast'"),
+    ('noise_std_deg: [0.1, x]',
+     "noise_std_deg must be a list of 2 finite numbers [motor, load] in deg, "
+     "got [0.1, 'x']"),
+    ('seed: 2147483648', 'scenario seed must be an integer in [0, 2147483648), '
+                         'got 2147483648'),
+])
+def test_a_scenario_value_of_the_wrong_kind_is_named(tmp_path, extra, message):
+    path = tmp_path / 'pinned.yaml'
+    path.write_text(MINIMAL + extra + '\n')
+    with pytest.raises(InputError) as caught:
+        load_scenario(path)
+    assert str(caught.value) == f'{path}: {message}'
+
+
+def test_a_string_controller_setting_is_taken(tmp_path):
+    path = tmp_path / 'pinned.yaml'
+    path.write_text(MINIMAL + 'controller: {eso_form: predictor}\n')
+    assert load_scenario(path).controller['eso_form'] == 'predictor'
