@@ -90,10 +90,12 @@ MINIMAL = ('name: pinned\nmode: force\nduration: 0.01\nrate: 1000.0\n'
     ('controller: {observer_bandwidth: fast}',
      "controller observer_bandwidth must be a number, got 'fast'"),
     ('noise_std_deg: [0.1, x]',
-     "noise_std_deg must be a list of 2 finite numbers [motor, load] in deg, "
+     'noise_std_deg must be a list of 2 finite numbers [motor, load] in deg, '
      "got [0.1, 'x']"),
     ('seed: 2147483648', 'scenario seed must be an integer in [0, 2147483648), '
                          'got 2147483648'),
+    ('plant_coulomb_friction: -0.1', 'scenario plant_coulomb_friction must be a finite '
+                                     'number >= 0 N m, got -0.1'),
 ])
 def test_a_scenario_value_of_the_wrong_kind_is_named(tmp_path, extra, message):
     path = tmp_path / 'pinned.yaml'
