@@ -14,7 +14,8 @@ from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VAR
 from sea_adrc_ros.core.errors import InputError
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
-from sea_adrc_ros.core.scenario import load_scenario, read_scenario_yaml
+from sea_adrc_ros.core.runner import run_closed_loop
+from sea_adrc_ros.core.scenario import load_scenario, MAX_STEPS, read_scenario_yaml
 
 
 def test_reading_a_folder_as_a_scenario_names_it(tmp_path):
@@ -109,3 +110,19 @@ def test_a_string_controller_setting_is_taken(tmp_path):
     path = tmp_path / 'pinned.yaml'
     path.write_text(MINIMAL + 'controller: {eso_form: predictor}\n')
     assert load_scenario(path).controller['eso_form'] == 'predictor'
+
+
+@pytest.mark.parametrize('name', ['coulomb_friction', 'command_delay'])
+def test_a_negative_plant_friction_or_delay_is_named(name):
+    expected = f'plant {name} must be a finite number >= 0, got -0.5'
+    with pytest.raises(ValueError, match=f'^{re.escape(expected)}$'):
+        SeaPlant(SeaParameters(), 1e-3, **{name: -0.5})
+
+
+def test_a_closed_loop_run_over_the_step_limit_is_refused_before_it_allocates():
+    controller = make_controller(ControllerConfig.default('force', variant='ladrc'))
+    plant = SeaPlant(SeaParameters(), controller.dt)
+    expected = ('20000 s at 1000 Hz is 2e+07 steps, more than the limit of 1e+07 steps per '
+                'run (it would need about 5.36 GiB of memory); lower the rate or the duration')
+    with pytest.raises(InputError, match=f'^{re.escape(expected)}$'):
+        run_closed_loop(plant, controller, 0.0, 2 * MAX_STEPS)
