@@ -216,3 +216,13 @@ def test_identify_warns_of_a_band_below_the_resonance_with_both_band_edges():
     assert 0.0 <= low < high < 2.0
     assert (f'the excitation band {low:.3g}-{high:.3g} Hz does not cover the spring '
             f'resonance at 2.52 Hz: excite across it') in result.warnings
+
+
+def test_identify_names_a_fit_with_nothing_free_and_a_recording_without_excitation():
+    data = recording(1e-3, seconds=0.2)
+    with pytest.raises(InputError, match=r'^every parameter is fixed: nothing to identify$'):
+        identify([data], TRUE, fixed=tuple(TRUE.as_dict()))
+    still = IdentificationData(1e-3, np.full(200, 0.1), data.theta_m, data.theta_l)
+    with pytest.raises(InputError, match=r'^a recording: no excitation: the motor torque '
+                                         r'is constant$'):
+        identify([still], TRUE)
