@@ -8,6 +8,7 @@ with the multisine as ``torque_excitation``. The fit sees only the recorded torq
 noisy angles, as from a bag. The figures each test checks are in docs/identification.md.
 """
 from dataclasses import replace
+import re
 
 import numpy as np
 import pytest
@@ -162,7 +163,11 @@ def test_closed_loop_at_1p14_deg_noise_is_biased_and_the_fit_says_so():
     errors, _ = errors_and_z(fit)
     assert max(abs(e) for e in errors.values()) > 0.05, errors
     assert abs(errors['k']) < 0.15 and abs(errors['I_M']) < 0.15, errors
-    assert any('condition number' in w for w in fit.warnings), fit.warnings
+    poor = re.compile(r'^poor excitation: the condition number of the Jacobian is (\S+) '
+                      r'\(> 10000\); some parameters are barely identifiable from this data$')
+    matches = [poor.match(w) for w in fit.warnings if poor.match(w)]
+    assert len(matches) == 1, fit.warnings
+    assert float(matches[0].group(1)) == pytest.approx(fit.condition_number, rel=1e-2)
     assert any('does not cover the spring resonance' in w for w in fit.warnings), fit.warnings
 
 

@@ -102,9 +102,20 @@ def test_identify_recovers_the_angle_offsets_of_each_encoder():
     shifted = IdentificationData(d.dt, d.torque, d.theta_m + 0.3, d.theta_l - 0.1)
     result = identify([shifted], TRUE.replace(I_L=1.3 * TRUE.I_L, k=0.8 * TRUE.k),
                       fixed=('N', 'I_M', 'C_M'))
+    data = shifted
     np.testing.assert_allclose(result.offsets[0], [0.3, -0.1], rtol=0, atol=1e-9)
     for name in ('I_L', 'C_L', 'K_L', 'k'):
         assert getattr(result.params, name) == pytest.approx(getattr(TRUE, name), rel=1e-6)
+    # what the report says of it: the plant started at rest (4 states, no offsets in them),
+    # a perfect fit (NRMSE ~0, VAF ~100 %), a finite cost (in the reweighted units: about
+    # half the number of residuals) and a finite condition number
+    assert result.initial_states[0].shape == (4,)
+    np.testing.assert_allclose(result.initial_states[0], 0.0, rtol=0, atol=1e-9)
+    assert set(result.nrmse[0]) == {'theta_m', 'theta_l'}
+    assert all(0.0 <= v < 1e-6 for v in result.nrmse[0].values())
+    assert all(99.9999 < v <= 100.0 for v in result.vaf[0].values())
+    assert 0.0 < result.cost < 2 * data.samples
+    assert 1.0 <= result.condition_number < 1e6
 
 
 def test_identify_with_coulomb_friction_takes_a_motor_at_rest():
@@ -226,3 +237,14 @@ def test_identify_names_a_fit_with_nothing_free_and_a_recording_without_excitati
     with pytest.raises(InputError, match=r'^a recording: no excitation: the motor torque '
                                          r'is constant$'):
         identify([still], TRUE)
+
+
+def test_excitation_band_of_white_noise_leaves_1_percent_of_the_power_at_each_end():
+    # a flat spectrum up to the Nyquist frequency (500 Hz): the 98 % band is 5-495 Hz;
+    # 2^17 samples average the Welch spectrum's scatter down to about 0.2 Hz at the edges
+    torque = np.random.default_rng(3).standard_normal(2 ** 17)
+    low, high = identify_module.excitation_band(torque, 1e-3)
+    assert low == pytest.approx(5.0, abs=1.0)
+    assert high == pytest.approx(495.0, abs=1.0)
+    low, high = identify_module.excitation_band(torque, 1e-3, fraction=0.5)
+    assert low == pytest.approx(125.0, abs=5.0) and high == pytest.approx(375.0, abs=5.0)
