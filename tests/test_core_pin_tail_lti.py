@@ -44,6 +44,17 @@ def augmented_zoh(A, b, dt):
     return e[:n, :n], e[:n, n]
 
 
+def assert_stack_matches_van_loan(stack, b, rtol, atol_phi, atol_gamma):
+    """Check :func:`lti._zoh_stack` of ``stack`` (n, 4, 4) against :func:`augmented_zoh`."""
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')       # no division by a zero eigenvalue either
+        Phi, Gamma = lti._zoh_stack(stack, b, DT)
+    for i in range(len(stack)):
+        phi, gamma = augmented_zoh(stack[i], b, DT)
+        np.testing.assert_allclose(Phi[i], phi, rtol=rtol, atol=atol_phi)
+        np.testing.assert_allclose(Gamma[i], gamma, rtol=rtol, atol=atol_gamma)
+
+
 @pytest.mark.parametrize('eigenvalues', [
     (0.0, -20.0, -0.3, -700.0),          # an exact zero: the guarded branch alone
     (-5e-6, 0.0, -20.0, 3.0),            # |lambda dt| = 5e-9: the series 1 + x/2 matters
@@ -71,18 +82,12 @@ def test_zoh_stack_of_a_plant_with_a_free_rigid_body_mode_matches_van_loan():
     assert np.min(np.abs(values)) < 1e-9 < np.sort(np.abs(values))[1]
     b = state_space(free).B_u[:, 0]
     stack = np.stack([A, state_space(SeaParameters()).A])
-    with warnings.catch_warnings():
-        warnings.simplefilter('error')
-        Phi, Gamma = lti._zoh_stack(stack, b, DT)
-    for i in range(2):
-        phi, gamma = augmented_zoh(stack[i], b, DT)
-        np.testing.assert_allclose(Phi[i], phi, rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(Gamma[i], gamma, rtol=1e-9, atol=1e-15)
+    assert_stack_matches_van_loan(stack, b, rtol=1e-9, atol_phi=1e-12, atol_gamma=1e-15)
 
 
 def test_stable_factor_range_passes_its_options_on():
     scenario = load_scenario(SCENARIOS / 'force_dob_comparison.yaml')
-    controller = SeaController(replace(scenario.controller_config('model_eso')))
+    controller = SeaController(scenario.controller_config('model_eso'))
     wide = lti.stable_factor_range(controller, scenario.plant, 'k')
     narrow = lti.stable_factor_range(controller, scenario.plant, 'k', search=(0.9, 1.1),
                                      steps_per_decade=4)
@@ -102,11 +107,7 @@ def test_zoh_stack_of_a_defective_matrix_takes_the_direct_zoh():
                        [0.0, 0.0, 0.0, 0.0]])
     b = np.array([0.5, 1.0, -1.0, 2.0])
     stack = np.stack([np.diag([-1.0, -2.0, -3.0, -4.0]), jordan])
-    Phi, Gamma = lti._zoh_stack(stack, b, DT)
-    for i in range(2):
-        phi, gamma = augmented_zoh(stack[i], b, DT)
-        np.testing.assert_allclose(Phi[i], phi, rtol=1e-12, atol=1e-15)
-        np.testing.assert_allclose(Gamma[i], gamma, rtol=1e-12, atol=1e-18)
+    assert_stack_matches_van_loan(stack, b, rtol=1e-12, atol_phi=1e-15, atol_gamma=1e-18)
 
 
 def test_plant_stack_names_the_parameters_it_can_scale():
