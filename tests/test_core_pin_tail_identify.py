@@ -196,7 +196,8 @@ def test_simulate_angles_of_a_plant_with_a_free_rigid_body_mode_matches_the_recu
     for i, u in enumerate(torque):
         expected[i] = x[:2]
         x = Phi @ x + Gamma[:, 0] * u
-    angles = identify_module.simulate_angles(free, dt, torque)
+    with np.errstate(divide='raise', invalid='raise'):     # the zero mode divides nothing
+        angles = identify_module.simulate_angles(free, dt, torque)
     np.testing.assert_allclose(angles, expected, rtol=1e-9, atol=1e-12 * np.abs(expected).max())
 
 
