@@ -97,6 +97,8 @@ MINIMAL = ('name: pinned\nmode: force\nduration: 0.01\nrate: 1000.0\n'
                          'got 2147483648'),
     ('plant_coulomb_friction: -0.1', 'scenario plant_coulomb_friction must be a finite '
                                      'number >= 0 N m, got -0.1'),
+    ('controller_model: {k: -1}', 'controller_model: SEA parameter k must be > 0, got -1'),
+    ("seed: '-3'", "scenario seed must be an integer in [0, 2147483648), got '-3'"),
 ])
 def test_a_scenario_value_of_the_wrong_kind_is_named(tmp_path, extra, message):
     path = tmp_path / 'pinned.yaml'
@@ -126,3 +128,9 @@ def test_a_closed_loop_run_over_the_step_limit_is_refused_before_it_allocates():
                 'run (it would need about 5.36 GiB of memory); lower the rate or the duration')
     with pytest.raises(InputError, match=f'^{re.escape(expected)}$'):
         run_closed_loop(plant, controller, 0.0, 2 * MAX_STEPS)
+
+
+def test_a_seed_written_as_a_signed_string_is_taken(tmp_path):
+    path = tmp_path / 'pinned.yaml'
+    path.write_text(MINIMAL + "seed: ' +7 '\n")
+    assert load_scenario(path).seed == 7
