@@ -10,7 +10,10 @@ import re
 
 import numpy as np
 import pytest
-from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VARIANTS
+from sea_adrc_ros.core.bank import ControllerBank
+from sea_adrc_ros.core.controllers import ControllerConfig, excitation_profile
+from sea_adrc_ros.core.controllers import make_controller, VARIANTS
+from sea_adrc_ros.core.engage import TorqueRamp
 from sea_adrc_ros.core.errors import InputError
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
@@ -134,3 +137,35 @@ def test_a_seed_written_as_a_signed_string_is_taken(tmp_path):
     path = tmp_path / 'pinned.yaml'
     path.write_text(MINIMAL + "seed: ' +7 '\n")
     assert load_scenario(path).seed == 7
+
+
+@pytest.mark.parametrize('spec', [None, '', '  ', 'none', ' None '])
+def test_no_torque_excitation_is_none(spec):
+    assert excitation_profile(spec) is None
+
+
+def test_a_one_period_ramp_starts_at_its_start_value():
+    ramp = TorqueRamp()
+    ramp.start(0.25, 1.0, 1)
+    assert ramp.active and ramp.scale == 0.25
+    assert ramp.advance() == 1.0 and not ramp.active
+
+
+def test_a_controller_reset_inside_a_bank_keeps_stepping_with_the_bank():
+    # reset() zeroes the state in place: a banked controller keeps the bank's storage, so
+    # after it the bank's batched step equals a fresh controller next to the other one
+    config = ControllerConfig.default('force', variant='model_eso')
+    banked = [make_controller(config), make_controller(config)]
+    alone = [make_controller(config), make_controller(config)]
+    bank = ControllerBank(banked)
+    pairs = [(0.02, 0.001), (-0.01, 0.003)]
+    for k in range(5):
+        bank.step(pairs, [0.1, 0.2])
+        for c, y, r in zip(alone, pairs, (0.1, 0.2)):
+            c.step(y, r)
+    banked[0].reset()
+    alone[0] = make_controller(config)
+    for k in range(3):
+        u = bank.step(pairs, [0.1, 0.2])
+        expected = [c.step(y, r) for c, y, r in zip(alone, pairs, (0.1, 0.2))]
+        np.testing.assert_allclose(u, expected, rtol=1e-12, atol=1e-15)
