@@ -19,6 +19,7 @@ from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.runner import run_closed_loop
 from sea_adrc_ros.core.scenario import load_scenario, MAX_STEPS, read_scenario_yaml
+from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, SettingError
 
 
 def test_reading_a_folder_as_a_scenario_names_it(tmp_path):
@@ -169,3 +170,13 @@ def test_a_controller_reset_inside_a_bank_keeps_stepping_with_the_bank():
         u = bank.step(pairs, [0.1, 0.2])
         expected = [c.step(y, r) for c, y, r in zip(alone, pairs, (0.1, 0.2))]
         np.testing.assert_allclose(u, expected, rtol=1e-12, atol=1e-15)
+
+
+def test_a_setting_checked_without_a_mode_is_checked_for_force_mode():
+    controller = next(s for s in CONTROLLER_SETTINGS if s.name == 'controller')
+    controller.check('ladrc')
+    controller.check('eladrc', 'position')
+    expected = "controller must be one of ['ladrc', 'model_eso', 'split_eso', 'dob', 'tdc'], " \
+               "got 'eladrc'"
+    with pytest.raises(SettingError, match=f'^{re.escape(expected)}$'):
+        controller.check('eladrc')
