@@ -17,6 +17,7 @@ from sea_adrc_ros.core.engage import TorqueRamp
 from sea_adrc_ros.core.errors import InputError
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
+from sea_adrc_ros.core.profiles import Multisine
 from sea_adrc_ros.core.runner import run_closed_loop
 from sea_adrc_ros.core.scenario import load_scenario, MAX_STEPS, read_scenario_yaml
 from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, SettingError
@@ -180,3 +181,17 @@ def test_a_setting_checked_without_a_mode_is_checked_for_force_mode():
                "got 'eladrc'"
     with pytest.raises(SettingError, match=f'^{re.escape(expected)}$'):
         controller.check('eladrc')
+
+
+@pytest.mark.parametrize('lines', [4, 30, 200])
+def test_a_multisine_up_to_the_1000th_harmonic_keeps_its_peak_within_the_grid_bound(lines):
+    """
+    The peak is scaled on a grid of at least 16 samples per period of the highest harmonic.
+
+    A sine's peak between grid points is at most ``1/cos(pi/16)`` (1.96 %) above the grid's;
+    the 1000th harmonic (100 Hz in a 10 s period) needs a grid of 16384, four times the
+    4096 minimum. Measured here on 128 samples per 100 Hz period (at most 0.03 % low).
+    """
+    profile = Multisine(amplitude=0.5, f_min=1.0, f_max=100.0, lines=lines, period=10.0)
+    peak = float(np.max(np.abs(profile.sample(np.arange(0.0, 10.0, 1.0 / 12800.0)))))
+    assert 0.5 * (1.0 - 3e-4) <= peak <= 0.5 / np.cos(np.pi / 16)
