@@ -84,3 +84,25 @@ def test_summary_counts_writes_a_sample_of_the_missing_and_rates_a_sampled_set(t
     write_tree(tmp_path, codes)
     assert subprocess.run([sys.executable, str(TOOL), str(tmp_path), str(docs)],
                           capture_output=True).returncode == 1
+
+
+@pytest.mark.parametrize('arguments, message', [
+    (['{root}', '--sample', 'abc', '--missing', 'm.txt'], "--sample: not a float: 'abc'"),
+    (['{root}', '--sample', '2', '--missing', 'm.txt'], '--sample must be in (0, 1], got 2'),
+    (['{root}', '--missing'], '--missing needs a value'),
+    (['{root}', '--fill-from', '{root}/nowhere'],
+     '{root}/nowhere: no mutants/ folder (not the root of a mutmut run)'),
+    (['{root}'], '{root}/mutants/sea_adrc_ros/core/a.py.meta: not a mutmut result file'),
+])
+def test_bad_arguments_and_damaged_results_are_one_line_and_exit_1(
+        tmp_path, arguments, message):
+    write_tree(tmp_path, {mutant('a', 1): 1})
+    if 'not a mutmut result file' in message:
+        (tmp_path / 'mutants' / 'sea_adrc_ros' / 'core' / 'a.py.meta').write_text('{bad')
+    out = subprocess.run([sys.executable, str(TOOL)]
+                         + [a.format(root=tmp_path) for a in arguments],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode == 1
+    lines = out.stderr.splitlines()
+    assert len(lines) == 1 and 'Traceback' not in out.stderr
+    assert lines[0].startswith(f'mutation_summary.py: error: {message.format(root=tmp_path)}')

@@ -25,6 +25,8 @@ runs them with ``mutmut run $(cat FILE)`` and becomes the next ROOT, with this o
 when the whole tail costs too long to run, the sample's results estimate its kill rate.
 ``--sampled FILE`` names such a sample of an earlier summary: its results are then reported
 apart, with the kill rate of its non-accepted mutants and a 95 % Wilson interval.
+A bad argument, a root without ``mutants/`` or a damaged result file ends in one line
+naming it and exit code 1.
 """
 import ast
 import collections
@@ -39,6 +41,14 @@ TARGET = 90.0
 KILLED = {1, 3, 36, 24, -24, 152, 255}          # killed, or the tests hung (mutmut: timeout)
 # mutmut's other codes: 0 survived, 33 or 5 no test covers it, 34 skipped, None not run
 NAME = re.compile(r'`(sea_adrc_ros\.[^`\s]+__mutmut_\d+)`')
+
+
+def read_codes(meta: Path) -> dict:
+    """Return ``{mutant: exit code or None}`` of one ``.py.meta`` file; ValueError names it."""
+    try:
+        return json.loads(meta.read_text())['exit_code_by_key']
+    except (ValueError, KeyError, TypeError) as error:
+        raise ValueError(f'{meta}: not a mutmut result file ({error})') from None
 
 
 def function_texts(source: Path, module: str) -> dict:
@@ -60,7 +70,7 @@ def carried_over(module_path: str, missing, current: dict, older_roots) -> dict:
         meta = older / 'mutants' / (module_path + '.meta')
         if not meta.exists():
             continue
-        codes = json.loads(meta.read_text())['exit_code_by_key']
+        codes = read_codes(meta)
         texts = function_texts(older / 'mutants' / module_path, module)
         for key in missing:
             if key in found or codes.get(key) is None:
@@ -105,7 +115,7 @@ def main(root='.', docs=None, older=(), missing=None, sample=None, seed=0, sampl
     rows, unexplained, alive_all, without, results = [], [], set(), [], {}
     totals = [0, 0, 0, 0, 0, 0, 0]
     for meta in sorted((root / 'mutants').rglob('*.py.meta')):
-        codes = json.loads(meta.read_text())['exit_code_by_key']
+        codes = read_codes(meta)
         if not codes:
             continue
         module = str(meta.relative_to(root / 'mutants'))[:-len('.meta')]
@@ -175,14 +185,38 @@ def main(root='.', docs=None, older=(), missing=None, sample=None, seed=0, sampl
     return 0 if score >= TARGET else 1
 
 
-if __name__ == '__main__':
-    arguments = sys.argv[1:]
-    options = {}
+def parse_arguments(arguments):
+    """Return ``(positional, options)`` of the command line; ValueError names a bad one."""
+    arguments, options = list(arguments), {}
     for flag, convert in (('--missing', str), ('--sample', float), ('--seed', int),
                           ('--sampled', str)):
         if flag in arguments:
             at = arguments.index(flag)
-            options[flag[2:]] = convert(arguments[at + 1])
+            if at + 1 >= len(arguments):
+                raise ValueError(f'{flag} needs a value')
+            try:
+                options[flag[2:]] = convert(arguments[at + 1])
+            except ValueError:
+                raise ValueError(f'{flag}: not a {convert.__name__}: '
+                                 f'{arguments[at + 1]!r}') from None
             del arguments[at:at + 2]
+    if 'sample' in options and not 0.0 < options['sample'] <= 1.0:
+        raise ValueError(f'--sample must be in (0, 1], got {options["sample"]:g}')
     fill = arguments.index('--fill-from') if '--fill-from' in arguments else len(arguments)
-    sys.exit(main(*arguments[:fill], older=arguments[fill + 1:], **options))
+    positional = arguments[:fill]
+    if len(positional) > 2:
+        raise ValueError(f'at most ROOT and DOCS before --fill-from, got {positional}')
+    for root in positional[:1] + arguments[fill + 1:]:
+        if not (Path(root) / 'mutants').is_dir():
+            raise ValueError(f'{root}: no mutants/ folder (not the root of a mutmut run)')
+    options['older'] = arguments[fill + 1:]
+    return positional, options
+
+
+if __name__ == '__main__':
+    try:
+        positional, options = parse_arguments(sys.argv[1:] or ['.'])
+        sys.exit(main(*positional, **options))
+    except (ValueError, OSError) as error:
+        print(f'mutation_summary.py: error: {error}', file=sys.stderr)
+        sys.exit(1)
