@@ -39,14 +39,12 @@ $(MUTATE_STAMP): $(STAMP) requirements-mutate.txt
 	$(PY) -m pip install --quiet -r requirements-mutate.txt
 	touch $(MUTATE_STAMP)
 
-MUTMUT_RUN = start=$$(date +%s); OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 SEA_TEST_FOREIGN_GRAPH=0 \
-	nice -n 10 $(VENV)/bin/mutmut run --max-children $(MUTATE_JOBS) >> mutants/run.log 2>&1 \
-	|| { tail -50 mutants/run.log; exit 1; }; \
-	echo "mutmut run: $$(( $$(date +%s) - start )) s (log: mutants/run.log)"
-
 mutate: $(MUTATE_STAMP)
 	rm -rf mutants && mkdir mutants
-	$(MUTMUT_RUN)
+	start=$$(date +%s); OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 SEA_TEST_FOREIGN_GRAPH=0 nice -n 10 \
+		$(VENV)/bin/mutmut run --max-children $(MUTATE_JOBS) > mutants/run.log 2>&1 \
+		|| { tail -50 mutants/run.log; exit 1; }; \
+		echo "mutmut run: $$(( $$(date +%s) - start )) s (log: mutants/run.log)"
 	$(PY) tools/mutation_summary.py
 
 clean:

@@ -165,7 +165,7 @@ def test_closed_loop_at_1p14_deg_noise_is_biased_and_the_fit_says_so():
     assert abs(errors['k']) < 0.15 and abs(errors['I_M']) < 0.15, errors
     poor = re.compile(r'^poor excitation: the condition number of the Jacobian is (\S+) '
                       r'\(> 10000\); some parameters are barely identifiable from this data$')
-    matches = [poor.match(w) for w in fit.warnings if poor.match(w)]
+    matches = [m for m in map(poor.match, fit.warnings) if m]
     assert len(matches) == 1, fit.warnings
     assert float(matches[0].group(1)) == pytest.approx(fit.condition_number, rel=1e-2)
     assert any('does not cover the spring resonance' in w for w in fit.warnings), fit.warnings

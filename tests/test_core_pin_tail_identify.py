@@ -16,18 +16,27 @@ from sea_adrc_ros.core.model import SeaParameters
 TRUE = SeaParameters()
 
 
-def recording(dt, seconds=2.0):
-    """Simulate an open-loop run at period ``dt`` [s]: torque [N m], the two angles [rad]."""
-    t = np.arange(int(round(seconds / dt))) * dt
-    torque = 0.02 * (np.sin(2 * np.pi * 1.3 * t) + 0.6 * np.sin(2 * np.pi * 4.1 * t)
-                     + 0.3 * np.sin(2 * np.pi * 9.7 * t))
-    Phi, Gamma = discrete_plant(TRUE, dt)
-    x = np.zeros(4)
-    theta = np.empty((t.size, 2))
+def angles_from_rest(params, dt, torque):
+    """Return ``[theta_M, theta_L]`` [rad] at each sample, from rest, by the ZOH recursion."""
+    Phi, Gamma = discrete_plant(params, dt)
+    x, theta = np.zeros(4), np.empty((len(torque), 2))
     for i, u in enumerate(torque):
         theta[i] = x[:2]
         x = Phi @ x + Gamma[:, 0] * u
+    return theta
+
+
+def run_of(torque, dt):
+    """Return the open-loop run of the Table 1 plant under ``torque`` [N m]."""
+    theta = angles_from_rest(TRUE, dt, torque)
     return IdentificationData(dt, torque, theta[:, 0], theta[:, 1])
+
+
+def recording(dt, seconds=2.0):
+    """Simulate an open-loop run at period ``dt`` [s]: torque [N m], the two angles [rad]."""
+    t = np.arange(int(round(seconds / dt))) * dt
+    return run_of(0.02 * (np.sin(2 * np.pi * 1.3 * t) + 0.6 * np.sin(2 * np.pi * 4.1 * t)
+                          + 0.3 * np.sin(2 * np.pi * 9.7 * t)), dt)
 
 
 @pytest.mark.parametrize('rate, cutoff', [(500.0, 50.0), (1000.0, 100.0), (2000.0, 100.0)])
@@ -125,12 +134,7 @@ def test_identify_with_coulomb_friction_takes_a_motor_at_rest():
     torque = d.torque.copy()
     rest = 300
     torque[:rest] = 0.0
-    Phi, Gamma = discrete_plant(TRUE, d.dt)
-    x, theta = np.zeros(4), np.empty((d.samples, 2))
-    for i, u in enumerate(torque):
-        theta[i] = x[:2]
-        x = Phi @ x + Gamma[:, 0] * u
-    data = IdentificationData(d.dt, torque, theta[:, 0], theta[:, 1])
+    data = run_of(torque, d.dt)
     with np.errstate(divide='raise', invalid='raise'):
         result = identify([data], TRUE.replace(I_L=1.3 * TRUE.I_L, k=0.8 * TRUE.k),
                           fixed=('N', 'I_M', 'C_M'), coulomb_friction=True)
@@ -191,11 +195,7 @@ def test_simulate_angles_of_a_plant_with_a_free_rigid_body_mode_matches_the_recu
     free = TRUE.replace(K_L=0.0)
     dt = 1e-3
     torque = recording(dt, seconds=0.5).torque
-    Phi, Gamma = discrete_plant(free, dt)
-    x, expected = np.zeros(4), np.empty((torque.size, 2))
-    for i, u in enumerate(torque):
-        expected[i] = x[:2]
-        x = Phi @ x + Gamma[:, 0] * u
+    expected = angles_from_rest(free, dt, torque)
     with np.errstate(divide='raise', invalid='raise'):     # the zero mode divides nothing
         angles = identify_module.simulate_angles(free, dt, torque)
     np.testing.assert_allclose(angles, expected, rtol=1e-9, atol=1e-12 * np.abs(expected).max())
@@ -217,13 +217,7 @@ def test_identify_warns_of_a_band_below_the_resonance_with_both_band_edges():
     dt = 1e-3
     t = np.arange(4000) * dt
     torque = 0.02 * (np.sin(2 * np.pi * 0.3 * t) + np.sin(2 * np.pi * 0.6 * t))
-    Phi, Gamma = discrete_plant(TRUE, dt)
-    x, theta = np.zeros(4), np.empty((t.size, 2))
-    for i, u in enumerate(torque):
-        theta[i] = x[:2]
-        x = Phi @ x + Gamma[:, 0] * u
-    result = identify([IdentificationData(dt, torque, theta[:, 0], theta[:, 1])], TRUE,
-                      fixed=('N', 'I_M', 'C_M'))
+    result = identify([run_of(torque, dt)], TRUE, fixed=('N', 'I_M', 'C_M'))
     low, high = identify_module.excitation_band(torque, dt)
     assert 0.0 <= low < high < 2.0
     assert (f'the excitation band {low:.3g}-{high:.3g} Hz does not cover the spring '
