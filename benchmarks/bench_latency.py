@@ -17,7 +17,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sea_adrc_ros.nodes.common import make_executor, spin_until
+from sea_adrc_ros.nodes.process import make_executor, spin_until
 from sea_adrc_ros.ros.msgs import joint_state, stamp_to_ns, torque_command
 from sea_adrc_ros.ros.qos import COMMAND_QOS, SENSOR_QOS
 from sensor_msgs.msg import JointState
@@ -108,7 +108,7 @@ def _measure(src, ex):
 
 _ECHO_MAIN = (
     'import rclpy, sys; sys.path.insert(0, {here!r}); from bench_latency import Echo; '
-    'from sea_adrc_ros.nodes.common import run_main; sys.exit(run_main(Echo))')
+    'from sea_adrc_ros.nodes.process import run_main; sys.exit(run_main(Echo))')
 
 
 def _two_processes(kind):

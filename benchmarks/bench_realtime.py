@@ -21,7 +21,7 @@ and the garbage-collector setting are per process):
 
 Options on = ``realtime_priority`` 50 (SCHED_FIFO), ``lock_memory`` (mlockall) and
 ``gc_control`` (gc frozen after start, collected at the diagnostics tick); the bare timer gets
-the same through ``nodes.common.apply_realtime`` and ``GcControl``. Options off =
+the same through ``nodes.realtime.apply_realtime`` and ``GcControl``. Options off =
 ``realtime_priority`` 0, no mlockall, automatic garbage collection.
 
 A tick is on time if it comes 0.5..1.5 periods after the previous one (commands at the probe
@@ -143,7 +143,8 @@ def child(loop, rate, on):
     from rclpy.context import Context
     from rclpy.node import Node
     from rclpy.parameter import Parameter
-    from sea_adrc_ros.nodes.common import apply_realtime, GcControl, make_executor, spin_until
+    from sea_adrc_ros.nodes.process import make_executor, spin_until
+    from sea_adrc_ros.nodes.realtime import apply_realtime, GcControl
     from sea_adrc_ros.ros import contract as topics
     from sea_adrc_ros.ros.qos import COMMAND_QOS
     from sensor_msgs.msg import JointState

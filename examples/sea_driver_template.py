@@ -45,7 +45,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
-from sea_adrc_ros.nodes.common import run_main
+from sea_adrc_ros.nodes.process import run_main
 from sea_adrc_ros.ros.msgs import MessageRejected, torque_from_command
 from sea_adrc_ros.ros.qos import COMMAND_QOS, SENSOR_QOS
 from sensor_msgs.msg import JointState

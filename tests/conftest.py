@@ -217,7 +217,7 @@ def ros_context(domain_id):
         # pool would avoid the domain for the rest of the session (and run out of ids). A
         # node's GcControl froze the heap and disabled the collector (its destroy_node
         # gives them back): a node left alive would keep it so for the whole session.
-        from sea_adrc_ros.nodes.common import GcControl
+        from sea_adrc_ros.nodes.realtime import GcControl
         GcControl.release_all()
         gc.collect()
         if _own_participant(domain_id):

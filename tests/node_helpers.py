@@ -7,8 +7,8 @@ from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sea_adrc_ros.nodes.common import make_executor, spin_until  # noqa: F401 (re-export)
 from sea_adrc_ros.nodes.controller_node import ControllerNode
+from sea_adrc_ros.nodes.process import make_executor, spin_until  # noqa: F401 (re-export)
 from sea_adrc_ros.ros.msgs import joint_state, stamp_to_ns
 from sea_adrc_ros.ros.qos import (ANALYSIS_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, EMERGENCY_STOP_QOS,
                                   SENSOR_QOS, SETPOINT_QOS)

@@ -1,5 +1,5 @@
 """
-``gc_control`` (nodes/common.py: GcControl): the collector is held off, then given back.
+``gc_control`` (nodes/realtime.py: GcControl): the collector is held off, then given back.
 
 The collector is out of the hot callbacks while a node runs; the heap and the collector are
 given back when the last node of the process stops.
@@ -12,7 +12,7 @@ import gc
 import weakref
 
 import pytest
-from sea_adrc_ros.nodes.common import GcControl
+from sea_adrc_ros.nodes.realtime import GcControl
 
 
 @pytest.fixture(autouse=True)

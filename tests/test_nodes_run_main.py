@@ -1,7 +1,7 @@
 """The one ``run_main``: exit codes for a clean stop, a shutdown race and a real error."""
 import rclpy
 from rclpy.node import Node
-from sea_adrc_ros.nodes.common import run_main
+from sea_adrc_ros.nodes.process import run_main
 
 
 def _node():

@@ -32,11 +32,11 @@ from sea_adrc_ros.core.safety import SafetyMonitor, Sample, watchdog_period
 from sea_adrc_ros.core.settings import (ACTUATORS_SETTING, CONTROLLER_SETTINGS, MODEL_PREFIX,
                                         NODE_SETTINGS, REALTIME_SETTINGS, setting,
                                         SettingError)
-from sea_adrc_ros.nodes.common import (apply_realtime, declare_settings,
-                                       destroy_state_machine, GcControl,
-                                       guard_change_state_service,
-                                       release_state_machine_on_shutdown, run_main, Throttle)
 from sea_adrc_ros.nodes.managed import ManagedTorqueNode
+from sea_adrc_ros.nodes.parameters import declare_settings
+from sea_adrc_ros.nodes.process import (destroy_state_machine, guard_change_state_service,
+                                        release_state_machine_on_shutdown, run_main, Throttle)
+from sea_adrc_ros.nodes.realtime import apply_realtime, GcControl
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import (configuration_message, forward_command, MessageRejected,
                                    named_values, pick_joint, REJECT_REASONS, sec_to_ns, set_stamp,

@@ -45,11 +45,11 @@ from sea_adrc_ros.core.settings import (ACTUATOR_NODE_SETTINGS, ACTUATORS_SETTIN
                                         MULTI_ACTUATOR_SETTINGS,
                                         NODE_SETTINGS, REALTIME_SETTINGS, setting,
                                         SettingError)
-from sea_adrc_ros.nodes.common import (apply_realtime, declare_actuator_settings,
-                                       declare_settings, destroy_state_machine, GcControl,
-                                       guard_change_state_service,
-                                       release_state_machine_on_shutdown, Throttle)
 from sea_adrc_ros.nodes.managed import ManagedTorqueNode
+from sea_adrc_ros.nodes.parameters import declare_actuator_settings, declare_settings
+from sea_adrc_ros.nodes.process import (destroy_state_machine, guard_change_state_service,
+                                        release_state_machine_on_shutdown, Throttle)
+from sea_adrc_ros.nodes.realtime import apply_realtime, GcControl
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import (checked_stamp_ns, configuration_message, forward_command,
                                    joints_of, MessageRejected, named_values, REJECT_REASONS,

@@ -40,7 +40,7 @@ from typing import Dict, Mapping, Tuple
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from sea_adrc_ros.core.health import ERROR
 from sea_adrc_ros.core.plant import SeaPlantBank
-from sea_adrc_ros.nodes.common import declare_actuator_settings
+from sea_adrc_ros.nodes.parameters import declare_actuator_settings
 from sea_adrc_ros.nodes.plant_node import (ACTUATOR_PLANT_SETTINGS, build_plant,
                                            plant_configuration, PlantNode, TRUTH_NAMES)
 from sea_adrc_ros.ros import contract as topics

@@ -37,8 +37,9 @@ from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.core.settings import (ACTUATORS_SETTING, check_actuator_names,
                                         PLANT_SETTINGS, REALTIME_SETTINGS)
-from sea_adrc_ros.nodes.common import (apply_realtime, declare_settings, GcControl, parse_spec,
-                                       run_main, Throttle)
+from sea_adrc_ros.nodes.parameters import declare_settings, parse_spec
+from sea_adrc_ros.nodes.process import run_main, Throttle
+from sea_adrc_ros.nodes.realtime import apply_realtime, GcControl
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import (configuration_message, joint_state, MessageRejected,
                                    named_values, sec_to_ns, set_stamp, torque_from_command)

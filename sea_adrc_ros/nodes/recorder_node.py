@@ -54,7 +54,8 @@ from sea_adrc_ros.bag.writer import BagWriter, DEFAULT_CHUNK_SIZE
 from sea_adrc_ros.core.errors import add_version_argument, help_line, settings_epilog
 from sea_adrc_ros.core.errors import without_ros_arguments
 from sea_adrc_ros.core.settings import RECORDER_SETTINGS
-from sea_adrc_ros.nodes.common import declare_settings, run_main, spin_until
+from sea_adrc_ros.nodes.parameters import declare_settings
+from sea_adrc_ros.nodes.process import run_main, spin_until
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.contract import message_class
 

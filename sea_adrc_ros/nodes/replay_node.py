@@ -47,7 +47,8 @@ from sea_adrc_ros.bag.schedule import Pacer, parse_remaps, play_passes, ReplaySc
 from sea_adrc_ros.core.errors import add_version_argument, help_line, InputError
 from sea_adrc_ros.core.errors import settings_epilog, without_ros_arguments
 from sea_adrc_ros.core.settings import REPLAY_SETTINGS
-from sea_adrc_ros.nodes.common import declare_settings, run_main, spin_until
+from sea_adrc_ros.nodes.parameters import declare_settings
+from sea_adrc_ros.nodes.process import run_main, spin_until
 from sea_adrc_ros.ros.contract import message_class
 from sea_adrc_ros.ros.qos import CLOCK_QOS   # as rclpy's TimeSource subscribes to /clock
 

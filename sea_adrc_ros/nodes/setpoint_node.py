@@ -16,8 +16,8 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.core.settings import ACTUATORS_SETTING, SETPOINT_SETTINGS
-from sea_adrc_ros.nodes.common import (declare_actuator_settings, declare_settings, parse_spec,
-                                       run_main)
+from sea_adrc_ros.nodes.parameters import declare_actuator_settings, declare_settings, parse_spec
+from sea_adrc_ros.nodes.process import run_main
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import stamp_to_ns
 from sea_adrc_ros.ros.qos import CLOCK_QOS, SETPOINT_QOS

@@ -31,7 +31,7 @@ from sea_adrc_ros.core.record import COLUMN_NAMES, empty_columns, RunRecord, TRU
 from sea_adrc_ros.core.record import write_csv
 from sea_adrc_ros.core.runner import scenario_record
 from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX
-from sea_adrc_ros.nodes.common import make_executor, spin_until
+from sea_adrc_ros.nodes.process import make_executor, spin_until
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.domain import foreign_participants
 from sea_adrc_ros.ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns
@@ -276,7 +276,7 @@ def compose(scenario, variant: str, context, *, duration: Optional[float] = None
         Also record every topic to this MCAP file, with
         ``sea_adrc_ros.nodes.recorder_node.make_recorder``.
     executor : {'events', 'single_threaded'}
-        Executor kind (:func:`sea_adrc_ros.nodes.common.make_executor`).
+        Executor kind (:func:`sea_adrc_ros.nodes.process.make_executor`).
     sim_time : bool
         ``use_sim_time`` on the controller (its clock follows ``/clock``).
 
