@@ -24,9 +24,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from sea_adrc_ros.core.bank import ControllerBank  # noqa
-from sea_adrc_ros.core.controllers import ControllerConfig, VARIANTS, make_controller  # noqa
+from sea_adrc_ros.core.config import ControllerConfig  # noqa
+from sea_adrc_ros.core.controllers import make_controller  # noqa
 from sea_adrc_ros.core.runner import run_scenario  # noqa
 from sea_adrc_ros.core.scenario import load_scenario  # noqa
+from sea_adrc_ros.core.settings import VARIANTS  # noqa
 
 
 def time_per_call(function, steps, repeats, gc_frozen=False):

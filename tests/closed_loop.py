@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 from scipy.signal import cont2discrete
-from sea_adrc_ros.core.controllers import LinearMaps
+from sea_adrc_ros.core.pieces import LinearMaps
 
 SPRING, LOAD_ANGLE, TORQUE, MOTOR_ANGLE = range(4)
 """Rows of :attr:`Loop.C`: spring torque [N m], theta_L [rad], tau_M [N m], theta_M [rad]."""

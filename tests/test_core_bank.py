@@ -11,9 +11,11 @@ import math
 import numpy as np
 import pytest
 from sea_adrc_ros.core.bank import ControllerBank
-from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VARIANTS
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
+from sea_adrc_ros.core.settings import VARIANTS
 
 MIX = [(mode, variant) for mode in ('force', 'position') for variant in VARIANTS[mode]]
 

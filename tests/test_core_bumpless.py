@@ -16,10 +16,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VARIANTS
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.core.scenario import load_scenario
+from sea_adrc_ros.core.settings import VARIANTS
 
 SCENARIOS = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'
 TOLERANCE = 1e-3

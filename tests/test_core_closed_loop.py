@@ -24,7 +24,8 @@ from closed_loop import (characteristic_ratio, closed_loop, discrete_plant, LOAD
 import numpy as np
 import pytest
 from scipy.signal import cont2discrete, tf2ss
-from sea_adrc_ros.core.controllers import ControllerConfig, make_controller
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.runner import run_closed_loop, run_scenario

@@ -6,13 +6,16 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.signal import lsim
-from sea_adrc_ros.core.controllers import ControllerConfig, DesignError, make_controller, VARIANTS
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller
+from sea_adrc_ros.core.design import DesignError
 from sea_adrc_ros.core.laws import (chain_gains, discretize_filter, disturbance_compensation,
                                     feedforward_filter, reference_scaling, state_feedback)
 from sea_adrc_ros.core.model import state_space
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.runner import run_scenario
 from sea_adrc_ros.core.scenario import load_scenario
+from sea_adrc_ros.core.settings import VARIANTS
 
 SCENARIOS = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'
 ALL = [(m, v) for m, vs in VARIANTS.items() for v in vs]

@@ -4,7 +4,9 @@ import math
 import numpy as np
 import pytest
 from scipy.linalg import expm
-from sea_adrc_ros.core.controllers import ControllerConfig, DesignError, SeaController
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import SeaController
+from sea_adrc_ros.core.design import DesignError
 from sea_adrc_ros.core.model import state_space
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant

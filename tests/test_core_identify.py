@@ -12,7 +12,8 @@ import re
 
 import numpy as np
 import pytest
-from sea_adrc_ros.core.controllers import ControllerConfig, SeaController
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import SeaController
 from sea_adrc_ros.core.errors import InputError
 from sea_adrc_ros.core.identify import (frequency_response, IdentificationData, identify,
                                         model_frequency_response, segments_from_columns,

@@ -3,7 +3,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from sea_adrc_ros.core.controllers import ControllerConfig, SeaController, VARIANTS
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import SeaController
 from sea_adrc_ros.core.design import DesignError, place_observer_structured
 from sea_adrc_ros.core.model import STATE_NAMES, state_space
 from sea_adrc_ros.core.observers import (design_continuous, design_eso, extend,
@@ -12,6 +13,7 @@ from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.runner import run_closed_loop, run_scenario
 from sea_adrc_ros.core.scenario import load_scenario
+from sea_adrc_ros.core.settings import VARIANTS
 
 SCENARIOS = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'
 

@@ -16,7 +16,8 @@ import math
 import numpy as np
 import pytest
 from sea_adrc_ros.core.bank import ControllerBank
-from sea_adrc_ros.core.controllers import ControllerConfig, make_controller
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller
 from sea_adrc_ros.core.engage import TorqueRamp
 from sea_adrc_ros.core.plant import SeaPlant
 

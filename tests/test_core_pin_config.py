@@ -8,7 +8,8 @@ inverse, and ``validate``'s messages and Nyquist boundary, with the values writt
 import math
 
 import pytest
-from sea_adrc_ros.core.controllers import ControllerConfig, DesignError
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.design import DesignError
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS
 

@@ -21,11 +21,14 @@ import math
 
 import numpy as np
 import pytest
-from sea_adrc_ros.core import controllers
-from sea_adrc_ros.core.controllers import ControllerConfig, Design, DesignError, \
-    make_controller, VARIANTS
+from sea_adrc_ros.core import variants
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller
+from sea_adrc_ros.core.design import DesignError
 from sea_adrc_ros.core.params import SeaParameters
+from sea_adrc_ros.core.pieces import Design
 from sea_adrc_ros.core.plant import SeaPlant
+from sea_adrc_ros.core.settings import VARIANTS
 
 I_M, I_L, C_L, K_L, K, N = 5.25e-6, 0.0225, 0.4697, 0.16, 0.48, 20.0
 """Table 1 (SI): the model of every controller below and of the plant."""
@@ -203,7 +206,7 @@ def test_a_design_whose_observers_share_a_state_name_is_refused(monkeypatch):
     def twice(cfg):
         return Design(observers=[block, block], K_est=np.concatenate([ladrc.K_est] * 2),
                       K_g=ladrc.K_g, k_r=ladrc.k_r, reference=ladrc.reference)
-    monkeypatch.setitem(controllers.DESIGNS, ('force', 'ladrc'), twice)
+    monkeypatch.setitem(variants.DESIGNS, ('force', 'ladrc'), twice)
     with pytest.raises(DesignError) as error:
         make_controller(ControllerConfig.default('force', variant='ladrc'))
     assert str(error.value) == ("duplicate state names in ('theta_m', 'omega_m', 'f', "

@@ -9,7 +9,8 @@ reader, and their names are pinned here with what they hold.
 from closed_loop import probe
 import numpy as np
 import pytest
-from sea_adrc_ros.core.controllers import ControllerConfig, make_controller
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 

@@ -11,7 +11,8 @@ import os
 
 import numpy as np
 import pytest
-from sea_adrc_ros.core.controllers import ControllerConfig, make_controller
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller
 from sea_adrc_ros.core.engage import constrained_least_squares, PHYSICAL_SCALE, TorqueRamp
 from sea_adrc_ros.core.errors import check_output_file, InputError
 from sea_adrc_ros.core.multi import multi_scenario_from_dict

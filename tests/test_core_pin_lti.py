@@ -25,7 +25,8 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 from scipy.signal import tf2ss
 from sea_adrc_ros.core import lti
-from sea_adrc_ros.core.controllers import DesignError, SeaController
+from sea_adrc_ros.core.controllers import SeaController
+from sea_adrc_ros.core.design import DesignError
 from sea_adrc_ros.core.scenario import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'

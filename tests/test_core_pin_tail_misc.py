@@ -11,8 +11,8 @@ import re
 import numpy as np
 import pytest
 from sea_adrc_ros.core.bank import ControllerBank
-from sea_adrc_ros.core.controllers import ControllerConfig, excitation_profile
-from sea_adrc_ros.core.controllers import make_controller, VARIANTS
+from sea_adrc_ros.core.config import ControllerConfig, excitation_profile
+from sea_adrc_ros.core.controllers import make_controller
 from sea_adrc_ros.core.engage import TorqueRamp
 from sea_adrc_ros.core.errors import InputError
 from sea_adrc_ros.core.params import SeaParameters
@@ -20,7 +20,7 @@ from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import Multisine
 from sea_adrc_ros.core.runner import run_closed_loop
 from sea_adrc_ros.core.scenario import load_scenario, MAX_STEPS, read_scenario_yaml
-from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, SettingError
+from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, SettingError, VARIANTS
 
 
 def test_reading_a_folder_as_a_scenario_names_it(tmp_path):

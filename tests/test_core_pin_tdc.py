@@ -9,7 +9,9 @@ builds a ``Design`` without the config's validation would.
 import math
 
 import pytest
-from sea_adrc_ros.core.controllers import ControllerConfig, DesignError, make_controller
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller
+from sea_adrc_ros.core.design import DesignError
 from sea_adrc_ros.core.summary import design_summary
 from sea_adrc_ros.core.tdc import design_force_tdc
 

@@ -3,7 +3,9 @@ import math
 
 import numpy as np
 import pytest
-from sea_adrc_ros.core.controllers import ControllerConfig, DesignError, make_controller
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller
+from sea_adrc_ros.core.design import DesignError
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 
@@ -119,12 +121,12 @@ def test_make_controller_applies_changes_to_the_given_config():
 
 def test_a_full_compensation_without_the_derivative_states_is_rejected():
     """u_d of eq 36 needs f2' and f2'': an observer with f2 alone cannot give them."""
-    from sea_adrc_ros.core import controllers
+    from sea_adrc_ros.core import variants
     cfg = ControllerConfig.default('position', variant='gpio')
     with pytest.raises(DesignError, match=r'^u_d needs disturbance derivatives \[\(1, 1\), '
                                           r'\(1, 2\)\] that this observer does not estimate$'):
-        controllers._design_position_generalized(cfg, (1, 1), False)
-    design = controllers._design_position_generalized(cfg, (1, 1), True)   # steady: fine
+        variants._design_position_generalized(cfg, (1, 1), False)
+    design = variants._design_position_generalized(cfg, (1, 1), True)   # steady: fine
     assert set(design.info['u_d']) == {'f1', 'f2'}
 
 

@@ -4,13 +4,14 @@ import time
 
 import numpy as np
 import pytest
-from sea_adrc_ros.core.controllers import SeaController, VARIANTS
+from sea_adrc_ros.core.controllers import SeaController
 from sea_adrc_ros.core.metrics import compute_metrics
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.runner import CSV_COLUMNS, metrics_of, run_closed_loop, run_scenario
 from sea_adrc_ros.core.scenario import (load_scenario, Scenario, scenario_from_dict,
                                         SCENARIO_KEYS)
+from sea_adrc_ros.core.settings import VARIANTS
 
 BASE = {'name': 'case', 'mode': 'force', 'duration': 0.05}
 

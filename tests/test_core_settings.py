@@ -4,7 +4,8 @@ import math
 from pathlib import Path
 
 import pytest
-from sea_adrc_ros.core.controllers import ControllerConfig, DesignError
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.design import DesignError
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.settings import (CONTROLLER_SETTINGS, MODEL_PREFIX, NODE_SETTINGS,
                                         PLANT_SETTINGS, POSITIVE_MINIMUM, RECORDER_SETTINGS,

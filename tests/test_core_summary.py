@@ -5,7 +5,8 @@ import re
 import control
 import numpy as np
 import pytest
-from sea_adrc_ros.core.controllers import ControllerConfig, make_controller
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller
 from sea_adrc_ros.core.model import canonical_form, state_space
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.summary import design_summary

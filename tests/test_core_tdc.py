@@ -25,13 +25,16 @@ from closed_loop import (closed_loop, discrete_plant, plant_matrices, probe, SET
 import numpy as np
 import pytest
 from scipy.signal import cont2discrete, tf2ss
-from sea_adrc_ros.core.controllers import (ControllerConfig, DesignError, DESIGNS,
-                                           make_controller, VARIANTS)
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller
+from sea_adrc_ros.core.design import DesignError
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.runner import run_closed_loop
 from sea_adrc_ros.core.scenario import load_scenario
+from sea_adrc_ros.core.settings import VARIANTS
 from sea_adrc_ros.core.tdc import design_force_tdc, STATE_NAMES
+from sea_adrc_ros.core.variants import DESIGNS
 
 SCENARIOS = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'
 TABLE_1 = SeaParameters()

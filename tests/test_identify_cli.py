@@ -13,7 +13,7 @@ import sys
 
 from _report_bags import WALL_ORIGIN_NS, write_user_bag
 import pytest
-from sea_adrc_ros.core.controllers import ControllerConfig
+from sea_adrc_ros.core.config import ControllerConfig
 from sea_adrc_ros.core.runner import run_scenario
 from sea_adrc_ros.core.scenario import load_scenario, scenario_from_dict
 from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS

@@ -7,7 +7,8 @@ import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
-from sea_adrc_ros.core.controllers import ControllerConfig, make_controller
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller
 from sea_adrc_ros.nodes.controller_node import ControllerNode, EXTRA_ESTIMATES
 from sea_adrc_ros.ros.msgs import joint_state, named_values_to_dict, stamp_to_ns
 from sea_adrc_ros.ros.qos import COMMAND_QOS

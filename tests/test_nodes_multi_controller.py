@@ -293,7 +293,7 @@ def test_a_controller_process_controls_an_external_six_joint_driver_per_actuator
     """The installed form, as a process: the test's own driver publishes one /joint_states."""
     import time
 
-    from sea_adrc_ros.core.controllers import ControllerConfig
+    from sea_adrc_ros.core.config import ControllerConfig
 
     process = subprocess.Popen(
         [sys.executable, '-m', 'sea_adrc_ros.nodes.controller_node', '--ros-args',

@@ -9,7 +9,7 @@ the torque-noise budget (10 % allowed for one finite run).
 from pathlib import Path
 
 import pytest
-from sea_adrc_ros.core.controllers import ControllerConfig
+from sea_adrc_ros.core.config import ControllerConfig
 from sea_adrc_ros.core.record import CONTROL_NOISE_METRIC
 from sea_adrc_ros.core.runner import run_scenario
 from sea_adrc_ros.core.scenario import scenario_from_dict

@@ -40,7 +40,9 @@ from typing import Optional, Sequence
 import numpy as np
 from scipy.linalg import expm, matrix_balance, solve_discrete_lyapunov
 
-from .controllers import ControllerConfig, DesignError, SeaController
+from .config import ControllerConfig
+from .controllers import SeaController
+from .design import DesignError
 from .model import load_torque_input, state_space
 from .params import SeaParameters
 

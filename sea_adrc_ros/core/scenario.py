@@ -14,11 +14,13 @@ from typing import Optional
 
 import yaml
 
-from .controllers import ControllerConfig, DesignError, VARIANTS
+from .config import ControllerConfig
+from .design import DesignError
 from .errors import InputError
 from .params import SeaParameters
 from .profiles import profile_from_spec
 from .settings import ALL_VARIANTS
+from .settings import VARIANTS
 
 __all__ = ['BYTES_PER_STEP', 'MAX_STEPS', 'Scenario', 'SCENARIO_KEYS', 'check_run_size',
            'load_scenario', 'scenario_from_dict', 'read_scenario_yaml', 'shared_timing',

@@ -1,8 +1,8 @@
 """
 The one parameter table: every controller setting with its unit, range, default and meaning.
 
-:data:`CONTROLLER_SETTINGS` defines what :class:`~sea_adrc_ros.core.controllers.
-ControllerConfig` holds (its checks come from here), and everything else is generated from it:
+:data:`CONTROLLER_SETTINGS` defines what :class:`~sea_adrc_ros.core.config.ControllerConfig`
+holds (its defaults and checks come from here), and everything else is generated from it:
 the controller node's parameter descriptors, the bringup's node parameters, ``sea_reeval``'s
 flags and the parameter tables of ``docs/ros.md`` (:func:`markdown_table`, checked by a test).
 :data:`NODE_SETTINGS` are the controller node's own settings (timing, joints, topics), which
@@ -32,7 +32,7 @@ __all__ = ['Setting', 'CONTROLLER_SETTINGS', 'NODE_SETTINGS', 'REALTIME_SETTINGS
            'REPLAY_SETTINGS', 'PLANT_SETTINGS', 'SETPOINT_SETTINGS', 'check_values',
            'MODEL_PREFIX', 'setting',
            'markdown_table', 'SettingError', 'POSITIVE_MINIMUM', 'VARIANTS', 'PAPER_BANDWIDTHS',
-           'EXCITATION_VARIANTS', 'ALL_VARIANTS']
+           'EXCITATION_VARIANTS', 'ALL_VARIANTS', 'config_default']
 
 MODEL_PREFIX = 'model.'
 """Parameter prefix of the controller's model fields (``model.I_L``)."""
@@ -44,7 +44,7 @@ VARIANTS = {
     'force': ('ladrc', 'model_eso', 'split_eso', 'dob', 'tdc'),
     'position': ('eladrc', 'gpio', 'gpio_steady', 'model_eso'),
 }
-"""The core's variant table: controller names per mode (their designs: ``controllers``)."""
+"""The core's variant table: controller names per mode (their designs: ``variants``)."""
 
 EXCITATION_VARIANTS = ('open_loop',)
 """Variants that are no feedback law, in both modes: ``open_loop`` sends the setpoint as the
@@ -276,6 +276,9 @@ CONTROLLER_SETTINGS = (
 ) + tuple(_model_setting(f) for f in SEA_FIELDS)
 """Every setting of a controller's design (``ControllerConfig``), in table order."""
 
+_CONTROL_RATE = next(s for s in CONTROLLER_SETTINGS if s.name == 'rate')
+"""The plant samples at the control rate by default (one default for both)."""
+
 NODE_SETTINGS = (
     Setting('motor_joint', 'str', 'motor_joint', '',
             'Name of the motor joint in motor/joint_state (and of the command)',
@@ -392,8 +395,8 @@ PLANT_SETTINGS = (
     Setting('timing', 'str', 'lockstep', '',
             "'lockstep' (plant owns time, waits for each command) or 'realtime' (steady-clock "
             'timer, zero-order hold)', choices=('lockstep', 'realtime'), read_only=True),
-    Setting('rate', 'float', 1000.0, 'Hz', 'Simulation / sampling rate', minimum=1.0,
-            maximum=100000.0, read_only=True),
+    Setting('rate', 'float', _CONTROL_RATE.default, 'Hz', 'Simulation / sampling rate',
+            minimum=1.0, maximum=100000.0, read_only=True),
     Setting('duration', 'float', 0.0, 's',
             'Lockstep: stop after this simulated time (0: run until shut down)', minimum=0.0,
             maximum=1.0e6, read_only=True),
@@ -526,6 +529,26 @@ def setting(name: str) -> Setting:
     if name in _BY_FIELD:
         return _BY_FIELD[name]
     raise KeyError(f'no setting {name!r}; known: {sorted(_BY_NAME)}')
+
+
+def config_default(field: str, mode: str = 'force'):
+    """
+    Return the table's default of a :class:`~sea_adrc_ros.core.config.ControllerConfig` field.
+
+    Parameters
+    ----------
+    field : str
+        The field (``rate``, ``variant``, ``model.I_M``, ...).
+    mode : {'force', 'position'}
+        The mode whose default it is (the bandwidths and the variant depend on it).
+
+    Raises
+    ------
+    KeyError
+        If no setting of :data:`CONTROLLER_SETTINGS` is that field.
+
+    """
+    return _BY_FIELD[field].default_for(mode)
 
 
 def markdown_table(settings, mode: str = 'force') -> str:

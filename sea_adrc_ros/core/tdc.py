@@ -34,7 +34,7 @@ Derivatives, from the measured motor angle only (no observer, no model):
   half-sample lag, 0.29 deg of phase at omega_c = 10 rad/s and 1 kHz, against a 1.8x larger
   noise gain for the second-order backward difference).
 
-The memory is one linear :class:`~sea_adrc_ros.core.controllers.ObserverBlock` on the
+The memory is one linear :class:`~sea_adrc_ros.core.pieces.ObserverBlock` on the
 measured angle and the *applied* torque (through ``P_u``), so saturation and the rate limit
 act on what TDC remembers as ``tau(t - L)`` (anti-windup), as the ESOs see the applied
 torque. Its three states carry the last two angles, written as what they predict::
@@ -67,9 +67,9 @@ import math
 
 import numpy as np
 
-from .controllers import Design, force_reference, ObserverBlock
 from .design import DesignError
 from .laws import chain_gains
+from .pieces import Design, force_reference, ObserverBlock
 
 __all__ = ['design_force_tdc', 'STATE_NAMES', 'ESTIMATE_NAMES']
 

@@ -26,15 +26,15 @@ from typing import Optional
 import numpy as np
 
 from sea_adrc_ros.bag.reader import BagReader, clock_kind
-from sea_adrc_ros.core.controllers import (ControllerConfig, make_controller, SeaController,
-                                           VARIANTS)
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller, SeaController
 from sea_adrc_ros.core.errors import InputError, one_line
 from sea_adrc_ros.core.metrics import step_time
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.core.record import empty_columns, RunRecord, TRUTH_COLUMNS
-from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, EXCITATION_VARIANTS
+from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, EXCITATION_VARIANTS, VARIANTS
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import configuration_from_message, stamp_to_ns
 

@@ -29,7 +29,9 @@ import time
 import numpy as np
 
 from sea_adrc_ros.core import lti
-from sea_adrc_ros.core.controllers import ControllerConfig, DesignError, SeaController
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import SeaController
+from sea_adrc_ros.core.design import DesignError
 from sea_adrc_ros.core.errors import (add_version_argument, check_output_file, InputError,
                                       run_cli)
 from sea_adrc_ros.core.params import SEA_FIELDS

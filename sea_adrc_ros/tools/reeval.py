@@ -22,7 +22,7 @@ import sys
 
 import numpy as np
 
-from sea_adrc_ros.core.controllers import ControllerConfig
+from sea_adrc_ros.core.config import ControllerConfig
 from sea_adrc_ros.core.errors import (add_version_argument, check_output_file, InputError,
                                       run_cli)
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
