@@ -15,7 +15,8 @@ Oracles the controller did not compute:
   P_F's, which for ``k1 = k2 = 0`` is the classic TDC pair ``z^2 - (1 - m/2) z + m/2``.
 
 ``test_tdc_is_registered_in_the_table`` checks the variant table, the ``tdc_inertia`` setting
-and the ``ControllerConfig`` field.
+and the ``ControllerConfig`` field; the last tests pin the design's own argument check, its
+summary and its design record.
 """
 import math
 from pathlib import Path
@@ -33,6 +34,7 @@ from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.runner import run_closed_loop
 from sea_adrc_ros.core.scenario import load_scenario
 from sea_adrc_ros.core.settings import VARIANTS
+from sea_adrc_ros.core.summary import design_summary
 from sea_adrc_ros.core.tdc import design_force_tdc, STATE_NAMES
 from sea_adrc_ros.core.variants import DESIGNS
 
@@ -392,3 +394,40 @@ def test_tdc_is_registered_in_the_table():
     for bad in (0.0, -1e-6, math.inf, math.nan):
         with pytest.raises(DesignError, match='tdc_inertia'):
             cfg.replace(tdc_inertia=bad).validate()
+
+
+# -- the design's own argument check, its summary and design record ---------------------------
+# ControllerConfig.validate rejects a bad tdc_inertia first, so the design's own check is
+# reached by calling design_force_tdc directly, as a caller that builds a Design without the
+# config's validation would.
+
+@pytest.mark.parametrize('mbar', [0.0, -I_M, math.inf, math.nan, True, '5e-6', None])
+def test_design_refuses_an_inertia_that_is_not_a_finite_positive_number(mbar):
+    config = ControllerConfig.default('force', variant='tdc', tdc_inertia=mbar)
+    with pytest.raises(DesignError) as error:
+        design_force_tdc(config)
+    assert str(error.value) == f'tdc_inertia must be a finite number > 0 [kg m^2], got {mbar!r}'
+
+
+@pytest.mark.parametrize('mbar', [I_M, 1, 1e-300])
+def test_design_takes_any_finite_positive_inertia(mbar):
+    design = design_force_tdc(ControllerConfig.default('force', variant='tdc', tdc_inertia=mbar))
+    assert design.info['tdc_inertia'] == float(mbar)
+    assert isinstance(design.info['tdc_inertia'], float)
+
+
+def test_summary_and_design_record_of_tdc():
+    controller = make_controller(ControllerConfig.default('force', variant='tdc', rate=2000.0,
+                                                          tdc_inertia=1.5 * I_M))
+    # Mbar = 1.5 I_M: inside TDC's stable range m < 2 - 4 omega_c dt (core/tdc.py)
+    # k1 = omega_c^2 = 100 and k2 = 2 omega_c = 20 at omega_c = 10 rad/s (eq 12); L = 1/rate
+    lines = design_summary(controller).split('\n')
+    assert lines[:4] == [
+        'force tdc at 2000 Hz: omega_o 40, omega_c 10 rad/s, ESO form current',
+        '  tdc: time-delay control, Mbar 7.875e-06 kg m^2, L = 0.0005 s',
+        '  k1 = [100]',
+        '  k2 = [20]']
+    assert lines[4].startswith('  nominal closed-loop spectral radius ') and len(lines) == 5
+    assert [block.name for block in controller.design.observers] == ['tdc']
+    assert controller.design.info == {'k1': 100.0, 'k2': 20.0, 'tdc_inertia': 1.5 * I_M,
+                                      'L': 0.0005}

@@ -77,7 +77,7 @@ class ControllerConfig:
     model: SeaParameters = field(default_factory=SeaParameters)
 
     @classmethod
-    def default(cls, mode='force', **changes):
+    def default(cls, mode=config_default('mode'), **changes):
         """Return the table's defaults for ``mode`` (§5 bandwidths), with ``changes`` applied."""
         if mode not in VARIANTS:
             raise DesignError(f'mode must be one of {sorted(VARIANTS)}, got {mode!r}')
@@ -113,8 +113,8 @@ class ControllerConfig:
                  if s.field.startswith('model.') and s.name in values}
         fields_ = {by_name[n].field: v for n, v in values.items()
                    if not by_name[n].field.startswith('model.')}
-        return cls.default(fields_.pop('mode', 'force'), model=SeaParameters.from_mapping(model),
-                           **fields_)
+        return cls.default(fields_.pop('mode', config_default('mode')),
+                           model=SeaParameters.from_mapping(model), **fields_)
 
     def replace(self, **changes):
         """Return a copy with ``changes`` (field names) applied; not validated until designed."""

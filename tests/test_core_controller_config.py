@@ -1,9 +1,9 @@
 """
 Core (no ROS): ``ControllerConfig``'s defaults, settings mapping and validation, by hand values.
 
-Written against the mutation run's survivors in ``ControllerConfig`` (docs/testing.md): the
-``{parameter: value}`` mapping a node publishes and a bag keeps (docs/ros.md's names), its
-inverse, and ``validate``'s messages and Nyquist boundary, with the values written out.
+The ``{parameter: value}`` mapping a node publishes and a bag keeps (docs/ros.md's names), its
+inverse, and ``validate``'s messages and Nyquist boundary, with the values written out
+(that the defaults are the table's: ``test_core_settings_table.py``).
 """
 import math
 
