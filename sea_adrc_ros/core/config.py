@@ -12,8 +12,8 @@ import math
 from .design import DesignError
 from .params import SeaParameters
 from .profiles import Profile, profile_from_spec
-from .settings import (ALL_VARIANTS, config_default, CONTROLLER_SETTINGS, SettingError,
-                       VARIANTS)
+from .settings import (ALL_VARIANTS, config_default, CONTROLLER_SETTINGS, PAPER_BANDWIDTHS,
+                       SettingError, VARIANTS)
 
 __all__ = ['ControllerConfig', 'excitation_profile']
 
@@ -77,13 +77,11 @@ class ControllerConfig:
     model: SeaParameters = field(default_factory=SeaParameters)
 
     @classmethod
-    def default(cls, mode=config_default('mode'), **changes):
-        """Return the table's defaults for ``mode`` (§5 bandwidths), with ``changes`` applied."""
+    def default(cls, mode='force', **changes):
+        """Return the paper's defaults for ``mode`` (§5 bandwidths), with ``changes`` applied."""
         if mode not in VARIANTS:
             raise DesignError(f'mode must be one of {sorted(VARIANTS)}, got {mode!r}')
-        base = {f.name: config_default(f.name, mode) for f in fields(cls)
-                if f.name not in ('mode', 'model')}
-        base['mode'] = mode
+        base = dict(mode=mode, variant=VARIANTS[mode][0], **PAPER_BANDWIDTHS[mode])
         base.update(changes)
         return cls(**base)
 
@@ -113,8 +111,8 @@ class ControllerConfig:
                  if s.field.startswith('model.') and s.name in values}
         fields_ = {by_name[n].field: v for n, v in values.items()
                    if not by_name[n].field.startswith('model.')}
-        return cls.default(fields_.pop('mode', config_default('mode')),
-                           model=SeaParameters.from_mapping(model), **fields_)
+        return cls.default(fields_.pop('mode', 'force'), model=SeaParameters.from_mapping(model),
+                           **fields_)
 
     def replace(self, **changes):
         """Return a copy with ``changes`` (field names) applied; not validated until designed."""

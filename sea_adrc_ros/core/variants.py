@@ -1,5 +1,5 @@
 """
-The variant table: each controller of the paper as a design from a :class:`ControllerConfig`.
+The variant table: each controller of the paper as a design from its configuration.
 
 Every variant is a *design* (``_design_<mode>_<variant>``, and
 :func:`~sea_adrc_ros.core.tdc.design_force_tdc`) that returns the linear pieces of
