@@ -276,9 +276,6 @@ CONTROLLER_SETTINGS = (
 ) + tuple(_model_setting(f) for f in SEA_FIELDS)
 """Every setting of a controller's design (``ControllerConfig``), in table order."""
 
-_CONTROL_RATE = next(s for s in CONTROLLER_SETTINGS if s.name == 'rate')
-"""The plant samples at the control rate by default (one default for both)."""
-
 NODE_SETTINGS = (
     Setting('motor_joint', 'str', 'motor_joint', '',
             'Name of the motor joint in motor/joint_state (and of the command)',
@@ -395,8 +392,9 @@ PLANT_SETTINGS = (
     Setting('timing', 'str', 'lockstep', '',
             "'lockstep' (plant owns time, waits for each command) or 'realtime' (steady-clock "
             'timer, zero-order hold)', choices=('lockstep', 'realtime'), read_only=True),
-    Setting('rate', 'float', _CONTROL_RATE.default, 'Hz', 'Simulation / sampling rate',
-            minimum=1.0, maximum=100000.0, read_only=True),
+    Setting('rate', 'float', next(s.default for s in CONTROLLER_SETTINGS if s.name == 'rate'),
+            'Hz', 'Simulation / sampling rate', minimum=1.0, maximum=100000.0,
+            read_only=True),                                   # default: the control rate
     Setting('duration', 'float', 0.0, 's',
             'Lockstep: stop after this simulated time (0: run until shut down)', minimum=0.0,
             maximum=1.0e6, read_only=True),
@@ -532,22 +530,7 @@ def setting(name: str) -> Setting:
 
 
 def config_default(field: str, mode: str = 'force'):
-    """
-    Return the table's default of a :class:`~sea_adrc_ros.core.config.ControllerConfig` field.
-
-    Parameters
-    ----------
-    field : str
-        The field (``rate``, ``variant``, ``model.I_M``, ...).
-    mode : {'force', 'position'}
-        The mode whose default it is (the bandwidths and the variant depend on it).
-
-    Raises
-    ------
-    KeyError
-        If no setting of :data:`CONTROLLER_SETTINGS` is that field.
-
-    """
+    """Return the default in ``mode`` of a ``ControllerConfig`` field (``rate``, ``model.N``)."""
     return _BY_FIELD[field].default_for(mode)
 
 
