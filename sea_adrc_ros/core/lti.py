@@ -1,7 +1,7 @@
 """
 Predict before running: the discrete closed loop of the exact-ZOH plant and a controller.
 
-Every controller here is linear below its limits (:class:`~sea_adrc_ros.core.controllers.
+Every controller here is linear below its limits (:class:`~sea_adrc_ros.core.pieces.
 LinearMaps`), and the plant is linear, so plant (exact zero-order hold at the control rate)
 plus controller (as designed: same ESO form, same ``P_F``, same ``u_d`` and ``N_x/N_u``,
 limits off) is one LTI system ``X+ = M X + B w``, ``X = [x; z]`` (plant state
