@@ -3,7 +3,8 @@ The layer rule (docs/design.md): core <- ros <- bag <- nodes <- tools, checked o
 
 Each module may import only from its own layer or the layers below it; the core imports no
 ROS package; no module calls another module's private functions; topic names are defined
-once (``ros/contract.py``).
+once (``ros/contract.py``); no two modules import each other, directly or through others
+(the import graph, read from the source with ``ast``, has no circle).
 """
 import ast
 from pathlib import Path
