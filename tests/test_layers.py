@@ -94,3 +94,151 @@ def test_topic_names_are_written_once(path):
     text = path.read_text()
     for topic in CONTRACT_TOPICS:
         assert f"'{topic}'" not in text, f'{path.name} spells the topic {topic!r}'
+
+
+# -- import circles ----------------------------------------------------------------------------
+# issue 21: no two modules of the package import each other, directly or through others.
+
+CIRCLES_ALLOWED = {
+    # TEMPORARY (issue 21): nodes/plant_node.py <-> nodes/multi_plant.py goes away with the
+    # one plant node being written in nodes/ on another branch; the lead removes this entry
+    # at merge (test_allowed_circles_still_exist fails once the circle is gone).
+    frozenset({'sea_adrc_ros.nodes.plant_node', 'sea_adrc_ros.nodes.multi_plant'}),
+}
+
+
+def _module_name(path: Path, root: Path = PACKAGE) -> str:
+    parts = (root.name,) + path.relative_to(root).with_suffix('').parts
+    return '.'.join(parts[:-1] if parts[-1] == '__init__' else parts)
+
+
+def import_graph(root: Path = PACKAGE) -> dict:
+    """
+    Return ``{module: set of package modules it imports}`` from the source (ast, no import).
+
+    Module-level and function-level imports alike; ``from a import b`` is an edge to ``a.b``
+    when that is a module, else to ``a``; a name resolves to its longest prefix that is a
+    module of the package.
+    """
+    paths = {_module_name(p, root): p for p in root.rglob('*.py')}
+    graph = {}
+    for module, path in paths.items():
+        package = module.split('.') if path.name == '__init__.py' else module.split('.')[:-1]
+        edges = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ''
+                if node.level:
+                    base = '.'.join(package[:len(package) - node.level + 1]
+                                    + ([node.module] if node.module else []))
+                names = [f'{base}.{alias.name}' if f'{base}.{alias.name}' in paths else base
+                         for alias in node.names]
+            else:
+                continue
+            for name in names:
+                parts = name.split('.')
+                while parts and '.'.join(parts) not in paths:
+                    parts.pop()
+                if parts and '.'.join(parts) != module:
+                    edges.add('.'.join(parts))
+        graph[module] = edges
+    return graph
+
+
+def import_circles(graph: dict) -> list:
+    """
+    Return ``(group, circle)`` for each group of modules that reach each other in ``graph``.
+
+    Tarjan's algorithm finds the groups (strongly connected, more than one module); a
+    breadth-first search inside each names one shortest circle ``[a, b, ..., a]`` through its
+    first module.
+    """
+    index, low, stack, on_stack, groups = {}, {}, [], set(), []
+
+    def connect(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                connect(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            group = set()
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                group.add(w)
+                if w == v:
+                    break
+            if len(group) > 1:
+                groups.append(group)
+
+    for v in sorted(graph):
+        if v not in index:
+            connect(v)
+    circles = []
+    for group in groups:
+        start = min(group)
+        parent, frontier = {start: None}, [start]
+        while parent[start] is None:
+            step = []
+            for v in frontier:
+                for w in sorted(graph[v] & group):
+                    if w == start:
+                        parent[start] = v
+                        break
+                    if w not in parent:
+                        parent[w] = v
+                        step.append(w)
+                if parent[start] is not None:
+                    break
+            frontier = step
+        path, v = [start], parent[start]
+        while v != start:
+            path.append(v)
+            v = parent[v]
+        circles.append((frozenset(group), [start] + path[:0:-1] + [start]))
+    return circles
+
+
+def test_import_circles_are_found_and_named():
+    graph = {'p.a': {'p.b'}, 'p.b': {'p.c'}, 'p.c': {'p.a', 'p.d'}, 'p.d': set(),
+             'p.e': {'p.f'}, 'p.f': {'p.e'}, 'p.g': {'p.a'}}
+    circles = dict(import_circles(graph))
+    assert circles == {frozenset({'p.a', 'p.b', 'p.c'}): ['p.a', 'p.b', 'p.c', 'p.a'],
+                       frozenset({'p.e', 'p.f'}): ['p.e', 'p.f', 'p.e']}
+    assert import_circles({'p.a': {'p.b'}, 'p.b': set()}) == []
+
+
+def test_import_graph_reads_every_kind_of_import(tmp_path):
+    root = tmp_path / 'pkg'
+    (root / 'sub').mkdir(parents=True)
+    (root / '__init__.py').write_text('')
+    (root / 'sub' / '__init__.py').write_text('')
+    (root / 'sub' / 'a.py').write_text('from .b import thing\n')
+    (root / 'sub' / 'b.py').write_text('def f():\n    from pkg.sub import c\n')
+    (root / 'sub' / 'c.py').write_text('import pkg.sub.a\nfrom .. import top\n')
+    (root / 'top.py').write_text('import os\nfrom pkg.sub.b import f\n')
+    graph = import_graph(root)
+    assert graph == {'pkg': set(), 'pkg.sub': set(), 'pkg.sub.a': {'pkg.sub.b'},
+                     'pkg.sub.b': {'pkg.sub.c'}, 'pkg.sub.c': {'pkg.sub.a', 'pkg.top'},
+                     'pkg.top': {'pkg.sub.b'}}
+    assert [path for _, path in import_circles(graph)] == [
+        ['pkg.sub.a', 'pkg.sub.b', 'pkg.sub.c', 'pkg.sub.a']]
+
+
+def test_no_import_circles():
+    circles = [' -> '.join(path) for group, path in import_circles(import_graph())
+               if group not in CIRCLES_ALLOWED]
+    assert circles == [], 'import circles: ' + '; '.join(circles)
+
+
+def test_allowed_circles_still_exist():
+    found = {group for group, _ in import_circles(import_graph())}
+    stale = [sorted(group) for group in CIRCLES_ALLOWED - found]
+    assert stale == [], f'no longer a circle, remove from CIRCLES_ALLOWED: {stale}'
