@@ -14,11 +14,10 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
-from sea_adrc_ros.nodes.multi_plant import (actuator_configuration, efforts_from_array,
-                                            MultiPlantNode, torques_from_commands)
 from sea_adrc_ros.nodes.plant_node import LockstepTimeout, PlantNode, TRUTH_NAMES
-from sea_adrc_ros.ros.msgs import (configuration_from_message, MessageRejected,
-                                   named_values_to_dict, ns_to_stamp, stamp_to_ns)
+from sea_adrc_ros.ros.msgs import (actuator_configuration, configuration_from_message,
+                                   efforts_from_array, MessageRejected, named_values_to_dict,
+                                   ns_to_stamp, stamp_to_ns, torques_from_commands)
 from sea_adrc_ros.ros.qos import (ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, CONFIGURATION_QOS,
                                   SENSOR_QOS)
 from sensor_msgs.msg import JointState
@@ -127,7 +126,7 @@ def _offline_plants():
 
 def test_lockstep_k3_reproduces_three_offline_plants_bit_exactly(rig):
     plant, probe, ex = rig(**EXACT)
-    assert isinstance(plant, MultiPlantNode) and plant.get_name() == 'plant_node'
+    assert isinstance(plant, PlantNode) and plant.get_name() == 'plant_node'
     MultiResponder(probe)
     assert spin_until(ex, lambda: plant.finished, timeout=30.0), plant.describe()
     assert plant.k == 50 and plant.commands == 50
@@ -305,14 +304,13 @@ def test_empty_actuators_is_the_single_actuator_plant(ros_context):
     try:
         assert type(plant) is PlantNode and plant.has_parameter('actuators')
         assert plant.describe_parameter('actuators').read_only
-        assert not plant.has_parameter('hip.seed') and not hasattr(plant, 'plants')
+        assert not plant.has_parameter('hip.seed') and plant.actuators == ()
+        assert len(plant.plants) == 1 and plant.plant is plant.plants[0]
         assert plant.get_publishers_info_by_topic('/motor/joint_state')
         assert plant.get_publishers_info_by_topic('/joint_states') == []
         assert plant.get_subscriptions_info_by_topic('/torque_commands') == []
     finally:
         plant.destroy_node()
-    with pytest.raises(ValueError, match='needs the parameter actuators'):
-        MultiPlantNode(context=ros_context)
 
 
 @pytest.mark.parametrize('args, words', [

@@ -19,11 +19,14 @@ Timing modes
 
 K actuators
 -----------
-With the parameter ``actuators`` non-empty the same node (name ``plant_node``, executable
-``plant_node``) simulates K independent SEAs on the ros2_control-style topics:
-:class:`sea_adrc_ros.nodes.multi_plant.MultiPlantNode`. :class:`PlantNode` re-classes itself
-into it right after declaring the parameters; the loop (lockstep watchdog, timeouts,
-re-publication, diagnostics timer) is this module's, shared.
+With the parameter ``actuators`` non-empty the same node simulates K independent SEAs on the
+ros2_control-style topics. One class steps K >= 1 SEAs on one
+:class:`~sea_adrc_ros.core.plant.SeaPlantBank` (for K = 1 bit for bit ``SeaPlant.step``);
+which parameters build the plants and which topics carry their samples and commands is the
+topic binding (:mod:`sea_adrc_ros.nodes.plant_topics`; the single-actuator topics are the
+K = 1 binding). Sample k is answered when every actuator has a command stamped t_k; then all
+plants step once, each with its own torque. Lockstep, re-publication, timeouts, publisher
+counting and diagnostics (one status per SEA) are this module's, once.
 """
 import time
 
@@ -32,113 +35,37 @@ from rclpy.clock import Clock as RclpyClock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.core.health import ERROR, OK, WARN
-from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
-from sea_adrc_ros.core.plant import SeaPlant
-from sea_adrc_ros.core.profiles import profile_from_spec
-from sea_adrc_ros.core.settings import (ACTUATORS_SETTING, check_actuator_names,
-                                        PLANT_SETTINGS, REALTIME_SETTINGS)
-from sea_adrc_ros.nodes.parameters import declare_settings, parse_spec
+from sea_adrc_ros.core.plant import SeaPlant, SeaPlantBank
+from sea_adrc_ros.core.settings import PLANT_SETTINGS, REALTIME_SETTINGS
+from sea_adrc_ros.nodes.parameters import declare_settings
+from sea_adrc_ros.nodes.plant_topics import (ACTUATOR_PLANT_SETTINGS, bind_topics,
+                                             build_plant, declare_actuators, measure_plants,
+                                             plant_configuration, TRUTH_NAMES, truth_values)
 from sea_adrc_ros.nodes.process import run_main, Throttle
 from sea_adrc_ros.nodes.realtime import apply_realtime, GcControl
 from sea_adrc_ros.ros import contract as topics
-from sea_adrc_ros.ros.msgs import (configuration_message, joint_state, MessageRejected,
-                                   named_values, sec_to_ns, set_stamp, torque_from_command)
-from sea_adrc_ros.ros.qos import (ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, CONFIGURATION_QOS,
-                                  DIAGNOSTICS_QOS, SENSOR_QOS)
+from sea_adrc_ros.ros.msgs import (configuration_message, MessageRejected, named_values,
+                                   sec_to_ns, set_stamp)
+from sea_adrc_ros.ros.qos import ANALYSIS_QOS, CLOCK_QOS, CONFIGURATION_QOS, DIAGNOSTICS_QOS
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 __all__ = ['PlantNode', 'LockstepTimeout', 'TRUTH_NAMES', 'ACTUATOR_PLANT_SETTINGS',
            'declare_actuators', 'build_plant', 'plant_configuration', 'main']
 
-#: Names (in order) of the values in ``plant/true_state``.
-TRUTH_NAMES = ('theta_m', 'theta_l', 'omega_m', 'omega_l', 'tau_spring', 'tau_load',
-               'tau_motor_disturbance', 'f1', 'f2', 'tau_m')
-
-
-#: The plant settings each actuator may set as ``<actuator>.<setting>`` (the K form); the
-#: other plant settings (timing, rate, duration, timeouts, ...) belong to the node.
-ACTUATOR_PLANT_SETTINGS = tuple(
-    s for s in PLANT_SETTINGS
-    if s.name.startswith('sea.') or s.name in (
-        'motor_joint', 'load_joint', 'load_torque', 'motor_torque', 'coulomb_friction',
-        'command_delay', 'noise_std_deg', 'seed', 'initial_state'))
-
 
 class LockstepTimeout(RuntimeError):
     """The lockstep plant got no command answering its sample in time."""
 
 
-def declare_actuators(node) -> list:
-    """
-    Declare ``actuators`` (:data:`~sea_adrc_ros.core.settings.ACTUATORS_SETTING`) on ``node``.
-
-    Returns its value (a list of names; empty: the single-actuator form), checked.
-
-    Raises
-    ------
-    SettingError
-        Not a list of strings, an empty or repeated name, or a name that cannot prefix a ROS
-        parameter (letters, digits and ``_``, starting with a letter).
-
-    """
-    return list(check_actuator_names(
-        declare_settings(node, (ACTUATORS_SETTING,))[ACTUATORS_SETTING.name]))
-
-
-def build_plant(values: dict, dt: float) -> SeaPlant:
-    """
-    Build the simulated SEA from its settings.
-
-    Parameters
-    ----------
-    values : dict
-        ``{setting name: value}`` for :data:`ACTUATOR_PLANT_SETTINGS` (``sea.*`` model,
-        profiles as parameter values, ``seed`` -1 for a nondeterministic one).
-    dt : float > 0
-        Step [s].
-
-    Raises
-    ------
-    ValueError
-        A value the plant refuses (the message names the setting).
-
-    """
-    params = SeaParameters.from_mapping({f: values['sea.' + f] for f in SEA_FIELDS})
-    profiles = {}
-    for name in ('load_torque', 'motor_torque'):
-        try:
-            profiles[name] = profile_from_spec(parse_spec(values[name]))
-        except ValueError as exc:
-            raise ValueError(f'{name}: {exc}') from None
-    return SeaPlant(
-        params, dt, load_torque=profiles['load_torque'], motor_torque=profiles['motor_torque'],
-        noise_std_deg=tuple(values['noise_std_deg']),
-        seed=None if values['seed'] < 0 else int(values['seed']),
-        x0=list(values['initial_state']), t0=0.0,
-        coulomb_friction=float(values['coulomb_friction']),
-        command_delay=float(values['command_delay']))
-
-
-def plant_configuration(values: dict, plant: SeaPlant) -> dict:
-    """Return what one simulated SEA is: its settings, true parameters and torque events."""
-    config = {name: values[name] for name in ('motor_joint', 'load_joint', 'seed',
-                                              'coulomb_friction', 'command_delay')}
-    config.update({'sea.' + f: getattr(plant.params, f) for f in SEA_FIELDS})
-    config['load_torque'] = parse_spec(values['load_torque'])
-    config['motor_torque'] = parse_spec(values['motor_torque'])
-    config['noise_std_deg'] = list(values['noise_std_deg'])
-    config['initial_state'] = list(values['initial_state'])
-    config['events'] = sorted(set(plant.load_torque.breakpoints())
-                              | set(plant.motor_torque.breakpoints()))
-    return config
-
-
 class PlantNode(Node):
-    """Simulated series elastic actuator node (see the module docstring for timing)."""
+    """
+    K >= 1 simulated series elastic actuators (see the module docstring for timing).
 
-    #: Topics on which a second publisher is a WARN (a second plant, controller or replay).
-    single_publisher_topics = (topics.CLOCK, topics.TORQUE_COMMAND)
+    ``binding`` is the topic binding, ``actuators`` the names (``()``: the single form),
+    ``plants`` the K SEAs, ``taus`` the torques held per actuator [N m] and ``pending`` those
+    answering lockstep sample k so far (None: not yet).
+    """
 
     def __init__(self, **kwargs):
         super().__init__('plant_node', **kwargs)
@@ -149,12 +76,9 @@ class PlantNode(Node):
             raise
 
     def _configure(self):
-        """Declare the parameters, build the plant(s) and the loop (the K form if asked)."""
+        """Declare the parameters, build the plants, their topics and the loop."""
         actuators = declare_actuators(self)
-        self._declare()
-        if actuators:
-            from sea_adrc_ros.nodes.multi_plant import MultiPlantNode
-            self.__class__ = MultiPlantNode      # the K form: same node, same name
+        declare_settings(self, PLANT_SETTINGS + REALTIME_SETTINGS)
         gp = self.get_parameter
         self.timing = gp('timing').value
         if self.timing not in ('lockstep', 'realtime'):
@@ -171,8 +95,19 @@ class PlantNode(Node):
         # (their descriptor ranges validate them; everything else is read-only)
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
-        self._build(actuators)
+        self.binding = bind_topics(self, self.dt, actuators)
+        self.actuators = self.binding.actuators
+        self.plants = self.binding.plants
+        self.motor_joints = self.binding.motor_joints
+        self.load_joints = self.binding.load_joints
+        self._bank = SeaPlantBank(self.plants)   # each plant bit for bit its own step
+        count = len(self.plants)
+        self.taus = [0.0] * count                 # torque held / applied per actuator [N m]
+        self.pending = [None] * count             # torques answering sample k so far [N m]
+        self.actuator_commands = [0] * count      # commands accepted per actuator
         self._pub_truth = self.create_publisher(JointState, topics.TRUE_STATE, ANALYSIS_QOS)
+        names = self.binding.truth_names
+        self._truth_msg = named_values(0, names=names, data=[0.0] * len(names))
         # what is simulated, latched: a bag of this run says which plant and torques ran
         self._pub_config = self.create_publisher(String, topics.PLANT_CONFIGURATION,
                                                  CONFIGURATION_QOS)
@@ -183,14 +118,13 @@ class PlantNode(Node):
 
         # state of the loop
         self.k = 0                    # index of the sample published last
-        self.tau = 0.0                # torque held / applied [N m]
         self.finished = False
         self.started = False
         self.commands = 0             # commands applied
         self.ignored_commands = 0     # valid commands with a stamp not answering sample k
         self.rejected_commands = 0    # invalid commands
         self.republished = 0
-        self._sample = None           # (stamp_ns, theta_m, theta_l, truth values) of sample k
+        self._sample = None           # (stamp_ns, positions, velocities, truth) of sample k
         self._published_at = 0.0      # wall time of the (first) publication of sample k
         self._last_publish = 0.0      # wall time of the last publication
         self._republished_k = False
@@ -204,7 +138,7 @@ class PlantNode(Node):
             self._watchdog = self.create_timer(0.02, self._on_watchdog, clock=steady)
         else:
             self._timer = self.create_timer(self.dt, self._on_tick, clock=steady)
-        self.publisher_counts = dict.fromkeys(self.single_publisher_topics, 0)
+        self.publisher_counts = dict.fromkeys(self.binding.single_publisher_topics, 0)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                DIAGNOSTICS_QOS)
         self._diag_timer = self.create_timer(float(gp('diagnostics_period').value),
@@ -215,42 +149,26 @@ class PlantNode(Node):
         duration_text = f'{duration:g} s' if self.n_steps else 'unbounded'
         self.get_logger().info(
             f'{self.timing} SEA plant at {self.rate:g} Hz, duration {duration_text}, '
-            f'{self._summary()}, real time {self.realtime}')
+            f'{self.binding.summary()}, real time {self.realtime}')
         self._gc.start()
 
-    def _build(self, actuators):
-        """Build the simulated SEA, its joint-state publishers and command subscription."""
-        gp = self.get_parameter
-        self.motor_joint = gp('motor_joint').value
-        self.load_joint = gp('load_joint').value
-        self._plant_values = {s.name: gp(s.name).value for s in ACTUATOR_PLANT_SETTINGS}
-        self.plant = build_plant(self._plant_values, self.dt)
-        self._pub_motor = self.create_publisher(JointState, topics.MOTOR_STATE, SENSOR_QOS)
-        self._pub_load = self.create_publisher(JointState, topics.LOAD_STATE, SENSOR_QOS)
-        self.create_subscription(JointState, topics.TORQUE_COMMAND, self._on_command,
-                                 COMMAND_QOS)
-        self._msg_motor = joint_state(0, self.motor_joint, 0.0, 0.0)
-        self._msg_load = joint_state(0, self.load_joint, 0.0, 0.0)
-        self._truth_msg = named_values(0, names=TRUTH_NAMES, data=[0.0] * len(TRUTH_NAMES))
+    @property
+    def plant(self) -> SeaPlant:
+        """Return the first simulated SEA (the single-actuator form's only one)."""
+        return self.plants[0]
 
-    def _summary(self) -> str:
-        """Describe the simulated SEA in the start-up log line."""
-        gp = self.get_parameter
-        return (f'joints {self.motor_joint!r}/{self.load_joint!r}, load torque '
-                f'{gp("load_torque").value or "none"}, noise '
-                f'{list(gp("noise_std_deg").value)} deg')
+    @property
+    def tau(self) -> float:
+        """Return the torque [N m] held / applied by the first (the only) SEA."""
+        return self.taus[0]
 
     def configuration(self) -> dict:
         """Return what this plant simulates: its parameters, torques, noise and timing."""
         values = {name: self.get_parameter(name).value
                   for name in ('timing', 'rate', 'duration')}
-        values.update(plant_configuration(self._plant_values, self.plant))
+        values.update(self.binding.configuration())
         values['node'] = self.get_fully_qualified_name()
         return values
-
-    def _declare(self):
-        """Declare every parameter from the one table (core.settings.PLANT_SETTINGS)."""
-        declare_settings(self, PLANT_SETTINGS + REALTIME_SETTINGS)
 
     # -- lockstep ----------------------------------------------------------------------------
     def _on_parameters_set(self, params):
@@ -270,25 +188,23 @@ class PlantNode(Node):
             self._sample_and_publish()
 
     def controller_connected(self) -> bool:
-        return (self._pub_motor.get_subscription_count() > 0
-                and self._pub_load.get_subscription_count() > 0
-                and self.count_publishers(self.resolve_topic_name(topics.TORQUE_COMMAND)) > 0)
+        """Whether a controller subscribes to the samples and publishes commands."""
+        return self.binding.controller_connected()
 
     def _sample_and_publish(self):
-        """Sample the plant at its time t_k (lockstep) and publish the sample."""
+        """Sample the plants at their time t_k (lockstep) and publish the sample."""
         self._sample = self._take_sample(sec_to_ns(self.simulated_time()))
         self._republished_k = False
         self._publish_sample()
 
     def simulated_time(self) -> float:
-        """Return the plant's time [s] (simulated: ``steps / rate``)."""
-        return self.plant.t
+        """Return the plants' common time [s] (simulated: ``steps / rate``)."""
+        return self.plants[0].t
 
     def _take_sample(self, stamp_ns: int) -> tuple:
-        """Measure now: ``(stamp [ns], theta_m [rad], theta_l [rad], truth or None)``."""
-        theta_m, theta_l = self.plant.measure()
-        truth = self.plant.truth() if self.publish_truth else None
-        return stamp_ns, theta_m, theta_l, truth
+        """Measure every plant: ``(stamp [ns], 2K positions, 2K velocities, truth or None)``."""
+        return (stamp_ns, *measure_plants(self.plants),
+                [plant.truth() for plant in self.plants] if self.publish_truth else None)
 
     def _publish_sample(self):
         """Publish ``/clock`` (lockstep) and the stored sample (again, on a re-publication)."""
@@ -299,53 +215,69 @@ class PlantNode(Node):
         self._last_publish = time.monotonic()
 
     def _publish_measurements(self, sample):
-        stamp_ns, theta_m, theta_l, truth = sample
-        self._publish_joints(stamp_ns, theta_m, theta_l, self.plant.x)
+        stamp_ns, positions, velocities, truth = sample
+        self.binding.publish(stamp_ns, positions, velocities)
         if truth is not None:
-            self._publish_truth(stamp_ns, truth)
-
-    def _publish_truth(self, stamp_ns, truth):
-        """Publish ``plant/true_state`` (``SeaPlant.truth()``), reusing one message."""
-        msg = self._truth_msg
-        set_stamp(msg.header.stamp, stamp_ns)
-        msg.position = [truth[n] for n in TRUTH_NAMES[:-1]] + [self.tau]
-        self._pub_truth.publish(msg)
-
-    def _publish_joints(self, stamp_ns, theta_m, theta_l, x):
-        # messages are reused: building rosidl messages costs more than publishing them
-        for pub, msg, theta, omega in ((self._pub_motor, self._msg_motor, theta_m, x[2]),
-                                       (self._pub_load, self._msg_load, theta_l, x[3])):
+            # plant/true_state: SeaPlant.truth() and the applied torque, per actuator
+            msg = self._truth_msg
             set_stamp(msg.header.stamp, stamp_ns)
-            msg.position = [theta]
-            msg.velocity = [float(omega)]
-            pub.publish(msg)
+            msg.position = truth_values(truth, self.taus)
+            self._pub_truth.publish(msg)
 
-    def _on_command(self, msg: JointState):
-        try:
-            stamp_ns, tau = torque_from_command(msg, self.motor_joint)
-        except MessageRejected as exc:
-            self.rejected_commands += 1
-            if self._throttle.ready():
-                self.get_logger().warn(f'rejected torque command: {exc.reason}')
-            return
+    # -- commands (called by the binding) ----------------------------------------------------
+    def reject(self, what: str, exc: MessageRejected):
+        """Count an invalid command message (``what``: its name in the throttled WARN)."""
+        self.rejected_commands += 1
+        if self._throttle.ready():
+            self.get_logger().warn(f'rejected {what}: {exc.reason}')
+
+    def apply_torques(self, stamp_ns: int, torques: dict):
+        """
+        Take a valid stamped command: ``{actuator index: torque [N m]}`` stamped ``stamp_ns``.
+
+        Real time: held at once. Lockstep: kept if it answers sample k (else ignored); when
+        every actuator has answered, the plants step and sample k+1 is published.
+        """
         if self.timing == 'realtime':
-            self.tau = tau
+            for i, tau in torques.items():
+                self.taus[i] = tau
+                self.actuator_commands[i] += 1
             self.commands += 1
             return
         if not self._answers_sample(stamp_ns):
             self.ignored_commands += 1
             return
-        self.tau = tau
+        pending = self.pending
+        for i, tau in torques.items():
+            pending[i] = tau
+            self.actuator_commands[i] += 1
+        if None in pending:
+            return                                # wait for the other actuators
+        self.taus, self.pending = pending, [None] * len(pending)
         self._answer_sample()
+
+    def hold_torques(self, torques) -> bool:
+        """
+        Hold an unstamped command, one torque [N m] per actuator; real time only.
+
+        Returns False (counted as ignored) in lockstep: it cannot answer a sample.
+        """
+        if self.timing != 'realtime':
+            self.ignored_commands += 1
+            return False
+        self.taus = list(torques)
+        self.actuator_commands = [n + 1 for n in self.actuator_commands]
+        self.commands += 1
+        return True
 
     def _answers_sample(self, stamp_ns: int) -> bool:
         """Whether a command stamped ``stamp_ns`` answers the unanswered sample k."""
         return not self.finished and self._sample is not None and stamp_ns == self._sample[0]
 
     def _answer_sample(self):
-        """Sample k is answered: step with the held torque, publish sample k+1 (or finish)."""
+        """Sample k is answered: step with the held torques, publish sample k+1 (or finish)."""
         self.commands += 1
-        self._step_plants()
+        self._bank.step(self.taus)
         self.k += 1
         if self.n_steps is not None and self.k >= self.n_steps:
             self._sample = None
@@ -354,9 +286,15 @@ class PlantNode(Node):
         self._published_at = time.monotonic()
         self._sample_and_publish()
 
-    def _step_plants(self):
-        """Advance the simulated SEA one period holding the torque ``tau``."""
-        self.plant.step(self.tau)
+    def _waiting(self) -> list:
+        """Return the indices of the actuators the current lockstep sample waits for."""
+        if self.timing != 'lockstep' or self.finished or self._sample is None:
+            return []
+        return [i for i, tau in enumerate(self.pending) if tau is None]
+
+    def waiting_for(self) -> list:
+        """Return the actuators without a command answering the current lockstep sample."""
+        return [self.actuators[i] for i in self._waiting()] if self.actuators else []
 
     def _on_watchdog(self):
         if self.finished:
@@ -368,7 +306,7 @@ class PlantNode(Node):
             elif now - self._created_at > self.startup_timeout:
                 self._fail(LockstepTimeout(
                     f'no controller connected within startup_timeout={self.startup_timeout} s '
-                    f'({self._connection_needs()})'))
+                    f'({self.binding.connection_needs()})'))
             return
         waited = now - self._published_at
         first = self.commands == 0
@@ -376,7 +314,7 @@ class PlantNode(Node):
         if waited > limit:
             t_k = self._sample[0] * 1e-9
             self._fail(LockstepTimeout(
-                f'lockstep: no {self._missing_answer()} stamped t={t_k:.9f} s (sample '
+                f'lockstep: no {self.binding.missing_answer()} stamped t={t_k:.9f} s (sample '
                 f'{self.k}) within {limit} s; the controller is not answering (ignored '
                 f'commands with other stamps: {self.ignored_commands}, rejected: '
                 f'{self.rejected_commands})'))
@@ -390,15 +328,6 @@ class PlantNode(Node):
             self.republished += 1
             self._publish_sample()
 
-    def _connection_needs(self) -> str:
-        """Say what :meth:`controller_connected` waits for (the start-up timeout's text)."""
-        return (f'need subscribers on {self._pub_motor.topic_name} and '
-                f'{self._pub_load.topic_name} and a publisher on {topics.TORQUE_COMMAND}')
-
-    def _missing_answer(self) -> str:
-        """Name the command the lockstep loop waits for (the timeout's text)."""
-        return topics.TORQUE_COMMAND
-
     def _fail(self, error: LockstepTimeout):
         """Raise ``error`` (in-process use) or record it and finish (``main``: one line)."""
         if self.raise_errors:
@@ -409,7 +338,7 @@ class PlantNode(Node):
     # -- realtime ----------------------------------------------------------------------------
     def _on_tick(self):
         if self.started:
-            self._step_plants()
+            self._bank.step(self.taus)
             self.k += 1
         self.started = True
         self._sample = self._take_sample(self.get_clock().now().nanoseconds)
@@ -419,7 +348,7 @@ class PlantNode(Node):
 
     # -- diagnostics -------------------------------------------------------------------------
     def _count_publishers(self):
-        """Count the publishers of :attr:`single_publisher_topics`; WARN on a second one."""
+        """Count the publishers of the binding's single-publisher topics; WARN on a second."""
         for topic in self.publisher_counts:
             n = self.count_publishers(topic)
             if n > 1 and n != self.publisher_counts[topic]:
@@ -454,20 +383,32 @@ class PlantNode(Node):
         values.update({f'realtime.{k}': v for k, v in self.realtime.items()})
         return values
 
-    def diagnostic_status(self) -> DiagnosticStatus:
-        """Return the plant's status (also published on /diagnostics)."""
-        level, message = self._loop_status()
-        if self._stalled():
-            level, message = ERROR, 'no command answering the current sample'
-        values = self._status_values({'tau_m_nm': repr(self.tau)})
-        return DiagnosticStatus(
-            level=bytes([level]), name=f'{self.get_fully_qualified_name()}: simulated SEA',
-            message=message, hardware_id=f'{self.motor_joint}+{self.load_joint}',
-            values=[KeyValue(key=k, value=v) for k, v in values.items()])
-
     def diagnostic_statuses(self) -> list:
-        """Return the statuses published on /diagnostics (one: this SEA)."""
-        return [self.diagnostic_status()]
+        """
+        Return the statuses published on /diagnostics: one per SEA (in the single form, one).
+
+        Each has the loop's level and message and its SEA's own values; a stalled lockstep
+        sample is an ERROR on the SEAs whose command is missing only.
+        """
+        level, message = self._loop_status()
+        stalled = self._waiting() if self._stalled() else []
+        node = self.get_fully_qualified_name()
+        statuses = []
+        for i in range(len(self.plants)):
+            own_level, own_message = level, message
+            if i in stalled:
+                own_level, own_message = ERROR, 'no command answering the current sample'
+            elif stalled:
+                names = ', '.join(sorted(self.actuators[j] for j in stalled))
+                own_message = f'answered; sample {self.k} waits for {names}'
+            values = self._status_values(self.binding.status_values(i))
+            statuses.append(DiagnosticStatus(
+                level=bytes([own_level]),
+                name=f'{node}: simulated SEA{self.binding.status_suffix(i)}',
+                message=own_message,
+                hardware_id=f'{self.motor_joints[i]}+{self.load_joints[i]}',
+                values=[KeyValue(key=k, value=v) for k, v in values.items()]))
+        return statuses
 
     def _on_diagnostics_tick(self):
         self._count_publishers()
@@ -483,11 +424,13 @@ class PlantNode(Node):
         super().destroy_node()
 
     def describe(self) -> dict:
-        """Counters of the loop (for tests and tools)."""
-        return {'k': self.k, 't': self.simulated_time(), 'commands': self.commands,
-                'ignored_commands': self.ignored_commands,
-                'rejected_commands': self.rejected_commands, 'republished': self.republished,
-                'finished': self.finished}
+        """Counters of the loop (for tests and tools), then the binding's own."""
+        values = {'k': self.k, 't': self.simulated_time(), 'commands': self.commands,
+                  'ignored_commands': self.ignored_commands,
+                  'rejected_commands': self.rejected_commands,
+                  'republished': self.republished, 'finished': self.finished}
+        values.update(self.binding.describe())
+        return values
 
 
 def _main_node():

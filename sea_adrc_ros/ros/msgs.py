@@ -21,7 +21,8 @@ __all__ = ['MessageRejected', 'REJECT_REASONS', 'stamp_to_ns', 'checked_stamp_ns
            'sec_to_ns', 'pick_joint', 'joint_state', 'named_values', 'named_values_to_dict',
            'torque_command', 'torque_from_command', 'forward_command', 'setpoint_value',
            'configuration_message', 'configuration_from_message', 'joints_of',
-           'torque_commands', 'setpoints_values']
+           'torque_commands', 'setpoints_values', 'torques_from_commands', 'efforts_from_array',
+           'actuator_configuration']
 
 #: Rejection categories, used as counter keys in diagnostics.
 REJECT_REASONS = ('empty', 'size_mismatch', 'unknown_joint', 'duplicate_joint', 'non_finite',
@@ -316,6 +317,75 @@ def torque_from_command(msg: JointState, joint: str) -> Tuple[int, float]:
     return checked_stamp_ns(msg.header.stamp), torque
 
 
+def torques_from_commands(msg: JointState,
+                          joint_index: Mapping[str, int]) -> Tuple[int, Dict[int, float]]:
+    """
+    Stamp [ns] and torques of a K-form ``torque_commands`` message, validated whole.
+
+    Parameters
+    ----------
+    msg : sensor_msgs.msg.JointState
+        ``name`` = motor joints (any subset of the actuators), ``effort`` = torques [N m].
+    joint_index : mapping
+        ``{motor joint: actuator index}``.
+
+    Returns
+    -------
+    stamp_ns : int
+        The answered sample's stamp [ns].
+    torques : dict
+        ``{actuator index: torque [N m]}``.
+
+    Raises
+    ------
+    MessageRejected
+        No names or efforts, ``effort`` not as long as ``name``, a joint that is not a motor
+        joint of this plant or is given twice, a non-finite torque, a malformed stamp.
+
+    """
+    names = list(msg.name)
+    if not names or len(msg.effort) == 0:
+        raise MessageRejected('empty', 'torque_commands has no name or no effort')
+    if len(msg.effort) != len(names):
+        raise MessageRejected('size_mismatch', f'torque_commands has {len(names)} name(s) but '
+                                               f'{len(msg.effort)} effort(s)')
+    unknown = [n for n in names if n not in joint_index]
+    if unknown:
+        raise MessageRejected('unknown_joint', f'joints {unknown} are not motor joints of '
+                                               f'this plant {sorted(joint_index)}')
+    if len(set(names)) != len(names):
+        twice = sorted({n for n in names if names.count(n) > 1})
+        raise MessageRejected('duplicate_joint', f'joints {twice} appear more than once')
+    torques = {}
+    for name, effort in zip(names, msg.effort):
+        torque = float(effort)
+        if not math.isfinite(torque):
+            raise MessageRejected('non_finite', f'commanded torque of {name!r} is {torque!r}')
+        torques[joint_index[name]] = torque
+    return checked_stamp_ns(msg.header.stamp), torques
+
+
+def efforts_from_array(msg: Float64MultiArray, count: int) -> Tuple[float, ...]:
+    """
+    Torques [N m] of an ``effort_commands`` message, one per actuator in order; validated.
+
+    Raises
+    ------
+    MessageRejected
+        ``size_mismatch`` unless it holds exactly ``count`` values, ``non_finite`` for NaN
+        or inf.
+
+    """
+    torques = tuple(float(v) for v in msg.data)
+    if len(torques) != count:
+        raise MessageRejected('size_mismatch', f'effort_commands holds {len(torques)} '
+                                               f'value(s), expected one per actuator ({count})')
+    if not all(math.isfinite(t) for t in torques):
+        raise MessageRejected('non_finite', f'effort_commands {list(torques)} are not all '
+                                            'finite')
+    return torques
+
+
 def forward_command(torques: Sequence[float], label: str = 'joints') -> Float64MultiArray:
     """
     Build a ros2_control forward-command-controller command (``std_msgs/Float64MultiArray``).
@@ -365,3 +435,28 @@ def configuration_from_message(msg: String) -> dict:
     if not isinstance(values, dict):
         raise MessageRejected('size_mismatch', 'configuration must be a JSON object')
     return values
+
+
+def actuator_configuration(configuration: Mapping, actuator: str) -> dict:
+    """
+    One actuator's part of a K-form ``plant/configuration``, keyed like a single plant's.
+
+    ``configuration`` (decoded by :func:`configuration_from_message`) holds
+    ``<actuator>.<key>`` for each actuator; the node's own keys (``timing``, ``rate``,
+    ``duration``, ``node``) are copied.
+
+    Raises
+    ------
+    KeyError
+        No key of ``actuator`` in ``configuration``.
+
+    """
+    prefix = actuator + '.'
+    own = {key[len(prefix):]: value for key, value in configuration.items()
+           if key.startswith(prefix)}
+    if not own:
+        raise KeyError(f'no actuator {actuator!r} in the configuration (actuators: '
+                       f'{configuration.get("actuators")})')
+    shared = {key: configuration[key] for key in ('timing', 'rate', 'duration', 'node')
+              if key in configuration}
+    return {**shared, **own}

@@ -729,7 +729,7 @@ def _multi_actuators(path, controller, plant, estimate_actuators):
     actuators named on ``controller/estimates`` with the default joints ``<a>_motor``,
     ``<a>_load``.
     """
-    from sea_adrc_ros.nodes.multi_plant import actuator_configuration
+    from sea_adrc_ros.ros.msgs import actuator_configuration
     source = controller or plant or {}
     names = source.get('actuators') or list(estimate_actuators)
     if not isinstance(names, list) or not names \
