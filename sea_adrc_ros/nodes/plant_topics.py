@@ -143,8 +143,11 @@ def measure_plants(plants) -> tuple:
 
 def truth_values(truths, taus) -> list:
     """Return ``plant/true_state``'s values: each plant's ``truth()``, then its torque [N m]."""
-    return [value for own, tau in zip(truths, taus)
-            for value in [own[n] for n in _OWN_TRUTH] + [tau]]
+    values = []
+    for own, tau in zip(truths, taus):
+        values += map(own.__getitem__, _OWN_TRUTH)
+        values.append(tau)
+    return values
 
 
 def _naming_actuator(actuator: str, exc: ValueError) -> ValueError:
