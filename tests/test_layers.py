@@ -99,12 +99,7 @@ def test_topic_names_are_written_once(path):
 # -- import circles ----------------------------------------------------------------------------
 # issue 21: no two modules of the package import each other, directly or through others.
 
-CIRCLES_ALLOWED = {
-    # TEMPORARY (issue 21): nodes/plant_node.py <-> nodes/multi_plant.py goes away with the
-    # one plant node being written in nodes/ on another branch; the lead removes this entry
-    # at merge (test_allowed_circles_still_exist fails once the circle is gone).
-    frozenset({'sea_adrc_ros.nodes.plant_node', 'sea_adrc_ros.nodes.multi_plant'}),
-}
+CIRCLES_ALLOWED = set()   # none: a new circle is a defect (add a group here only with its reason)
 
 
 def _module_name(path: Path, root: Path = PACKAGE) -> str:

@@ -14,7 +14,8 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
-from sea_adrc_ros.nodes.plant_node import LockstepTimeout, PlantNode, TRUTH_NAMES
+from sea_adrc_ros.nodes.plant_node import LockstepTimeout, PlantNode
+from sea_adrc_ros.nodes.plant_topics import TRUTH_NAMES
 from sea_adrc_ros.ros.msgs import (actuator_configuration, configuration_from_message,
                                    efforts_from_array, MessageRejected, named_values_to_dict,
                                    ns_to_stamp, stamp_to_ns, torques_from_commands)

@@ -6,7 +6,8 @@ from rclpy.qos import ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
-from sea_adrc_ros.nodes.plant_node import LockstepTimeout, PlantNode, TRUTH_NAMES
+from sea_adrc_ros.nodes.plant_node import LockstepTimeout, PlantNode
+from sea_adrc_ros.nodes.plant_topics import TRUTH_NAMES
 from sea_adrc_ros.ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns, torque_command
 from sea_adrc_ros.ros.qos import ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
 from sensor_msgs.msg import JointState
