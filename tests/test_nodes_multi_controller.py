@@ -15,9 +15,8 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from sea_adrc_ros.core.controllers import make_controller
-from sea_adrc_ros.core.settings import setting
+from sea_adrc_ros.core.settings import check_actuator_names, setting
 from sea_adrc_ros.nodes.controller_node import ControllerNode
-from sea_adrc_ros.nodes.multi_controller import check_actuator_names, MultiControllerNode
 from sea_adrc_ros.ros.msgs import configuration_from_message, stamp_to_ns
 from sea_adrc_ros.ros.qos import (COMMAND_QOS, CONFIGURATION_QOS, DIAGNOSTICS_QOS,
                                   EMERGENCY_STOP_QOS, SENSOR_QOS, SETPOINT_QOS)
@@ -102,7 +101,7 @@ def test_names_are_checked():
 def test_per_actuator_settings_modes_and_joints(rig):
     r = rig(**LEG)
     node = r.node
-    assert isinstance(node, MultiControllerNode)
+    assert isinstance(node, ControllerNode)
     assert [(a.name, a.mode) for a in node.actuators] == \
         [('hip', 'position'), ('knee', 'position'), ('ankle', 'force')]
     configs = [c.config for c in node.bank.controllers]
@@ -395,13 +394,13 @@ def test_the_pair_path_decides_as_the_joint_path(ros_context):
     params = [Parameter(k, value=v) for k, v in {**LEG, 'soft_engage': True}.items()]
     pairs = ControllerNode(context=ros_context, parameter_overrides=params)
     joints_only = ControllerNode(context=ros_context, parameter_overrides=params)
-    joints_only._pair_layout = lambda names: None
+    joints_only.binding._pair_layout = lambda names: None
     published = {}
     for node in (pairs, joints_only):
         # every torque_commands message, in order (still published)
         sent = published[id(node)] = []
-        publish = node._pub_cmd.publish
-        node._pub_cmd.publish = lambda msg, sent=sent, publish=publish: (
+        publish = node.binding._pub_cmd.publish
+        node.binding._pub_cmd.publish = lambda msg, sent=sent, publish=publish: (
             sent.append((list(msg.name), list(msg.effort))), publish(msg))
     try:
         base = 1_700_000_000 * 10**9
@@ -427,8 +426,9 @@ def test_the_pair_path_decides_as_the_joint_path(ros_context):
             msg = _joint_states(case.get('stamp_ns', base + k * MS), joints,
                                 {**velocity, **case.get('velocities', {})}, case.get('nanosec'))
             for node in (pairs, joints_only):
-                node._on_joint_states(msg)
-            used['pairs'] += pairs._layout is not None and pairs._layout_names == msg.name
+                node.binding._on_joint_states(msg)
+            used['pairs'] += pairs.binding._layout is not None and \
+                pairs.binding._layout_names == msg.name
             assert _decisions(pairs) == _decisions(joints_only), k
             assert published[id(pairs)] == published[id(joints_only)], k
         # the sequence did exercise what it is for

@@ -154,7 +154,6 @@ def test_the_driver_template_closes_the_loop_and_its_watchdog_zeroes_the_torque(
 
 def test_the_driver_templates_k_form_is_controlled_per_actuator(ros_context):
     """One /joint_states with six joints; each actuator follows its own setpoint."""
-    from sea_adrc_ros.nodes.multi_controller import MultiControllerNode
     from sea_adrc_ros.ros.qos import SETPOINT_QOS
     from std_msgs.msg import Float64MultiArray
     from node_helpers import Probe
@@ -169,7 +168,7 @@ def test_the_driver_templates_k_form_is_controlled_per_actuator(ros_context):
         Parameter('ankle.mode', value='force'), Parameter('rate', value=rate),
         Parameter('feedforward_cutoff', value=40.0), Parameter('torque_limit', value=5.0),
         Parameter('torque_rate_limit', value=1000.0)])
-    assert isinstance(controller, MultiControllerNode)
+    assert isinstance(controller, ControllerNode)
     probe = Probe(ros_context)
     setpoints = probe.publisher('setpoints', Float64MultiArray, SETPOINT_QOS)
     ex = make_executor(ros_context)

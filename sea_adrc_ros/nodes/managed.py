@@ -1,9 +1,8 @@
 """
-The lifecycle and emergency-stop contract both controller nodes share (issue 8, docs/ros.md).
+The lifecycle, emergency-stop and watchdog contract of the controller node (docs/ros.md).
 
-:class:`~sea_adrc_ros.nodes.controller_node.ControllerNode` (one actuator) and
-:class:`~sea_adrc_ros.nodes.multi_controller.MultiControllerNode` (K actuators) are
-``rclpy.lifecycle`` nodes with one contract:
+:class:`~sea_adrc_ros.nodes.controller_node.ControllerNode` (K >= 1 actuators) is an
+``rclpy.lifecycle`` node with one contract:
 
 * **activate** arms a soft engage at the next measurement pair (each actuator's own pair);
   it is refused while an emergency stop is in force and clears a released one;
@@ -11,12 +10,18 @@ The lifecycle and emergency-stop contract both controller nodes share (issue 8, 
 * **cleanup** and **error** drop the controllers (pairs are no longer answered);
   **shutdown** commands zero torque once first;
 * ``emergency_stop`` ``true`` zeroes every torque at once and deactivates; ``false``
-  releases it, and the torque stays zero until the next activation.
+  releases it, and the torque stays zero until the next activation;
+* the watchdog zeroes an actuator's torque when its measurements are stale; a fault (stale,
+  or a non-finite output) with ``stop_all_on_fault`` zeroes every actuator's until all are
+  fresh again, when each soft-engages.
 
-Each node provides the hooks over its controllers: :meth:`_controllers`, :meth:`_arm_engage`,
+The node provides the hooks over its controllers: :meth:`_controllers`, :meth:`_arm_engage`,
 :meth:`_drop_controllers`, :meth:`_command_zero_once` and :meth:`_activation_text`.
 """
+import time
+
 from rclpy.lifecycle import TransitionCallbackReturn
+from sea_adrc_ros.core.safety import watchdog_period
 from sea_adrc_ros.ros import contract as topics
 from std_msgs.msg import Bool
 
@@ -37,13 +42,26 @@ class ManagedTorqueNode:
       configure);
     * ``_command_zero_once()``: publish one zero-torque command to every actuator;
     * ``_activation_text() -> str``: the log line of a successful activation;
-    * ``_publish_diagnostics()``: publish the node's status now.
+    * ``_publish_diagnostics()``: publish the node's status now;
+    * ``_publish_zero(actuators)``: command zero torque to ``actuators`` (each stamped with
+      its last answered pair).
+
+    For the watchdog and the fault hold it keeps ``actuators`` (each with its ``safety``
+    monitor), ``bank``, ``fault_hold``, ``stop_all_on_fault`` and ``_steady``.
     """
 
     TORQUE_SCOPE = ''
     """What the e-stop zeroes, in its log line ('' one actuator, ' on every actuator' K)."""
 
     # -- lifecycle ---------------------------------------------------------------------------
+    def _autostart(self):
+        """Configure and activate at start; a failure raises its reason (one line)."""
+        for trigger, label in ((self.trigger_configure, 'configure'),
+                               (self.trigger_activate, 'activate')):
+            self._transition_error = None
+            if trigger() != TransitionCallbackReturn.SUCCESS:
+                raise ValueError(f'autostart: {label} failed: {self._transition_error}')
+
     def on_activate(self, state) -> TransitionCallbackReturn:
         """Arm the soft engage at the next pair; refused while an emergency stop is in force."""
         if self.estop_commanded:
@@ -121,3 +139,52 @@ class ManagedTorqueNode:
             self.get_logger().warn('emergency stop released: zero torque until the next '
                                    'activation')
         self._publish_diagnostics()
+
+    # -- faults and the watchdog -------------------------------------------------------------
+    def zeroed(self) -> bool:
+        return self.estop_held or self.estop_commanded
+
+    def _fault(self, actuator):
+        """Record an actuator's fault; with ``stop_all_on_fault`` zero every torque."""
+        if not self.stop_all_on_fault or actuator.index in self.fault_hold:
+            return
+        if not self.fault_hold:
+            self.get_logger().error(f'{actuator.name} faulted: zero torque on every actuator '
+                                    'until all are fresh again (stop_all_on_fault)')
+            if self.bank is not None:
+                for c in self.bank.controllers:
+                    c.disengage(0.0)
+        self.fault_hold.add(actuator.index)
+
+    def _clear_fault(self, actuator):
+        if actuator.index not in self.fault_hold:
+            return
+        self.fault_hold.discard(actuator.index)
+        if not self.fault_hold and self.active:
+            self.get_logger().info('every actuator fresh again: soft engage of all')
+            for a in self.actuators:
+                a.engage_pending = True
+
+    def _make_watchdog(self):
+        """Create the stale-data check timer: four per measurement timeout, at most 500 Hz."""
+        return self.create_timer(watchdog_period(self.actuators[0].safety.timeout),
+                                 self._on_watchdog, clock=self._steady)
+
+    def _on_watchdog(self):
+        now = time.monotonic()
+        stale = []
+        for a in self.actuators:
+            was_stale = a.safety.stale
+            if not a.safety.watchdog(now):
+                continue     # fresh, or not started (nothing to hold)
+            if not was_stale:
+                self.get_logger().error(self._say('stale', a, timeout=a.safety.timeout))
+            a.stale_commands += 1
+            stale.append(a)
+            self._fault(a)
+        if stale:
+            # Stamped with each one's last ANSWERED pair: a driver applies it (latest
+            # command), but a lockstep plant never takes it as the answer to the sample it
+            # waits on.
+            held = stale if not (self.stop_all_on_fault and self.fault_hold) else self.actuators
+            self._publish_zero(held)

@@ -4,18 +4,20 @@ Node parameters from the one table (core.settings): descriptors, declaration, ov
 Every node declares its parameters here, with descriptors (description, range, read-only)
 generated from :mod:`sea_adrc_ros.core.settings`; ``--ros-args`` overrides are checked
 before ``rclpy.init`` sees them (:func:`check_ros_args`) and against what the node declared
-(:func:`check_overrides_declared`).
+(:func:`check_overrides_declared`). :class:`CandidateSettings` maps a change of them onto
+candidate configurations of every actuator and commits only a valid whole.
 """
 import math
 import sys
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rcl_interfaces.msg import ParameterType
+from rcl_interfaces.msg import ParameterType, SetParametersResult
 import yaml
 
 __all__ = ['float_descriptor', 'int_descriptor', 'plain_descriptor', 'parse_spec',
            'setting_descriptor', 'declare_settings', 'declare_actuator_settings',
-           'check_ros_args', 'check_overrides_declared', 'RCLPY_PARAMETERS', 'WILDCARD_FILE']
+           'check_ros_args', 'check_overrides_declared', 'RCLPY_PARAMETERS', 'WILDCARD_FILE',
+           'CandidateSettings']
 
 
 INF = math.inf
@@ -297,3 +299,128 @@ def check_overrides_declared(node, names: dict) -> None:
     if shared:
         node.get_logger().warn(f'params file /** sets parameter(s) this node does not have, '
                                f'ignored: {", ".join(shared)}')
+
+
+def _mode_dependent(s) -> bool:
+    return s.node_default_for('force') != s.node_default_for('position')
+
+
+class CandidateSettings:
+    """
+    Map changed ROS parameters onto every actuator's candidate; commit only a valid whole.
+
+    As control_toolbox's ``PidROS``: a change is applied to a copy of the node-level values
+    (``<setting>``) and of each actuator's own ones (``<actuator>.<setting>``, K form), each
+    affected actuator's candidate is built by ``build`` (the core's own checks), and the change
+    is refused with the first reason unless every candidate is built; :meth:`commit` (from
+    the post-set callback) then hands over what :meth:`propose` accepted. A node-level value
+    of an actuator without its own follows the node; a setting whose default depends on the
+    mode follows it only when it was changed from the node mode's default or the actuator
+    runs in the node's mode (otherwise the actuator's mode's default).
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Where the node-level values are read (``get_parameter``).
+    settings : sequence of Setting
+        The settings that define a candidate (node level, and per actuator in the K form).
+    checked : sequence of Setting
+        Node-level settings a change is only checked against the table for.
+    mode : str
+        The node's mode ('force' or 'position').
+    actuators : sequence of (str, str, dict)
+        ``(name, mode, own values)`` per actuator; the name ``''`` has no own parameters
+        (the single-actuator form) and labels no reason.
+    build : callable
+        ``build(k, values) -> candidate`` for actuator ``k``'s effective ``{setting: value}``;
+        raises ``ValueError`` or ``TypeError`` with the reason.
+
+    """
+
+    def __init__(self, node, settings, checked, mode, actuators, build):
+        self._node = node
+        self.settings = {s.name: s for s in settings}
+        self.checked = {s.name: s for s in checked}
+        self.mode = mode
+        self.names = [name for name, _, _ in actuators]
+        self.modes = [m for _, m, _ in actuators]
+        self.own = [dict(own) for _, _, own in actuators]
+        self._build = build
+        self._pending = {}
+
+    def node_values(self) -> dict:
+        """Return the node-level values of the settings, as the parameters hold them now."""
+        return {n: self._node.get_parameter(n).value for n in self.settings}
+
+    def values(self, k: int, node_values=None, own=None) -> dict:
+        """Return actuator ``k``'s effective settings: its own, else the node-level ones."""
+        node_values = self.node_values() if node_values is None else node_values
+        own = self.own[k] if own is None else own
+        mode = self.modes[k]
+        values = {}
+        for s in self.settings.values():
+            if own.get(s.name) is not None:
+                values[s.name] = own[s.name]
+                continue
+            value = node_values[s.name]
+            if mode != self.mode and _mode_dependent(s) and value == s.node_default_for(self.mode):
+                value = s.node_default_for(mode)         # not chosen: its mode's default
+            values[s.name] = value
+        return values
+
+    def build(self, k: int, node_values=None, own=None):
+        """Build actuator ``k``'s candidate; a failure raises ValueError (named in K form)."""
+        try:
+            return self._build(k, self.values(k, node_values, own))
+        except (ValueError, TypeError) as exc:       # DesignError is a ValueError
+            label = f'{self.names[k]}: ' if self.names[k] else ''
+            raise ValueError(f'{label}{exc}') from None
+
+    def build_all(self) -> list:
+        """Build every actuator's candidate from the parameters now (configure)."""
+        node_values = self.node_values()
+        return [self.build(k, node_values) for k in range(len(self.names))]
+
+    def propose(self, params) -> SetParametersResult:
+        """Validate a parameter change on copies; keep its candidates for :meth:`commit`."""
+        from sea_adrc_ros.core.settings import SettingError
+        node_values = self.node_values()
+        owns = {name: dict(own) for name, own in zip(self.names, self.own) if name}
+        affected = set()
+        self._pending = {}
+        for p in params:
+            head, _, tail = p.name.partition('.')
+            if p.name in self.settings:
+                node_values[p.name] = p.value
+                affected.update(k for k, own in enumerate(self.own)
+                                if own.get(p.name) is None)
+            elif head in owns and tail in self.settings:
+                k = self.names.index(head)
+                if p.value is not None:
+                    try:
+                        self.settings[tail].check(p.value, self.modes[k])
+                    except SettingError as exc:
+                        return SetParametersResult(successful=False, reason=f'{head}.{exc}')
+                owns[head][tail] = p.value
+                affected.add(k)
+            elif p.name in self.checked:
+                try:
+                    self.checked[p.name].check(p.value, self.mode)
+                except SettingError as exc:
+                    return SetParametersResult(successful=False, reason=str(exc))
+        pending = {}
+        for k in sorted(affected):
+            own = owns.get(self.names[k], self.own[k])
+            try:
+                pending[k] = (self.build(k, node_values, own), own)
+            except ValueError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        self._pending = pending
+        return SetParametersResult(successful=True)
+
+    def commit(self) -> dict:
+        """Return ``{k: candidate}`` of the accepted change (own values taken over), once."""
+        pending, self._pending = self._pending, {}
+        for k, (_, own) in pending.items():
+            self.own[k] = {n: v for n, v in own.items() if v is not None}
+        return {k: candidate for k, (candidate, _) in pending.items()}
