@@ -68,6 +68,10 @@ CONFIG_PARAMETERS = {s.name: s.field for s in CONTROLLER_SETTINGS
                      if s.field not in ('mode', 'rate') and not s.field.startswith(MODEL_PREFIX)}
 
 
+def _index_of(entry) -> int:
+    return entry[0].index
+
+
 class ControllerNode(ManagedTorqueNode, LifecycleNode):
     """ADRC controllers of K >= 1 series elastic actuators (docs/ros.md for the contract)."""
 
@@ -298,54 +302,54 @@ class ControllerNode(ManagedTorqueNode, LifecycleNode):
             self._step(ready)
 
     # -- the step ----------------------------------------------------------------------------
+    def _engage(self, a, controller, theta_m, theta_l):
+        a.engage_pending = False
+        if self.get_parameter('soft_engage').value:
+            velocities = (a.velocities['motor'], a.velocities['load'])
+            controller.engage((theta_m, theta_l), None if None in velocities else velocities,
+                              ramp_time=float(self.get_parameter('engage_ramp_time').value),
+                              setpoint=a.setpoint)
+        else:
+            controller.reset()   # the zero state at full torque (the paper's start)
+
     def _step(self, ready):
         """Step the ready actuators (all K > 1 at once: one batched bank step) and publish."""
         bank = self.bank
         if bank is None:
             return           # unconfigured: nothing to answer with
+        controllers = bank.controllers
         for a, (_, theta_m, theta_l) in ready:
             if a.engage_pending:
-                a.engage_pending = False
-                controller = bank.controllers[a.index]
-                if self.get_parameter('soft_engage').value:
-                    velocities = (a.velocities['motor'], a.velocities['load'])
-                    controller.engage((theta_m, theta_l),
-                                      None if None in velocities else velocities,
-                                      ramp_time=float(
-                                          self.get_parameter('engage_ramp_time').value),
-                                      setpoint=a.setpoint)
-                else:
-                    controller.reset()   # the zero state at full torque (the paper's start)
+                self._engage(a, controllers[a.index], theta_m, theta_l)
         # K = 1 (and a partial period) takes each controller's own step: the same numbers
         # as the batched one, faster for one
-        batched = len(ready) == len(self.actuators) > 1
+        batched = len(ready) == len(controllers) > 1
         errors = None
         if batched:
-            ready = sorted(ready, key=lambda item: item[0].index)
+            ready.sort(key=_index_of)
             torques = bank.step([(p[1], p[2]) for _, p in ready],
                                 [a.setpoint for a, _ in ready]).tolist()
+            # the flags are the bank's, in actuator order = the order of ``ready``
+            saturated = bank.saturated.tolist()
         else:
-            torques, errors = [], []
+            torques, saturated = [], None
             for a, (_, theta_m, theta_l) in ready:
                 try:
-                    torques.append(bank.controllers[a.index].step((theta_m, theta_l),
-                                                                  a.setpoint))
-                    errors.append(None)
+                    torques.append(controllers[a.index].step((theta_m, theta_l), a.setpoint))
                 except ValueError as exc:
                     torques.append(math.nan)
-                    errors.append(str(exc))
+                    errors = errors or {}
+                    errors[a.index] = str(exc)
         now = time.monotonic()
-        # a batched step's flags are the bank's, in actuator order = the order of ``ready``
-        saturated = bank.saturated.tolist() if batched else None
         groups = {}
-        for i, ((a, (stamp_ns, _, _)), tau) in enumerate(zip(ready, torques)):
-            controller = bank.controllers[a.index]
+        for i, (a, pair) in enumerate(ready):
+            stamp_ns, tau, controller = pair[0], torques[i], controllers[a.index]
             if not math.isfinite(tau):
                 # the controller diverged (or refused its input): never send it, start afresh
                 a.output_faults += 1
-                self.warn_throttled('fault', self._say(
-                    'fault', a, tau=tau, detail=(errors and errors[i]) or tau),
-                    self.binding.FAULT_LEVEL)
+                detail = errors.get(a.index, tau) if errors else tau
+                self.warn_throttled('fault', self._say('fault', a, tau=tau, detail=detail),
+                                    self.binding.FAULT_LEVEL)
                 controller.reset()
                 a.engage_pending = self.active
                 tau = 0.0
@@ -356,19 +360,25 @@ class ControllerNode(ManagedTorqueNode, LifecycleNode):
             a.steps += 1
             if saturated[i] if batched else controller.saturated:
                 a.saturated_steps += 1
-            groups.setdefault(stamp_ns, []).append((a, tau))
+            entries = groups.get(stamp_ns)
+            if entries is None:
+                groups[stamp_ns] = [(a, tau)]
+            else:
+                entries.append((a, tau))
         for stamp_ns, entries in groups.items():
             self._publish(stamp_ns, entries)
         self.binding.published()
         if self._pub_est is not None:
+            unsaturated = bank.unsaturated_torque.tolist() if batched else None
             for stamp_ns, entries in groups.items():
                 rows = []
                 for a, _ in entries:
-                    c = bank.controllers[a.index]
-                    unsaturated = float(bank.unsaturated_torque[a.index]) if batched \
-                        else c.unsaturated_torque
-                    rows.append((a, c, list(c.estimates()) + [
-                        a.setpoint, a.sent_torque, unsaturated, c.load_torque_estimate()]))
+                    c = controllers[a.index]
+                    values = c.estimates().tolist()
+                    values += (a.setpoint, a.sent_torque,
+                               unsaturated[a.index] if batched else c.unsaturated_torque,
+                               c.load_torque_estimate())
+                    rows.append((a, c, values))
                 self._pub_est.publish(self.binding.estimates_message(stamp_ns, rows))
 
     def _publish(self, stamp_ns, entries):
