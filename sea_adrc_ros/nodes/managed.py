@@ -15,8 +15,7 @@ The lifecycle, emergency-stop and watchdog contract of the controller node (docs
   or a non-finite output) with ``stop_all_on_fault`` zeroes every actuator's until all are
   fresh again, when each soft-engages.
 
-The node provides the hooks over its controllers: :meth:`_controllers`, :meth:`_arm_engage`,
-:meth:`_drop_controllers`, :meth:`_command_zero_once` and :meth:`_activation_text`.
+The node provides the hooks over its controllers (listed in :class:`ManagedTorqueNode`).
 """
 import time
 
@@ -44,14 +43,15 @@ class ManagedTorqueNode:
     * ``_activation_text() -> str``: the log line of a successful activation;
     * ``_publish_diagnostics()``: publish the node's status now;
     * ``_publish_zero(actuators)``: command zero torque to ``actuators`` (each stamped with
-      its last answered pair).
+      its last answered pair);
+    * ``_say(event, actuator, **fields) -> str``: the log line of ``event`` ('stale').
 
     For the watchdog and the fault hold it keeps ``actuators`` (each with its ``safety``
     monitor), ``bank``, ``fault_hold``, ``stop_all_on_fault`` and ``_steady``.
     """
 
     TORQUE_SCOPE = ''
-    """What the e-stop zeroes, in its log line ('' one actuator, ' on every actuator' K)."""
+    """What the e-stop zeroes, in its log line (the node sets its topic binding's)."""
 
     # -- lifecycle ---------------------------------------------------------------------------
     def _autostart(self):
