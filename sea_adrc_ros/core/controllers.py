@@ -24,12 +24,7 @@ from .model import state_space
 from .physical import estimate_physics, PhysicalState
 from .pieces import Design, LinearMaps
 from .settings import EXCITATION_VARIANTS
-from .settings import VARIANTS  # noqa: F401 TEMPORARY re-export for nodes/ (lead removes at merge)
 from .variants import DESIGNS
-
-# TEMPORARY re-export for nodes/ (lead removes at merge): nodes/controller_node.py and
-# nodes/multi_controller.py still import ControllerConfig and VARIANTS from here; they come
-# from core.config and core.settings.
 
 __all__ = ['SeaController', 'make_controller']
 

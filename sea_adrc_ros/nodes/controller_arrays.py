@@ -20,10 +20,9 @@ Joints default to ``<actuator>_motor`` / ``<actuator>_load``.
 import math
 import time
 
-from sea_adrc_ros.core.controllers import VARIANTS
 from sea_adrc_ros.core.settings import (ACTUATOR_NODE_SETTINGS, check_actuator_names,
                                         MULTI_ACTUATOR_SETTINGS, NODE_SETTINGS,
-                                        REALTIME_SETTINGS, setting)
+                                        REALTIME_SETTINGS, setting, VARIANTS)
 from sea_adrc_ros.nodes.controller_topics import (ACTUATOR_CONTROLLER_SETTINGS,
                                                   ActuatorState, COMMON_KEYS, EXTRA_ESTIMATES,
                                                   RATE_KEYS, TAIL_KEYS)

@@ -38,11 +38,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock as RclpyClock, ClockType
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from sea_adrc_ros.core.bank import ControllerBank
-from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VARIANTS
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.safety import SafetyMonitor
 from sea_adrc_ros.core.settings import (ACTUATORS_SETTING, CONTROLLER_SETTINGS, MODEL_PREFIX,
-                                        NODE_SETTINGS, REALTIME_SETTINGS, setting)
+                                        NODE_SETTINGS, REALTIME_SETTINGS, setting, VARIANTS)
 from sea_adrc_ros.nodes.controller_arrays import ArrayTopics
 from sea_adrc_ros.nodes.controller_health import actuator_statuses, count_publishers
 from sea_adrc_ros.nodes.controller_topics import (ACTUATOR_CONTROLLER_SETTINGS, EXTRA_ESTIMATES,
