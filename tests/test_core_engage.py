@@ -14,6 +14,7 @@ from closed_loop import discrete_plant, probe
 import numpy as np
 import pytest
 from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, VARIANTS
+from sea_adrc_ros.core.engage import constrained_least_squares, TorqueRamp
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.core.scenario import load_scenario
@@ -260,3 +261,105 @@ def test_engage_takes_the_velocities_a_message_has():
     estimate = controller.physical_estimate()
     assert estimate['omega_m'] == pytest.approx(0.0, abs=1e-9)
     assert estimate['omega_l'] == pytest.approx(2.0, abs=1e-9)
+
+
+UNIT = np.ones(2)          # no scaling: the hand solutions below are in the plain variables
+
+
+# -- constrained_least_squares -----------------------------------------------------------------
+def test_a_hard_row_is_met_and_the_soft_rows_decide_the_rest():
+    # min x0^2 + x1^2 + (x2 - 5)^2 subject to x0 + x1 = 2: x0 = x1 = 1, x2 = 5
+    p = constrained_least_squares([[1.0, 1.0, 0.0]], [2.0], np.eye(3), [0.0, 0.0, 5.0],
+                                  np.ones(3), scale=np.ones(3))
+    np.testing.assert_allclose(p, [1.0, 1.0, 5.0], rtol=0, atol=1e-12)
+
+
+def test_a_zero_hard_row_carries_no_constraint():
+    # an all-zero hard row (an estimate that says nothing about p) is left out of the rank,
+    # not divided by its zero norm: the answer is that of the other row alone
+    p = constrained_least_squares([[1.0, 1.0, 0.0], [0.0, 0.0, 0.0]], [2.0, 0.0], np.eye(3),
+                                  [0.0, 0.0, 5.0], np.ones(3), scale=np.ones(3))
+    np.testing.assert_allclose(p, [1.0, 1.0, 5.0], rtol=0, atol=1e-12)
+
+
+def test_rcond_zero_still_cuts_an_exactly_zero_singular_value():
+    # H = [[1, 0], [0, 0]] has singular values [1, 0]: with rcond = 0 only the strict
+    # "above the cut-off" keeps the 0 out (no division by it); x0 = 2 hard, x1 from the
+    # soft row x0 + x1 = 5
+    p = constrained_least_squares([[1.0, 0.0], [0.0, 0.0]], [2.0, 0.0], [[1.0, 1.0]], [5.0],
+                                  [1.0], scale=UNIT, rcond=0.0)
+    np.testing.assert_array_equal(np.isfinite(p), True)
+    np.testing.assert_allclose(p, [2.0, 3.0], rtol=0, atol=1e-12)
+
+
+def test_the_rank_cut_off_is_relative_to_the_largest_singular_value():
+    # unit rows [1, 0] three times and [0, 1] once: singular values sqrt(3) and 1. With
+    # rcond = 0.7 the cut-off is 0.7 sqrt(3) = 1.21 > 1, so only the x0 direction is hard
+    # (x0 = 1, the mean of the three rows' values) and x1 comes from its soft row (0), not
+    # from the hard row x1 = 2 (which an absolute cut-off 0.7, or one relative to the second
+    # singular value, would keep)
+    H = [[1.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]
+    p = constrained_least_squares(H, [1.0, 1.0, 1.0, 2.0], np.eye(2), [0.0, 0.0], [1.0, 1.0],
+                                  scale=UNIT, rcond=0.7)
+    np.testing.assert_allclose(p, [1.0, 0.0], rtol=0, atol=1e-12)
+    # below the cut-off both rows are hard
+    p = constrained_least_squares(H, [1.0, 1.0, 1.0, 2.0], np.eye(2), [0.0, 0.0], [1.0, 1.0],
+                                  scale=UNIT, rcond=0.5)
+    np.testing.assert_allclose(p, [1.0, 2.0], rtol=0, atol=1e-12)
+
+
+def test_a_single_hard_row_and_no_hard_rows():
+    # one hard row: one singular value (nothing to compare it with)
+    p = constrained_least_squares([[0.0, 2.0]], [4.0], [[1.0, 0.0]], [7.0], [1.0], scale=UNIT)
+    np.testing.assert_allclose(p, [7.0, 2.0], rtol=0, atol=1e-12)
+    # no hard rows (open_loop estimates nothing): weighted least squares on the soft rows,
+    # x0 = (1^2 * 3 + 2^2 * 6) / (1^2 + 2^2) = 5.4, x1 = 4
+    p = constrained_least_squares(np.zeros((0, 2)), np.zeros(0),
+                                  [[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]], [3.0, 6.0, 4.0],
+                                  [1.0, 2.0, 1.0], scale=UNIT)
+    np.testing.assert_allclose(p, [5.4, 4.0], rtol=0, atol=1e-12)
+
+
+# -- TorqueRamp.advance ------------------------------------------------------------------------
+def test_a_ramp_ends_exactly_at_its_last_period():
+    ramp = TorqueRamp()
+    ramp.start(0.2, 0.7, 4)
+    assert ramp.active is True and ramp.scale == 0.2
+    scales = []
+    for _ in range(3):
+        scales.append(ramp.advance())
+        assert ramp.active is True
+    # step n has the end value and the ramp is over (not one period later)
+    scales.append(ramp.advance())
+    assert ramp.active is False and ramp.remaining == 0
+    np.testing.assert_allclose(scales[:3], [0.325, 0.45, 0.575], rtol=0, atol=1e-15)
+    assert scales[3] == 0.7
+    assert ramp.advance() == 0.7 and ramp.active is False      # idle: the end value stays
+
+
+def test_a_one_period_ramp_is_over_after_one_step():
+    ramp = TorqueRamp()
+    ramp.start(1.0, 0.0, 1)
+    assert ramp.advance() == 0.0
+    assert ramp.active is False
+
+
+def test_a_one_period_ramp_starts_at_its_start_value():
+    ramp = TorqueRamp()
+    ramp.start(0.25, 1.0, 1)
+    assert ramp.active and ramp.scale == 0.25
+    assert ramp.advance() == 1.0 and not ramp.active
+
+
+def test_copy_from_counts_one_change():
+    # TorqueRamp.changes counts the ramps started or copied (the bank watches it): a copy is
+    # exactly one more, and it takes the other's scale, activity and remaining periods
+    other, ramp = TorqueRamp(), TorqueRamp()
+    other.start(1.0, 0.0, 5)
+    other.advance()
+    before = TorqueRamp.changes
+    assert before >= 1
+    ramp.copy_from(other)
+    assert TorqueRamp.changes == before + 1
+    assert ramp.scale == pytest.approx(0.8, abs=1e-15) and ramp.active is True
+    assert ramp.remaining == 4

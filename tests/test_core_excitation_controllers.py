@@ -4,7 +4,8 @@ import math
 import numpy as np
 import pytest
 from scipy.linalg import expm
-from sea_adrc_ros.core.controllers import ControllerConfig, DesignError, SeaController
+from sea_adrc_ros.core.controllers import (ControllerConfig, DesignError, excitation_profile,
+                                           SeaController)
 from sea_adrc_ros.core.model import state_space
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
@@ -118,3 +119,8 @@ def test_plant_options_must_be_finite_and_non_negative(name):
     for bad in (-1.0, math.inf, True):
         with pytest.raises(ValueError, match=name):
             SeaPlant(SeaParameters(), 1e-3, **{name: bad})
+
+
+@pytest.mark.parametrize('spec', [None, '', '  ', 'none', ' None '])
+def test_no_torque_excitation_is_none(spec):
+    assert excitation_profile(spec) is None

@@ -117,3 +117,13 @@ def test_divergence_is_flagged_by_size_and_by_non_finite_values():
     assert compute_metrics(t, np.where(t > 0, 999.0, 0.0), r, u)['diverged'] is False
     nothing = compute_metrics(t, np.full_like(t, np.nan), r, u)
     assert nothing['diverged'] is True and math.isnan(nothing['rms_error'])
+
+
+# -- the tables' format ---------------------------------------------------------------------------
+def test_format_metric_for_tables():
+    from sea_adrc_ros.core.metrics import format_metric
+    assert (format_metric(True), format_metric(False)) == ('yes', 'no')
+    assert format_metric(None) == '-' and format_metric(math.nan) == '-'
+    assert format_metric(math.inf) == '-' and format_metric(-math.inf) == '-'
+    assert format_metric(0.123456) == '0.1235' and format_metric(3) == '3'
+    assert format_metric(12345.0) == '1.234e+04'

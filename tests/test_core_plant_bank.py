@@ -71,3 +71,39 @@ def test_bad_torques_step_no_plant_and_bad_banks_are_refused():
     for plants in ([], [plant, plant], ['not a plant']):
         with pytest.raises(ValueError):
             SeaPlantBank(plants)
+
+
+# -- its messages and its group loop --------------------------------------------------------------
+# a plant of round numbers (eigenvalues of order 1 to 10 rad/s: no stiffness for solve_ivp)
+P = SeaParameters(I_M=0.5, I_L=2.0, C_M=0.1, C_L=0.3, K_L=0.4, k=3.0, N=2.0)
+
+
+X0 = np.array([0.3, -0.2, 0.7, 0.9])
+
+
+# -- SeaPlantBank ---------------------------------------------------------------------------
+def test_bank_errors_say_what_is_wrong_word_for_word():
+    plant = SeaPlant(P, 0.01)
+    with pytest.raises(ValueError, match=r'^SeaPlantBank needs one or more SeaPlant objects$'):
+        SeaPlantBank([])
+    with pytest.raises(ValueError, match=r'^SeaPlantBank: a plant is given more than once$'):
+        SeaPlantBank([plant, plant])
+    bank = SeaPlantBank([plant, SeaPlant(P, 0.01)])
+    with pytest.raises(ValueError, match=r'^SeaPlantBank\.step needs 2 torques, got 1$'):
+        bank.step([0.0])
+    with pytest.raises(ValueError, match=r'^motor torques must be finite, got \[0\.0, nan\]$'):
+        bank.step([0.0, float('nan')])
+    assert plant.t == 0.0                      # no plant stepped
+
+
+def test_a_group_with_nothing_to_batch_does_not_stop_the_later_groups():
+    # the friction plant (4 + 3 columns, no sine) is the first group and never batched; the
+    # sine plant (4 + 2 + 3 columns) is the second group: it must be stepped all the same
+    sine = {'type': 'sine', 'amplitude': 0.5, 'frequency': 3.0}
+    bank = SeaPlantBank([SeaPlant(P, 0.01, coulomb_friction=0.01),
+                         SeaPlant(P, 0.01, load_torque=sine, x0=X0)])
+    twin = SeaPlant(P, 0.01, load_torque=sine, x0=X0)
+    bank.step([0.1, 0.2])
+    twin.step(0.2)
+    assert [p.t for p in bank.plants] == [0.01, 0.01]
+    assert np.array_equal(bank.plants[1].x, twin.x)

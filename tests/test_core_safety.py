@@ -4,7 +4,6 @@ Core (no ROS): the controller's safety decisions, with hand-computed expectation
 Times are chosen exactly representable in binary (multiples of 1/64 s) where a boundary is
 tested, so ``now - t == timeout`` holds exactly and a ``>`` / ``>=`` swap is visible.
 """
-
 import pytest
 from sea_adrc_ros.core.safety import (pair_is_stale, pair_stamp, SafetyMonitor, Sample,
                                       stamp_is_new, watchdog_expired, watchdog_period)
@@ -183,3 +182,12 @@ def test_monitor_defaults_and_accepted_settings():
     with pytest.raises(ValueError, match='timeout'):
         mon.timeout = 0.0
     assert mon.timeout == 1e-3                               # unchanged after a refusal
+
+
+# -- a fresh monitor ------------------------------------------------------------------------------
+def test_a_fresh_monitor_holds_nothing_and_has_seen_no_reset():
+    monitor = SafetyMonitor('timer', timeout=0.1)
+    assert (monitor.motor, monitor.load, monitor.last_step) == (None, None, None)
+    assert monitor.last_stamp_ns == -1
+    assert monitor.stale is False
+    assert monitor.time_resets == 0 and monitor.last_reset is None

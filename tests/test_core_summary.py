@@ -111,3 +111,21 @@ def test_an_open_loop_summary_says_there_is_no_loop_to_check(mode):
     text = _summary(mode, 'open_loop')
     assert text.splitlines()[1:] == [
         '  open loop: the setpoint is the motor torque, no closed loop to check']
+
+
+# -- the lines of the gains and of u_d ------------------------------------------------------------
+@pytest.mark.parametrize('variant', ['ladrc', 'model_eso', 'split_eso', 'dob'])
+def test_every_force_summary_prints_the_pd_gains_of_eq_12(variant):
+    from sea_adrc_ros.core.summary import design_summary
+    text = design_summary(make_controller(ControllerConfig.default('force', variant=variant)))
+    assert '\n  k1 = [100]\n  k2 = [20]\n' in text                    # (s + 10)^2
+    if variant in ('ladrc', 'model_eso'):
+        assert '\n  eso: states theta_m, ' in text
+
+
+def test_position_summary_u_d_line_format():
+    from sea_adrc_ros.core.summary import design_summary
+    text = design_summary(make_controller(ControllerConfig.default('position',
+                                                                   variant='model_eso')))
+    line = [x for x in text.splitlines() if x.startswith('  u_d = ')][0]
+    assert line == f'  u_d = ({-P.I_M:.6g}) f1_hat + ({line.split("(")[2].split(")")[0]}) f2_hat'

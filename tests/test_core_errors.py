@@ -1,19 +1,20 @@
 """
 Core (no ROS): the one-line error rule of every command (``core/errors.py``), by hand values.
 
-Written against the mutation run's survivors in ``core/errors.py`` (docs/testing.md): the
-line ``PROG: error: WHAT`` on stderr and exit code 1 for the documented error types, a bug
+The line ``PROG: error: WHAT`` on stderr and exit code 1 for the documented error types, a bug
 keeps its traceback, ``--version`` prints ``PROG VERSION``, the help texts, the ROS arguments
-split off as rcl does, and the output-file check before a run.
+split off as rcl does, and the output-file check before a run (a file or folder without write
+access is refused by the option that named it).
 """
 import argparse
+import os
 import re
 
 import pytest
 import sea_adrc_ros
 from sea_adrc_ros.core.errors import (add_version_argument, check_output_file, EXIT_BAD_INPUT,
-                                      help_line, InputError, one_line, run_cli,
-                                      settings_epilog, without_ros_arguments)
+                                      help_line, InputError, one_line, run_cli, settings_epilog,
+                                      without_ros_arguments)
 from sea_adrc_ros.core.settings import Setting
 
 
@@ -116,3 +117,32 @@ def test_output_file_is_checked_before_the_run(tmp_path, monkeypatch):
         check_output_file('missing/x.csv', '--plot')
     assert str(error.value) == '--plot missing/x.csv: folder missing does not exist'
     assert check_output_file('here.csv') == 'here.csv'
+
+
+# -- check_output_file without write access -------------------------------------------------------
+def _deny_writes_to(monkeypatch, denied):
+    """Make ``os.access`` refuse write access to ``denied`` (the tests may run as root)."""
+    real = os.access
+
+    def access(path, mode, *args, **kwargs):
+        if os.fspath(path) == os.fspath(denied) and mode & os.W_OK:
+            return False
+        return real(path, mode, *args, **kwargs)
+    monkeypatch.setattr(os, 'access', access)
+
+
+def test_a_folder_without_write_access_is_refused(tmp_path, monkeypatch):
+    target = tmp_path / 'run.csv'
+    _deny_writes_to(monkeypatch, tmp_path)
+    with pytest.raises(InputError) as error:
+        check_output_file(target, '--csv')          # the file does not exist yet
+    assert str(error.value) == f'--csv {target}: not writable'
+
+
+def test_an_existing_file_without_write_access_is_refused(tmp_path, monkeypatch):
+    target = tmp_path / 'run.csv'
+    target.write_text('old')
+    _deny_writes_to(monkeypatch, target)
+    with pytest.raises(InputError) as error:
+        check_output_file(target, '--plot')         # its folder is writable
+    assert str(error.value) == f'--plot {target}: not writable'

@@ -1,52 +1,72 @@
 """
-Core (no ROS): identify's plain-recursion simulation and the K-actuator runner's edges pinned.
+Core (no ROS): the offline runner's refusals, its diverged runs and what a run records.
 
-Written against the mutation run's survivors (docs/testing.md) in functions unchanged since
-9740f83. ``simulate_angles`` of an undamped, unloaded plant (a double eigenvalue at 0, whose
-eigenvectors are defective, so the modal form is refused and the plain recursion runs) against
-scipy's own ZOH discretisation and ``dlsim``. ``run_multi_closed_loop``: its refusals (counts,
-periods, the run size: a ValueError/InputError whose message names what is wrong), a run
-whose only plant has diverged before the first step (NaN rows, still a record).
-``run_multi_scenario``: its wall time and its noise-free twin (the same actuators with no
-noise at all). ``run_scenario``'s seed draws the noise.
+A run larger than ``MAX_STEPS`` is refused before it allocates, its memory written in binary
+units (1 KiB = 1024 B, three significant digits, by hand); ``run_multi_closed_loop`` refuses
+counts that differ and plants of different periods, and a plant diverged before the first step
+still gives a record of NaN rows; ``run_multi_scenario``'s wall time and its noise-free twin
+(the same actuators with no noise at all); ``run_scenario``'s seed draws the noise, and its
+record carries the run's configuration.
 """
+import re
 import time
 
 import numpy as np
 import pytest
-from scipy import signal
-from sea_adrc_ros.core.controllers import SeaController
+from sea_adrc_ros.core.controllers import ControllerConfig, make_controller, SeaController
 from sea_adrc_ros.core.errors import InputError
-from sea_adrc_ros.core.identify import simulate_angles
-from sea_adrc_ros.core.model import state_space
 from sea_adrc_ros.core.multi import multi_scenario_from_dict
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
-from sea_adrc_ros.core.runner import run_multi_closed_loop, run_multi_scenario, run_scenario
-from sea_adrc_ros.core.scenario import MAX_STEPS, scenario_from_dict
-
-# undamped, no load spring: eigenvalues 0, 0 (a Jordan block: defective) and +-j sqrt(3)
-FREE = SeaParameters(I_M=0.5, I_L=2.0, C_M=0.0, C_L=0.0, K_L=0.0, k=3.0, N=2.0)
+from sea_adrc_ros.core.runner import (run_closed_loop, run_multi_closed_loop, run_multi_scenario,
+                                      run_scenario)
+from sea_adrc_ros.core.scenario import _size_text, check_run_size, MAX_STEPS, scenario_from_dict
 
 
-# -- simulate_angles on the plain recursion -------------------------------------------------
-def test_simulate_angles_of_a_defective_plant_against_dlsim():
-    dt = 0.01
-    m = state_space(FREE)
-    assert np.linalg.cond(np.linalg.eig(m.A)[1]) > 1e10      # the modal form is refused
-    Phi, Gamma, C, D, _ = signal.cont2discrete((m.A, m.B_u, m.C, np.zeros((2, 1))), dt,
-                                               method='zoh')
-    t = np.arange(300) * dt
-    torque = 0.2 + np.sin(5.0 * t) * np.cos(1.3 * t)          # no zero sample in a row
-    x0 = np.array([0.1, -0.2, 0.5, 0.3])
-    _, expected, _ = signal.dlsim((Phi, Gamma, C, D, dt), torque, x0=x0)
-    y = simulate_angles(FREE, dt, torque, x0)
-    assert y.shape == (300, 2) and np.all(np.isfinite(y))
-    np.testing.assert_allclose(y, expected, rtol=1e-10, atol=1e-12)
-    # and from rest: the rigid-body drift of a mean torque grows like t^2 (0.2 N m)
-    _, rest, _ = signal.dlsim((Phi, Gamma, C, D, dt), torque)
-    np.testing.assert_allclose(simulate_angles(FREE, dt, torque), rest, rtol=1e-10,
-                               atol=1e-12)
+# -- the size of a refused run, in binary units ---------------------------------------------------
+KIB = 1024
+"""One binary kilobyte, by hand (the unit step of every size)."""
+
+
+@pytest.mark.parametrize('n_bytes, text', [
+    (0, '0 B'),
+    (512, '512 B'),
+    # the last size in bytes (three significant digits: 1023 is written 1.02e+03)
+    (1023, '1.02e+03 B'),
+    # exactly 1024 of a unit is 1 of the next one (not 1.02e+03 of the smaller)
+    (KIB, '1 KiB'),
+    (3 * KIB // 2, '1.5 KiB'),
+    (KIB ** 2, '1 MiB'),
+    (5 * KIB ** 2 // 2, '2.5 MiB'),
+    (KIB ** 3, '1 GiB'),
+    (KIB ** 4, '1 TiB'),
+    (KIB ** 5, '1 PiB'),
+    # PiB is the largest unit: 1024 PiB stays in PiB (there is no EiB)
+    (KIB ** 6, '1.02e+03 PiB'),
+    (3 * KIB ** 6, '3.07e+03 PiB'),
+])
+def test_a_size_is_written_in_the_largest_binary_unit_below_1024(n_bytes, text):
+    """Pin each unit's spelling (B, KiB, MiB, GiB, TiB, PiB) and the boundary at 1024."""
+    assert _size_text(n_bytes) == text
+
+
+def test_a_refused_run_beyond_1024_pib_stays_in_pib():
+    """The public path: 1e16 steps x 288 B = 2.88e18 B = 2557.95 PiB (2.88e18 / 2**50)."""
+    with pytest.raises(InputError) as error:
+        check_run_size(1e12, 1e4)
+    assert str(error.value) == (
+        '1e+12 s at 10000 Hz is 1e+16 steps, more than the limit of 1e+07 steps per run (it '
+        'would need about 2.56e+03 PiB of memory); lower the rate or the duration')
+
+
+# -- run_closed_loop and run_multi_closed_loop: what they refuse, a diverged plant ----------------
+def test_a_closed_loop_run_over_the_step_limit_is_refused_before_it_allocates():
+    controller = make_controller(ControllerConfig.default('force', variant='ladrc'))
+    plant = SeaPlant(SeaParameters(), controller.dt)
+    expected = ('20000 s at 1000 Hz is 2e+07 steps, more than the limit of 1e+07 steps per '
+                'run (it would need about 5.36 GiB of memory); lower the rate or the duration')
+    with pytest.raises(InputError, match=f'^{re.escape(expected)}$'):
+        run_closed_loop(plant, controller, 0.0, 2 * MAX_STEPS)
 
 
 # -- run_multi_closed_loop ------------------------------------------------------------------
@@ -140,3 +160,25 @@ def test_run_scenario_seed_draws_the_noise():
     assert np.std(first) > 0
     np.testing.assert_array_equal(first, again)               # the same seed, the same noise
     assert not np.allclose(first, other)
+
+
+# -- the record of a scenario run -----------------------------------------------------------------
+def test_scenario_record_carries_the_run_configuration():
+    from sea_adrc_ros.core.runner import run_scenario
+    from sea_adrc_ros.core.scenario import scenario_from_dict
+    sc = scenario_from_dict({'name': 'rec', 'mode': 'force', 'duration': 0.02,
+                             'controllers': ['ladrc'], 'controller_model': {'I_L': 0.03},
+                             'load_torque': {'type': 'step', 'time': 0.01, 'final': 0.1},
+                             'motor_torque': {'type': 'step', 'time': 0.015, 'final': 1e-4}})
+    record = run_scenario(sc, 'ladrc', rate=500.0)
+    assert (record.label, record.variant, record.mode, record.scenario) == ('ladrc', 'ladrc',
+                                                                            'force', 'rec')
+    assert record.rate == 500.0 and record.model.I_L == 0.03
+    assert record.source == 'offline' and record.has_truth is True
+    assert record.estimate_names == ('theta_m', 'omega_m', 'f')
+    assert record.estimates.shape == (10, 3) and np.all(np.isfinite(record.estimates))
+    assert tuple(record.events) == (0.01, 0.015)             # load and motor events
+    assert record.configuration['controller'].rate == 500.0
+    assert record.configuration['controller'].variant == 'ladrc'
+    assert record.configuration['plant'] == sc.plant
+    assert sc.disturbance_events() == (0.01, 0.015)

@@ -1,20 +1,18 @@
 """
-Core (no ROS): two texts users read, the size of a refused run and the actuator-name check.
+Core (no ROS): the checks of setting values users type: actuator names and per-mode choices.
 
-Written against the mutation run's survivors of ``scenario._size_text`` (the memory figure in
-the message of a run larger than ``MAX_STEPS``) and ``settings.check_actuator_names`` (the
-``actuators`` parameter of the controller and plant nodes, docs/testing.md). Every expected
-text is written out by hand: sizes in binary units (1 KiB = 1024 B) with three significant
-digits, names as ROS parameter prefixes (letters, digits and ``_``, starting with a letter).
+``check_actuator_names`` (the ``actuators`` parameter of the controller and plant nodes):
+names as ROS parameter prefixes (letters, digits and ``_``, starting with a letter), every
+message written out by hand. A setting whose choices depend on the mode is checked for force
+mode when no mode is given.
 """
+import re
+
 import pytest
-from sea_adrc_ros.core.errors import InputError
-from sea_adrc_ros.core.scenario import _size_text, check_run_size
-from sea_adrc_ros.core.settings import check_actuator_names, SettingError
+from sea_adrc_ros.core.settings import check_actuator_names, CONTROLLER_SETTINGS, SettingError
 
-KIB = 1024
-"""One binary kilobyte, by hand (the unit step of every size)."""
 
+# -- actuator names -------------------------------------------------------------------------------
 NAME_RULE = '(letters, digits and _, starting with a letter)'
 """The rule the invalid-name message ends with, written out by hand."""
 
@@ -29,41 +27,6 @@ def _name_error(names):
         check_actuator_names(names)
     return str(error.value)
 
-
-# -- sizes: each unit, and the change of unit at exactly 1024 ------------------------------------
-
-@pytest.mark.parametrize('n_bytes, text', [
-    (0, '0 B'),
-    (512, '512 B'),
-    # the last size in bytes (three significant digits: 1023 is written 1.02e+03)
-    (1023, '1.02e+03 B'),
-    # exactly 1024 of a unit is 1 of the next one (not 1.02e+03 of the smaller)
-    (KIB, '1 KiB'),
-    (3 * KIB // 2, '1.5 KiB'),
-    (KIB ** 2, '1 MiB'),
-    (5 * KIB ** 2 // 2, '2.5 MiB'),
-    (KIB ** 3, '1 GiB'),
-    (KIB ** 4, '1 TiB'),
-    (KIB ** 5, '1 PiB'),
-    # PiB is the largest unit: 1024 PiB stays in PiB (there is no EiB)
-    (KIB ** 6, '1.02e+03 PiB'),
-    (3 * KIB ** 6, '3.07e+03 PiB'),
-])
-def test_a_size_is_written_in_the_largest_binary_unit_below_1024(n_bytes, text):
-    """Pin each unit's spelling (B, KiB, MiB, GiB, TiB, PiB) and the boundary at 1024."""
-    assert _size_text(n_bytes) == text
-
-
-def test_a_refused_run_beyond_1024_pib_stays_in_pib():
-    """The public path: 1e16 steps x 288 B = 2.88e18 B = 2557.95 PiB (2.88e18 / 2**50)."""
-    with pytest.raises(InputError) as error:
-        check_run_size(1e12, 1e4)
-    assert str(error.value) == (
-        '1e+12 s at 10000 Hz is 1e+16 steps, more than the limit of 1e+07 steps per run (it '
-        'would need about 2.56e+03 PiB of memory); lower the rate or the duration')
-
-
-# -- actuator names: which are accepted, the texts of the refused ones --------------------------
 
 def test_valid_names_are_returned_as_a_tuple_in_their_order():
     """Any iterable of valid, distinct names comes back as a tuple, order kept."""
@@ -102,3 +65,14 @@ def test_a_repeated_name_is_refused_and_all_repeated_names_are_listed_sorted():
     assert _name_error(['knee', 'knee', 'knee']) == 'actuators: knee given more than once'
     assert _name_error(['knee', 'hip', 'ankle', 'knee', 'hip']) == \
         'actuators: hip, knee given more than once'
+
+
+# -- a setting whose choices depend on the mode ---------------------------------------------------
+def test_a_setting_checked_without_a_mode_is_checked_for_force_mode():
+    controller = next(s for s in CONTROLLER_SETTINGS if s.name == 'controller')
+    controller.check('ladrc')
+    controller.check('eladrc', 'position')
+    expected = "controller must be one of ['ladrc', 'model_eso', 'split_eso', 'dob', 'tdc'], " \
+               "got 'eladrc'"
+    with pytest.raises(SettingError, match=f'^{re.escape(expected)}$'):
+        controller.check('eladrc')
