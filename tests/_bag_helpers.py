@@ -1,6 +1,5 @@
 """Helpers shared by the recorder/replay tests (real rclpy, no mocks)."""
 import json
-import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -77,16 +76,6 @@ def step_of(topic, msg):
     if topic.endswith('/configuration'):
         return json.loads(msg.data)['k']
     return msg.header.stamp.sec
-
-
-def spin_until(executor, predicate, timeout_sec):
-    """Spin ``executor`` until ``predicate()`` is true or the time is up; return the result."""
-    deadline = time.monotonic() + timeout_sec
-    while not predicate():
-        if time.monotonic() >= deadline:
-            return predicate()
-        executor.spin_once(timeout_sec=0.01)
-    return True
 
 
 def close_executor(executor):

@@ -13,13 +13,13 @@ import subprocess
 
 from _bad_input_helpers import assert_one_line_error, float64_cdr, float64_values
 from _bad_input_helpers import tmpfs_folder, VENV_BIN
-from _bag_helpers import spin_until
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sea_adrc_ros.bag.reader import BagReader, recover
 from sea_adrc_ros.bag.writer import BagWriter
+from sea_adrc_ros.nodes.process import spin_until
 from std_msgs.msg import Float64
 
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)

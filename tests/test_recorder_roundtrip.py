@@ -1,7 +1,7 @@
 """Recorder node over real DDS: round trip of every package type, QoS matching, bursts."""
 from pathlib import Path
 
-from _bag_helpers import close_executor, make_message, PACKAGE_TOPICS, spin_until, step_of
+from _bag_helpers import close_executor, make_message, PACKAGE_TOPICS, step_of
 from mcap.reader import make_reader
 import pytest
 import rclpy
@@ -13,6 +13,7 @@ from rosbags.typesys import get_types_from_msg
 from sea_adrc_ros.bag.msgdefs import full_message_definition
 from sea_adrc_ros.bag.qos_yaml import load_profiles
 from sea_adrc_ros.bag.reader import BagReader
+from sea_adrc_ros.nodes.process import spin_until
 from sea_adrc_ros.nodes.recorder_node import DEFAULT_TOPICS, make_recorder, RecorderNode
 from std_msgs.msg import Float64
 

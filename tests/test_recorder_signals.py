@@ -5,7 +5,7 @@ import signal
 import subprocess
 import sys
 
-from _bag_helpers import make_message, spin_until, step_of
+from _bag_helpers import make_message, step_of
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 import pytest
@@ -16,6 +16,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from sea_adrc_ros.bag.reader import BagReader, recover
+from sea_adrc_ros.nodes.process import spin_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 

@@ -11,7 +11,7 @@ import subprocess
 import sys
 import time
 
-from _bag_helpers import close_executor, spin_until
+from _bag_helpers import close_executor
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -19,6 +19,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.bag.schedule import Pacer
 from sea_adrc_ros.bag.writer import BagWriter
+from sea_adrc_ros.nodes.process import spin_until
 from sea_adrc_ros.nodes.replay_node import make_replay
 from std_msgs.msg import Float64
 
