@@ -22,10 +22,10 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q -p no:cacheprovider tests
 
-# The fragile tests (or STRESS_TESTS) in 5 random orders beside two CPU burners (tools/stress.py)
+# The fragile tests (or STRESS_TESTS) in 5 random orders beside two CPU burners (devtools/stress.py)
 STRESS_TESTS ?=
 stress: $(STAMP)
-	$(PY) tools/stress.py $(STRESS_TESTS)
+	$(PY) devtools/stress.py $(STRESS_TESTS)
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
@@ -45,7 +45,7 @@ mutate: $(MUTATE_STAMP)
 		$(VENV)/bin/mutmut run --max-children $(MUTATE_JOBS) > mutants/run.log 2>&1 \
 		|| { tail -50 mutants/run.log; exit 1; }; \
 		echo "mutmut run: $$(( $$(date +%s) - start )) s (log: mutants/run.log)"
-	$(PY) tools/mutation_summary.py
+	$(PY) devtools/mutation_summary.py
 
 clean:
 	rm -rf $(VENV) build install log out

@@ -8,7 +8,7 @@ listed there, then the names listed there that are no longer survivors (killed n
 renumbered by a change of their function: mutmut numbers the mutants of a function in order).
 Exits 1 if the score is below the target (90 %).
 
-Usage: ``tools/mutation_summary.py [ROOT [DOCS]] [--fill-from OLDER ...]``: ROOT holds
+Usage: ``devtools/mutation_summary.py [ROOT [DOCS]] [--fill-from OLDER ...]``: ROOT holds
 ``mutants/`` (default: the working directory), DOCS is the page with the accepted names
 (default: ROOT's ``docs/testing.md``; give this tree's page to summarise a run made in
 another clone). ``--fill-from`` names the roots of earlier runs: a mutant that ROOT's run did

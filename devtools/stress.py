@@ -7,7 +7,7 @@ normal priority for the whole run. Prints one line per run (seed, passed/failed 
 wall time) and a summary; exits 1 if any run failed. The failing tests' names are printed
 with the seed that repeats the order.
 
-Usage: ``tools/stress.py [--runs 5] [--burners 2] [--seed S0] [TESTS ...]`` (default: the
+Usage: ``devtools/stress.py [--runs 5] [--burners 2] [--seed S0] [TESTS ...]`` (default: the
 tests issue 13 calls fragile: the domain ids, lockstep = offline, record -> replay, replay
 timing, the process-level safety tests). ``make stress`` runs it with the defaults;
 ``make stress STRESS_TESTS=tests`` on the whole suite.

@@ -1,7 +1,7 @@
 """
 Apply each of issue 13's five named mutants to a scratch copy and list the tests that fail.
 
-Usage: ``.venv/bin/python tools/named_mutants.py [NAME ...]`` (from the repository root).
+Usage: ``.venv/bin/python devtools/named_mutants.py [NAME ...]`` (from the repository root).
 Each mutant is a one-line text replacement in ``sea_adrc_ros/core``; the copy gets the
 package, the tests, the scenario files and pytest.ini, and the tests listed with the mutant run
 on it (the mutation run's selection, ``setup.cfg [mutmut]``, contains all of them).

@@ -1,5 +1,5 @@
 """
-The mutation-score summary (``tools/mutation_summary.py``) on a small synthetic mutmut tree.
+The mutation-score summary (``devtools/mutation_summary.py``) on a small synthetic mutmut tree.
 
 Pins what the docs' score rests on: killed / accepted / other counts, the stratified sample
 of the mutants without a result (reproducible from its seed) and the sample's kill rate with
@@ -13,7 +13,7 @@ import sys
 
 import pytest
 
-TOOL = Path(__file__).resolve().parents[1] / 'tools' / 'mutation_summary.py'
+TOOL = Path(__file__).resolve().parents[1] / 'devtools' / 'mutation_summary.py'
 SPEC = importlib.util.spec_from_file_location('mutation_summary', TOOL)
 summary = importlib.util.module_from_spec(SPEC)
 SPEC.loader.exec_module(summary)
