@@ -339,7 +339,7 @@ def test_simulate_angles_against_dlsim_with_column_shaped_torque_and_state():
 
 
 # -- spring_resonance, excitation_band ------------------------------------------------------
-def test_spring_resonance_by_hand():
+def test_spring_resonance_is_the_two_inertia_frequency_by_hand():
     # sqrt(k (1/(N^2 I_M) + 1/I_L))/(2 pi) = sqrt(3 (1/2 + 1/2))/(2 pi)
     assert spring_resonance(P) == pytest.approx(math.sqrt(3.0) / (2.0 * math.pi), rel=1e-14)
 
@@ -808,7 +808,7 @@ def test_identify_with_coulomb_friction_takes_a_motor_at_rest():
         assert getattr(result.params, name) == pytest.approx(getattr(TRUE, name), rel=1e-5)
 
 
-def test_fit_statistics_by_hand():
+def test_fit_statistics_are_the_nrmse_and_vaf_by_hand():
     # y = [sin, 2 + cos] over whole periods, y_hat off by 0.1 sin and by a constant 0.2
     t = np.linspace(0.0, 2 * np.pi, 1000, endpoint=False)
     y = np.column_stack([np.sin(t), 2.0 + np.cos(t)])

@@ -520,7 +520,7 @@ def test_bandwidth_of_a_first_order_low_pass_is_its_cutoff(grid, gain):
     assert lti._bandwidth(low_pass(gain, 3.0), grid) == pytest.approx(3.0, rel=1e-7)
 
 
-def test_bandwidth_edge_cases():
+def test_bandwidth_at_the_grid_edges_without_dc_gain_and_at_a_touch_of_minus_3_db():
     grid = np.geomspace(10.0, 100.0, 10)
     # already below at the first point: the first point
     assert lti._bandwidth(low_pass(1.0, 3.0), grid) == 10.0
@@ -885,7 +885,7 @@ def test_analyze_scenario_searches_the_robustness_ranges_by_default():
         assert lo < 1.0 < hi               # the nominal plant is stable: factor 1 is inside
 
 
-def test_design_or_none():
+def test_design_or_none_returns_the_controller_or_the_design_error_message():
     config = FORCE.controller_config('model_eso')
     controller, error = lti.design_or_none(config)
     assert isinstance(controller, SeaController) and error is None

@@ -120,7 +120,7 @@ def test_divergence_is_flagged_by_size_and_by_non_finite_values():
 
 
 # -- the tables' format ---------------------------------------------------------------------------
-def test_format_metric_for_tables():
+def test_a_metric_in_a_table_is_yes_no_a_dash_when_missing_or_four_significant_digits():
     from sea_adrc_ros.core.metrics import format_metric
     assert (format_metric(True), format_metric(False)) == ('yes', 'no')
     assert format_metric(None) == '-' and format_metric(math.nan) == '-'

@@ -83,7 +83,7 @@ def test_a_seed_written_as_a_signed_string_is_taken(tmp_path):
     assert load_scenario(path).seed == 7
 
 
-def test_scenario_messages_and_low_rates():
+def test_a_non_mapping_a_short_list_and_a_too_low_rate_are_refused_by_name():
     from sea_adrc_ros.core.scenario import scenario_from_dict
     with pytest.raises(ValueError, match=r'^a scenario must be a mapping$'):
         scenario_from_dict([1, 2])

@@ -123,7 +123,7 @@ def test_every_force_summary_prints_the_pd_gains_of_eq_12(variant):
         assert '\n  eso: states theta_m, ' in text
 
 
-def test_position_summary_u_d_line_format():
+def test_the_position_summary_writes_u_d_with_its_two_coefficients():
     from sea_adrc_ros.core.summary import design_summary
     text = design_summary(make_controller(ControllerConfig.default('position',
                                                                    variant='model_eso')))
