@@ -14,8 +14,7 @@ from _bad_input_helpers import write_float64_bag, write_json_bag
 from mcap.reader import make_reader
 import pytest
 from sea_adrc_ros.bag.cli import format_start, main as sea_bag
-from sea_adrc_ros.bag.reader import BagReader, clock_kind, MCAP_MAGIC, recover
-from sea_adrc_ros.bag.reader import SIM_TIME_LIMIT_NS
+from sea_adrc_ros.bag.reader import BagReader, clock_kind, MCAP_MAGIC, recover, SIM_TIME_LIMIT_NS
 from sea_adrc_ros.bag.writer import BagWriter
 from sea_adrc_ros.core.errors import InputError
 

@@ -6,8 +6,7 @@ import pytest
 from scipy.signal import cont2discrete, place_poles
 from sea_adrc_ros.core import design
 from sea_adrc_ros.core.design import (acker, char_poly, check_poles, delta_pole, DesignError,
-                                      place_observer, place_observer_structured, zoh,
-                                      zoh_delta)
+                                      place_observer, place_observer_structured, zoh, zoh_delta)
 
 RNG = np.random.default_rng(20210601)
 A3 = np.array([[-1.0, 2.0, 0.0], [0.5, -3.0, 1.0], [0.0, 0.3, -0.2]])

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 from scipy.linalg import expm
-from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.config import ControllerConfig, excitation_profile
 from sea_adrc_ros.core.controllers import SeaController
 from sea_adrc_ros.core.design import DesignError
 from sea_adrc_ros.core.model import state_space
@@ -120,3 +120,8 @@ def test_plant_options_must_be_finite_and_non_negative(name):
     for bad in (-1.0, math.inf, True):
         with pytest.raises(ValueError, match=name):
             SeaPlant(SeaParameters(), 1e-3, **{name: bad})
+
+
+@pytest.mark.parametrize('spec', [None, '', '  ', 'none', ' None '])
+def test_no_torque_excitation_is_none(spec):
+    assert excitation_profile(spec) is None

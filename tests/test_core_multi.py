@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from sea_adrc_ros.core.errors import InputError
-from sea_adrc_ros.core.multi import (ACTUATOR_KEYS, is_multi_actuator_file,
-                                     load_multi_scenario, multi_scenario_from_dict)
+from sea_adrc_ros.core.multi import (ACTUATOR_KEYS, is_multi_actuator_file, load_multi_scenario,
+                                     multi_scenario_from_dict)
 from sea_adrc_ros.core.record import CONTROL_NOISE_METRIC
 from sea_adrc_ros.core.runner import run_multi_scenario, run_scenario
 from sea_adrc_ros.core.scenario import load_scenario

@@ -12,9 +12,9 @@ import tempfile
 from _fuzz_settings import fuzz_settings
 from hypothesis import given, strategies as st
 from sea_adrc_ros.core.errors import InputError
-from sea_adrc_ros.core.multi import (ACTUATOR_KEYS, ACTUATOR_NAME, load_multi_scenario,
-                                     MULTI_SCENARIO_KEYS)
+from sea_adrc_ros.core.multi import ACTUATOR_KEYS, load_multi_scenario, MULTI_SCENARIO_KEYS
 from sea_adrc_ros.core.scenario import MAX_STEPS
+from sea_adrc_ros.core.settings import ACTUATOR_NAME
 import yaml
 
 LEG = Path(__file__).resolve().parents[1] / 'config' / 'scenarios' / 'leg_three_actuators.yaml'

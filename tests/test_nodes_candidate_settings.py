@@ -9,7 +9,8 @@ import math
 
 import pytest
 from rclpy.parameter import Parameter
-from sea_adrc_ros.core.controllers import ControllerConfig, make_controller
+from sea_adrc_ros.core.config import ControllerConfig
+from sea_adrc_ros.core.controllers import make_controller
 from sea_adrc_ros.nodes.controller_node import ControllerNode
 
 LEG = {'actuators': ['hip', 'knee'], 'mode': 'position', 'knee.mode': 'force',
