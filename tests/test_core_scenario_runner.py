@@ -6,10 +6,10 @@ import time
 import numpy as np
 import pytest
 from sea_adrc_ros.core.controllers import SeaController, VARIANTS
+from sea_adrc_ros.core.errors import InputError
 from sea_adrc_ros.core.metrics import compute_metrics
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
-from sea_adrc_ros.core.errors import InputError
 from sea_adrc_ros.core.runner import CSV_COLUMNS, metrics_of, run_closed_loop, run_scenario
 from sea_adrc_ros.core.scenario import (BYTES_PER_STEP, check_run_size, load_scenario,
                                         MAX_STEPS, Scenario, scenario_from_dict, SCENARIO_KEYS)
