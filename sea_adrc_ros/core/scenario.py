@@ -1,6 +1,13 @@
 """
 Scenario files: one paper case (plant, disturbances, setpoint, controllers) in YAML.
 
+One schema (:data:`SCHEMA`) and one reader (:func:`read_scenario`) for both forms: a
+single-actuator file is the K = 1 case, its top level the one actuator's block (with a
+``controllers`` list of compared variants); a K-actuator file has a top-level ``name``,
+``description``, ``duration``, ``rate`` and ``actuators``, a list of blocks with a required
+``name`` and the ``variant`` its controller runs (:mod:`sea_adrc_ros.core.multi`). Defaults,
+ranges and units come from the table in :mod:`sea_adrc_ros.core.settings`.
+
 Every bad file ends in :class:`~sea_adrc_ros.core.errors.InputError` naming the file and the
 key (docs/errors.md): unreadable or malformed YAML, a wrong type, an unknown key (with the
 closest known one), a run larger than :data:`MAX_STEPS`.
@@ -10,7 +17,7 @@ import difflib
 import json
 import math
 from pathlib import Path
-from typing import Optional
+from typing import Optional, Tuple
 
 import yaml
 
@@ -18,11 +25,14 @@ from .controllers import ControllerConfig, DesignError, VARIANTS
 from .errors import InputError
 from .params import SeaParameters
 from .profiles import profile_from_spec
-from .settings import ALL_VARIANTS
+from .settings import ACTUATOR_NAME, ALL_VARIANTS, PLANT_SETTINGS, setting
 
 __all__ = ['BYTES_PER_STEP', 'MAX_STEPS', 'Scenario', 'SCENARIO_KEYS', 'check_run_size',
            'load_scenario', 'scenario_from_dict', 'read_scenario_yaml', 'shared_timing',
-           'unknown_keys_message', 'MULTI_ACTUATOR_KEY']
+           'unknown_keys_message', 'MULTI_ACTUATOR_KEY', 'SCHEMA', 'MULTI_SCENARIO_KEYS',
+           'ACTUATOR_KEYS', 'SHARED_KEYS', 'ActuatorCase', 'MultiScenario', 'read_scenario',
+           'multi_scenario_from_dict', 'load_multi_scenario', 'load_any_scenario',
+           'is_multi_actuator_file', 'default_variant', 'RATE']
 
 MULTI_ACTUATOR_KEY = 'actuators'
 """The top-level key of a K-actuator scenario file (:mod:`sea_adrc_ros.core.multi`)."""
@@ -38,25 +48,66 @@ size check's message; the ROS run logger holds several times more)."""
 _CONTROLLER_FIELDS = {f.name: f for f in fields(ControllerConfig)
                       if f.name not in ('mode', 'variant', 'rate', 'model')}
 
-SCENARIO_KEYS = {
-    'name': 'scenario name',
-    'description': 'what the case shows, and the paper figure',
-    'mode': 'force | position',
-    'duration': 'simulated time [s]',
-    'rate': 'control rate [Hz]',
-    'seed': 'noise seed',
-    'plant': 'overrides of Table 1 for the simulated plant',
-    'controller_model': "overrides of the plant's parameters for the controllers' model",
-    'controller': 'ControllerConfig settings (bandwidths, limits, eso_form)',
-    'setpoint': 'profile spec: tau_d [N m] or load-angle reference [rad]',
-    'load_torque': 'profile spec of the external load torque [N m]',
-    'motor_torque': 'profile spec of an external motor-side torque [N m]',
-    'noise_std_deg': '[motor, load] measurement noise std [deg]',
-    'plant_coulomb_friction': "Coulomb friction on the plant's motor [N m] (not in the model)",
-    'plant_command_delay': 'transport delay of the torque command on the plant [s]',
-    'initial_state': '[theta_m, theta_l, omega_m, omega_l]',
-    'controllers': 'controller variants compared',
-}
+_PLANT = {s.name: s for s in PLANT_SETTINGS}
+RATE = setting('rate')
+"""The control rate's setting: a scenario's ``rate`` default and unit (one table)."""
+SEED, NOISE, INITIAL_STATE = _PLANT['seed'], _PLANT['noise_std_deg'], _PLANT['initial_state']
+FRICTION, DELAY = _PLANT['coulomb_friction'], _PLANT['command_delay']
+DURATION_UNIT = _PLANT['duration'].unit
+
+# The one schema of both forms: (key, where, description[, the K form's description]).
+# where: 'top' (the file's top level in both forms), 'actuator' (the top level of a
+# single-actuator file, one block of a K-actuator file), 'single' (a single-actuator file
+# only), 'K' (the K-actuator file's top level), 'block' (a K-actuator block only).
+SCHEMA = (
+    ('name', 'top', 'scenario name'),
+    ('description', 'top', 'what the case shows, and the paper figure', 'what the case shows'),
+    ('mode', 'actuator', 'force | position'),
+    ('duration', 'top', f'simulated time [{DURATION_UNIT}]',
+     f'simulated time [{DURATION_UNIT}], shared by every actuator'),
+    ('rate', 'top', f'control rate [{RATE.unit}]',
+     f'control rate [{RATE.unit}], shared by every actuator (default {RATE.default:g})'),
+    ('seed', 'actuator', 'noise seed'),
+    ('plant', 'actuator', 'overrides of Table 1 for the simulated plant'),
+    ('controller_model', 'actuator',
+     "overrides of the plant's parameters for the controllers' model"),
+    ('controller', 'actuator', 'ControllerConfig settings (bandwidths, limits, eso_form)'),
+    ('setpoint', 'actuator', 'profile spec: tau_d [N m] or load-angle reference [rad]'),
+    ('load_torque', 'actuator', 'profile spec of the external load torque [N m]'),
+    ('motor_torque', 'actuator', 'profile spec of an external motor-side torque [N m]'),
+    ('noise_std_deg', 'actuator', f'[motor, load] measurement noise std [{NOISE.unit}]'),
+    ('plant_coulomb_friction', 'actuator',
+     f"Coulomb friction on the plant's motor [{FRICTION.unit}] (not in the model)"),
+    ('plant_command_delay', 'actuator',
+     f'transport delay of the torque command on the plant [{DELAY.unit}]'),
+    ('initial_state', 'actuator', '[theta_m, theta_l, omega_m, omega_l]'),
+    ('controllers', 'single', 'controller variants compared'),
+    (MULTI_ACTUATOR_KEY, 'K', 'list of per-actuator blocks (ACTUATOR_KEYS), in actuator order'),
+    ('variant', 'block', 'the one controller variant this actuator runs (default: the first '
+     'of VARIANTS[mode], as a controller node)'),
+)
+"""Every key of a scenario file, in one place; the key tables below are its views."""
+
+
+def _keys(*wheres, k_form=False):
+    return {row[0]: row[3] if k_form and len(row) > 3 else row[2]
+            for row in SCHEMA if row[1] in wheres}
+
+
+SCENARIO_KEYS = _keys('top', 'actuator', 'single')
+"""The keys of a single-actuator scenario file (the K = 1 form)."""
+
+MULTI_SCENARIO_KEYS = _keys('top', 'K', k_form=True)
+"""The top-level keys of a K-actuator scenario file."""
+
+SHARED_KEYS = ('duration', 'rate')
+"""The keys a K-actuator file sets once for every actuator (at its top level)."""
+
+ACTUATOR_KEYS = {key: text for key, text in dict(
+    _keys('actuator', 'top', 'block'),
+    name=f'actuator name (required, unique, {ACTUATOR_NAME.pattern})').items()
+    if key not in SHARED_KEYS}
+"""The keys of one actuator block: a single scenario's, minus ``duration``/``rate``."""
 
 
 @dataclass
@@ -66,8 +117,8 @@ class Scenario:
     name: str
     mode: str
     duration: float
-    rate: float = 1000.0
-    seed: int = 0
+    rate: float = RATE.default
+    seed: int = SEED.default
     description: str = ''
     plant: SeaParameters = field(default_factory=SeaParameters)
     controller_model: SeaParameters = field(default_factory=SeaParameters)
@@ -75,10 +126,10 @@ class Scenario:
     setpoint: object = None
     load_torque: object = None
     motor_torque: object = None
-    noise_std_deg: tuple = (0.0, 0.0)
-    coulomb_friction: float = 0.0
-    command_delay: float = 0.0
-    initial_state: tuple = (0.0, 0.0, 0.0, 0.0)
+    noise_std_deg: tuple = tuple(NOISE.default)
+    coulomb_friction: float = FRICTION.default
+    command_delay: float = DELAY.default
+    initial_state: tuple = tuple(INITIAL_STATE.default)
     controllers: tuple = ()
     source: Optional[str] = None
 
@@ -200,11 +251,13 @@ def _non_negative(key, value, unit):
     return float(value)
 
 
-def _numbers(key, value, count, what):
+def _numbers(key, value, default, what):
+    count = len(default)
     if not value:   # absent, null or []: the default
-        return (0.0,) * count
+        return tuple(float(v) for v in default)
     if isinstance(value, (list, tuple)) and len(value) != count:
-        raise InputError('noise_std_deg needs 2 values, initial_state 4')
+        raise InputError(f'noise_std_deg needs {len(NOISE.default)} values, initial_state '
+                         f'{len(INITIAL_STATE.default)}')
     if not isinstance(value, (list, tuple)) or \
             not all(_is_number(v) and math.isfinite(v) for v in value):
         raise InputError(f'{key} must be a list of {count} finite numbers {what}, '
@@ -283,9 +336,138 @@ def _controllers(mode, value):
     return tuple(value)
 
 
+def default_variant(mode: str) -> str:
+    """Return the variant an actuator block without ``variant`` runs: ``VARIANTS[mode][0]``."""
+    return VARIANTS[mode][0]
+
+
+@dataclass(frozen=True)
+class ActuatorCase:
+    """
+    One actuator of a :class:`MultiScenario`.
+
+    Attributes
+    ----------
+    name : str or None
+        The actuator's name (``hip``), unique in its scenario; None for the one actuator of a
+        single-actuator file (it binds the single-actuator topics).
+    variant : str or None
+        The controller variant it runs; None in a single-actuator file, whose scenario's
+        ``controllers`` are compared one after the other.
+    scenario : Scenario
+        Its single-actuator scenario (shared duration and rate; in a K-actuator file
+        ``controllers == (variant,)`` and the name ``<scenario>/<actuator>``):
+        ``run_scenario(case.scenario, case.variant)`` is this actuator run alone.
+
+    """
+
+    name: Optional[str]
+    variant: Optional[str]
+    scenario: Scenario
+
+
+@dataclass(frozen=True)
+class MultiScenario:
+    """
+    A closed-loop case of K >= 1 actuators stepped together at one rate.
+
+    A single-actuator file is the K = 1 case with ``k_form`` False: one
+    :class:`ActuatorCase` without a name (:attr:`single` is its scenario).
+
+    Attributes
+    ----------
+    name, description : str
+    duration : float
+        Simulated time [s].
+    rate : float
+        Control rate [Hz].
+    actuators : tuple of ActuatorCase
+        In actuator order.
+    source : str, optional
+        The file it was read from.
+    k_form : bool
+        Read from a K-actuator file (a top-level ``actuators`` list): the actuators are
+        named and bound to the K form's array topics.
+
+    """
+
+    name: str
+    description: str
+    duration: float
+    rate: float
+    actuators: Tuple[ActuatorCase, ...]
+    source: Optional[str] = None
+    k_form: bool = True
+
+    @property
+    def steps(self) -> int:
+        """Return the number of control steps."""
+        return int(round(self.duration * self.rate))
+
+    @property
+    def names(self) -> Tuple[str, ...]:
+        """Return the actuator names, in actuator order."""
+        return tuple(case.name for case in self.actuators)
+
+    @property
+    def single(self) -> Optional[Scenario]:
+        """Return the scenario of a single-actuator file (None for a K-actuator one)."""
+        return None if self.k_form else self.actuators[0].scenario
+
+    def case(self, name: str) -> ActuatorCase:
+        """Return the actuator called ``name`` (KeyError if there is none)."""
+        for case in self.actuators:
+            if case.name == name:
+                return case
+        raise KeyError(f'no actuator {name!r}; actuators: {list(self.names)}')
+
+    def with_rate(self, rate) -> 'MultiScenario':
+        """Return a copy at another control rate [Hz] (checked like ``Scenario.with_rate``)."""
+        cases = tuple(replace(c, scenario=c.scenario.with_rate(rate)) for c in self.actuators)
+        return replace(self, rate=cases[0].scenario.rate, actuators=cases)
+
+    def with_duration(self, duration) -> 'MultiScenario':
+        """Return a copy with another simulated time [s] (checked like ``with_rate``)."""
+        cases = tuple(replace(c, scenario=c.scenario.with_duration(duration))
+                      for c in self.actuators)
+        return replace(self, duration=cases[0].scenario.duration, actuators=cases)
+
+
+def read_scenario(data, k_form: bool = False, source=None) -> MultiScenario:
+    """
+    Validate a scenario mapping of either form and build its :class:`MultiScenario`.
+
+    The one reader: a single-actuator file is read as the K = 1 case (its top level is its
+    one actuator's block, with a ``controllers`` list of compared variants), a K-actuator
+    file as the shared ``name``, ``duration`` and ``rate`` and one block per actuator, each
+    block read by the same code.
+
+    Parameters
+    ----------
+    data : dict
+        The file's mapping (:data:`SCENARIO_KEYS`, or :data:`MULTI_SCENARIO_KEYS` with
+        blocks of :data:`ACTUATOR_KEYS`).
+    k_form : bool
+        Read it as a K-actuator file.
+    source : str, optional
+        The file, named in every error.
+
+    Raises
+    ------
+    InputError
+        Naming ``source``, the offending key (``actuators[i] (name): key`` in a block) and
+        what is wrong with it.
+
+    """
+    try:
+        return _read(data, k_form, source)
+    except InputError as error:
+        raise InputError(f'{source}: {error}' if source else str(error)) from None
+
+
 def scenario_from_dict(data: dict, source=None) -> Scenario:
     """
-    Validate a scenario mapping and build the :class:`Scenario`.
+    Validate a single-actuator scenario mapping and build the :class:`Scenario`.
 
     Raises
     ------
@@ -293,55 +475,139 @@ def scenario_from_dict(data: dict, source=None) -> Scenario:
         Naming the offending key (and ``source`` if given) and what is wrong with it.
 
     """
-    try:
-        return _scenario_from_dict(data, source)
-    except InputError as error:
-        raise InputError(f'{source}: {error}' if source else str(error)) from None
+    return read_scenario(data, False, source).actuators[0].scenario
 
 
-def _scenario_from_dict(data, source):
-    if not isinstance(data, dict):
-        raise InputError('a scenario must be a mapping')
-    unknown = [k for k in data if k not in SCENARIO_KEYS]
-    if unknown:
-        raise InputError(_unknown('scenario key', unknown, list(SCENARIO_KEYS)))
-    for key in ('name', 'mode', 'duration'):
-        if key not in data:
-            raise InputError(f'scenario needs {key!r} ({SCENARIO_KEYS[key]})')
-    name, mode = data['name'], data['mode']
+def _name(name):
     if not isinstance(name, (str, int)) or isinstance(name, bool) or not str(name).strip():
         raise InputError(f'name must be a non-empty string, got {name!r:.80}')
-    if not isinstance(mode, str) or mode not in VARIANTS:
-        raise InputError(f'scenario mode must be one of {sorted(VARIANTS)}, got {mode!r:.80}')
-    duration = _positive('duration', data['duration'], 's')
-    rate = _positive('rate', data.get('rate', 1000.0), 'Hz')
-    check_run_size(duration, rate)
-    seed = _integer('seed', data.get('seed', 0), 0, 2 ** 31)
-    description = data.get('description', '')
+    return str(name)
+
+
+def _description(description):
     if isinstance(description, (list, dict)):
         raise InputError(f'scenario description must be text, got {description!r:.80}')
-    plant = _sea('plant', data.get('plant'))
-    model = _sea('controller_model', data.get('controller_model'), base=plant)
-    controller = _controller_settings(data.get('controller'))
-    controllers = _controllers(mode, data.get('controllers'))
-    noise = _numbers('noise_std_deg', data.get('noise_std_deg'), 2, '[motor, load] in deg')
+    return str(description or '')
+
+
+def _read(data, k_form, source):
+    keys = MULTI_SCENARIO_KEYS if k_form else SCENARIO_KEYS
+    if not isinstance(data, dict):
+        raise InputError(f'a {"K-actuator " if k_form else ""}scenario must be a mapping')
+    unknown = [k for k in data if k not in keys]
+    if unknown:
+        message = _unknown('K-actuator scenario key' if k_form else 'scenario key', unknown,
+                           list(keys))
+        if k_form and set(unknown) & set(ACTUATOR_KEYS):
+            message += ' (per-actuator settings go in each block under actuators:)'
+        raise InputError(message)
+    for key in ('name', 'duration', MULTI_ACTUATOR_KEY) if k_form else ('name', 'mode',
+                                                                        'duration'):
+        if key not in data:
+            raise InputError(f'scenario needs {key!r} ({keys[key]})')
+    name = _name(data['name'])
+    if k_form:
+        description = _description(data.get('description', ''))
+    elif not isinstance(data['mode'], str) or data['mode'] not in VARIANTS:
+        raise InputError(f'scenario mode must be one of {sorted(VARIANTS)}, '
+                         f'got {data["mode"]!r:.80}')
+    duration, rate = shared_timing(data['duration'], data.get('rate', RATE.default))
+    if not k_form:
+        scenario = _actuator_scenario(data, name, duration, rate, data.get('controllers'),
+                                      source)
+        return MultiScenario(name=name, description=scenario.description, duration=duration,
+                             rate=rate, actuators=(ActuatorCase(None, None, scenario),),
+                             source=source, k_form=False)
+    blocks = data[MULTI_ACTUATOR_KEY]
+    if not isinstance(blocks, list):
+        raise InputError(f'{MULTI_ACTUATOR_KEY} must be a list of actuator blocks, '
+                         f'got {blocks!r:.80}')
+    if not blocks:
+        raise InputError(f'{MULTI_ACTUATOR_KEY} is empty: a K-actuator scenario needs at '
+                         'least one actuator block')
+    cases, seen = [], {}
+    for index, block in enumerate(blocks):
+        case = _block(index, block, name, duration, rate)
+        if case.name in seen:
+            raise InputError(f'{MULTI_ACTUATOR_KEY}[{index}]: name {case.name!r} is already '
+                             f'the name of {MULTI_ACTUATOR_KEY}[{seen[case.name]}]; actuator '
+                             'names must be unique')
+        seen[case.name] = index
+        cases.append(case)
+    return MultiScenario(name=name, description=description, duration=duration, rate=rate,
+                         actuators=tuple(cases), source=source)
+
+
+def _block(index, block, scenario_name, duration, rate) -> ActuatorCase:
+    """Read block ``index`` of a K-actuator file: its name and variant, then its scenario."""
+    where = f'{MULTI_ACTUATOR_KEY}[{index}]'
+    if not isinstance(block, dict):
+        raise InputError(f'{where} must be a mapping of actuator keys (name, mode, variant, '
+                         f'...), got {block!r:.80}')
+    name = block.get('name')
+    if name is None:
+        raise InputError(f"{where} needs 'name' ({ACTUATOR_KEYS['name']})")
+    if not isinstance(name, str) or not ACTUATOR_NAME.fullmatch(name):
+        raise InputError(f'{where}: name must match {ACTUATOR_NAME.pattern} (a letter, then '
+                         f'letters, digits or _), got {name!r:.80}')
+    where = f'{where} ({name})'
+    unknown = [k for k in block if k not in ACTUATOR_KEYS]
+    if unknown:
+        hints = []
+        if set(unknown) & set(SHARED_KEYS):
+            hints.append('duration and rate are shared: set them at the top level')
+        if 'controllers' in unknown:
+            hints.append('an actuator runs one controller: variant: NAME')
+        hint = f' ({"; ".join(hints)})' if hints else ''
+        raise InputError(f'{where}: ' + _unknown('actuator key', unknown, list(ACTUATOR_KEYS))
+                         + hint)
+    mode = block.get('mode')
+    if not isinstance(mode, str) or mode not in VARIANTS:
+        raise InputError(f'{where}: mode must be one of {sorted(VARIANTS)}, got {mode!r:.80}')
+    variant = block.get('variant')
+    if variant is None:
+        variant = default_variant(mode)
+    if not isinstance(variant, str) or variant not in ALL_VARIANTS[mode]:
+        raise InputError(f'{where}: variant {variant!r:.80} is not a {mode} controller; '
+                         f'choose from {list(VARIANTS[mode])} (or open_loop)')
+    try:
+        scenario = _actuator_scenario(block, f'{scenario_name}/{name}', duration, rate,
+                                      [variant], None)
+    except InputError as error:
+        raise InputError(f'{where}: {error}') from None
+    return ActuatorCase(name=name, variant=variant, scenario=scenario)
+
+
+def _actuator_scenario(values, name, duration, rate, controllers, source) -> Scenario:
+    """Read one actuator's keys (a single file's top level, or a block): its Scenario."""
+    mode = values['mode']
+    seed = _integer('seed', values.get('seed', SEED.default), 0, SEED.maximum + 1)
+    description = _description(values.get('description', ''))
+    plant = _sea('plant', values.get('plant'))
+    model = _sea('controller_model', values.get('controller_model'), base=plant)
+    controller = _controller_settings(values.get('controller'))
+    controllers = _controllers(mode, controllers)
+    noise = _numbers('noise_std_deg', values.get('noise_std_deg'), NOISE.default,
+                     f'[motor, load] in {NOISE.unit}')
     if min(noise) < 0:
-        raise InputError(f'noise_std_deg must be >= 0 deg, got {list(noise)}')
-    friction = _non_negative('plant_coulomb_friction', data.get('plant_coulomb_friction', 0.0),
-                             'N m')
-    delay = _non_negative('plant_command_delay', data.get('plant_command_delay', 0.0), 's')
-    x0 = _numbers('initial_state', data.get('initial_state'), 4,
+        raise InputError(f'noise_std_deg must be >= 0 {NOISE.unit}, got {list(noise)}')
+    friction = _non_negative('plant_coulomb_friction',
+                             values.get('plant_coulomb_friction', FRICTION.default),
+                             FRICTION.unit)
+    delay = _non_negative('plant_command_delay',
+                          values.get('plant_command_delay', DELAY.default), DELAY.unit)
+    x0 = _numbers('initial_state', values.get('initial_state'), INITIAL_STATE.default,
                   '[theta_m rad, theta_l rad, omega_m rad/s, omega_l rad/s]')
     for key in ('setpoint', 'load_torque', 'motor_torque'):
         try:
-            profile_from_spec(data.get(key))   # validate early
+            profile_from_spec(values.get(key))   # validate early
         except (TypeError, ValueError, KeyError) as error:
             raise InputError(f'{key}: {error}') from None
-    scenario = Scenario(name=str(name), mode=mode, duration=duration, rate=rate, seed=seed,
-                        description=str(description or ''),
+    scenario = Scenario(name=name, mode=mode, duration=duration, rate=rate, seed=seed,
+                        description=description,
                         plant=plant, controller_model=model, controller=controller,
-                        setpoint=data.get('setpoint'), load_torque=data.get('load_torque'),
-                        motor_torque=data.get('motor_torque'), noise_std_deg=noise,
+                        setpoint=values.get('setpoint'), load_torque=values.get('load_torque'),
+                        motor_torque=values.get('motor_torque'), noise_std_deg=noise,
                         coulomb_friction=friction, command_delay=delay, initial_state=x0,
                         controllers=controllers, source=source)
     for variant in controllers:
@@ -388,7 +654,7 @@ def read_scenario_yaml(path):
 
 def load_scenario(path) -> Scenario:
     """
-    Read a scenario YAML file (see ``config/scenarios/``).
+    Read a single-actuator scenario YAML file (see ``config/scenarios/``).
 
     Raises
     ------
@@ -396,7 +662,7 @@ def load_scenario(path) -> Scenario:
         If the file cannot be read, is not valid YAML, or is not a valid scenario; the
         message names the file (and the line for a YAML error). A K-actuator file (a
         top-level ``actuators`` list) is refused with a message that says so: it is read by
-        :func:`sea_adrc_ros.core.multi.load_multi_scenario`.
+        :func:`load_multi_scenario`.
 
     """
     data = read_scenario_yaml(path)
@@ -409,9 +675,62 @@ def load_scenario(path) -> Scenario:
     return scenario_from_dict(data, source=str(path))
 
 
-def shared_timing(duration, rate=1000.0):
+def multi_scenario_from_dict(data: dict, source=None) -> MultiScenario:
     """
-    Check the duration and rate a K-actuator scenario shares between its actuators.
+    Validate a K-actuator scenario mapping and build the :class:`MultiScenario`.
+
+    ``read_scenario(data, k_form=True, source)``: see :func:`read_scenario`.
+    """
+    return read_scenario(data, True, source)
+
+
+def load_multi_scenario(path) -> MultiScenario:
+    """
+    Read a K-actuator scenario YAML file (``config/scenarios/leg_three_actuators.yaml``).
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read, is not valid YAML, or is not a valid K-actuator
+        scenario; the message names the file and the key.
+
+    """
+    data = read_scenario_yaml(path)
+    if isinstance(data, dict) and MULTI_ACTUATOR_KEY not in data and 'mode' in data:
+        raise InputError(f'{path}: a single-actuator scenario (no {MULTI_ACTUATOR_KEY}: list); '
+                         'read it with core.scenario.load_scenario')
+    return multi_scenario_from_dict(data, source=str(path))
+
+
+def load_any_scenario(path) -> MultiScenario:
+    """
+    Read a scenario file of either form: a K-actuator one if it has ``actuators``.
+
+    A single-actuator file is the K = 1 case (``k_form`` False, :attr:`MultiScenario.single`
+    its :class:`Scenario`); errors are :func:`load_scenario`'s or
+    :func:`load_multi_scenario`'s.
+    """
+    data = read_scenario_yaml(path)
+    k_form = isinstance(data, dict) and MULTI_ACTUATOR_KEY in data
+    return read_scenario(data, k_form, source=str(path))
+
+
+def is_multi_actuator_file(path) -> bool:
+    """
+    Return whether the YAML file at ``path`` holds a top-level ``actuators`` (K actuators).
+
+    Unreadable or invalid files are not (``False``): loading them reports the error.
+    """
+    try:
+        data = read_scenario_yaml(path)
+    except InputError:
+        return False
+    return isinstance(data, dict) and MULTI_ACTUATOR_KEY in data
+
+
+def shared_timing(duration, rate=RATE.default):
+    """
+    Check the duration and rate of a scenario (shared by a K-actuator one's actuators).
 
     Parameters
     ----------
@@ -423,8 +742,7 @@ def shared_timing(duration, rate=1000.0):
     Returns
     -------
     (float, float)
-        ``(duration, rate)`` as floats, checked like a single scenario's (and against
-        :data:`MAX_STEPS`).
+        ``(duration, rate)`` as floats, checked against :data:`MAX_STEPS`.
 
     Raises
     ------
@@ -432,8 +750,8 @@ def shared_timing(duration, rate=1000.0):
         If either is not a finite number > 0, or the run is too large.
 
     """
-    duration = _positive('duration', duration, 's')
-    rate = _positive('rate', rate, 'Hz')
+    duration = _positive('duration', duration, DURATION_UNIT)
+    rate = _positive('rate', rate, RATE.unit)
     check_run_size(duration, rate)
     return duration, rate
 
