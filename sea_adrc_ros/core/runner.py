@@ -5,10 +5,11 @@ A scenario with measurement noise is run twice, the second time without noise (i
 so the record knows ``RMS(u - u_clean)``, the control noise
 (:func:`~sea_adrc_ros.core.record.control_noise_rms`).
 
-A K-actuator scenario (:mod:`~sea_adrc_ros.core.multi`) runs its K controllers as one
-:class:`~sea_adrc_ros.core.bank.ControllerBank` against K plants
-(:func:`run_multi_scenario`); each actuator's record is what :func:`run_scenario` gives for
-that actuator alone (to 1e-12, the bank's rounding).
+One closed loop (:func:`closed_loop`) runs K >= 1 plants: one actuator on its controller's
+own step (:func:`run_scenario`, the K = 1 case), K on one
+:class:`~sea_adrc_ros.core.bank.ControllerBank` (:func:`run_multi_scenario`); each
+actuator's record is what :func:`run_scenario` gives for that actuator alone (to 1e-12, the
+bank's rounding).
 """
 from dataclasses import replace
 import time
@@ -18,14 +19,13 @@ import numpy as np
 
 from .bank import ControllerBank
 from .controllers import SeaController
-from .multi import ActuatorCase, MultiScenario
 from .plant import SeaPlant
 from .profiles import profile_from_spec
 from .record import COLUMN_NAMES, RunRecord
-from .scenario import check_run_size, MAX_STEPS, Scenario
+from .scenario import check_run_size, MAX_STEPS, MultiScenario, Scenario
 
-__all__ = ['RunResult', 'run_scenario', 'run_closed_loop', 'CSV_COLUMNS', 'scenario_record',
-           'metrics_of', 'has_noise', 'noise_free_torque', 'run_multi_closed_loop',
+__all__ = ['RunResult', 'run_scenario', 'closed_loop', 'run_closed_loop', 'CSV_COLUMNS',
+           'scenario_record', 'metrics_of', 'has_noise', 'noise_free_torque', 'run_multi_closed_loop',
            'run_multi_scenario', 'actuator_label']
 
 CSV_COLUMNS = COLUMN_NAMES
@@ -35,14 +35,102 @@ RunResult = RunRecord
 """An offline run is a :class:`~sea_adrc_ros.core.record.RunRecord` like any other."""
 
 
+def closed_loop(plants: Sequence[SeaPlant], controllers: Sequence[SeaController], setpoints,
+                steps, progress=None) -> List[tuple]:
+    """
+    Run K >= 1 plants and their controllers for ``steps`` periods: the one closed loop.
+
+    Per step ``k`` (time ``t_k = k dt``), what the ROS lockstep does too: every plant's
+    ``y_k = plant.measure()`` and ``r_k = setpoint(t_k)``, the K torques
+    ``u_k = step(y_k, r_k)``, record, every ``plant.step(u_k)``. One actuator is stepped by
+    its controller's own :meth:`SeaController.step`, K > 1 by one
+    :class:`~sea_adrc_ros.core.bank.ControllerBank` (the same numbers to its rounding). A
+    plant that diverges (non-finite or beyond 1e9) leaves NaN rows from that step on; the
+    others go on (the bank is rebuilt without it, each controller keeping its state).
+
+    Parameters
+    ----------
+    plants : sequence of SeaPlant
+        One per actuator, all with the same ``dt`` [s].
+    controllers : sequence of SeaController
+        One per actuator, in the same order.
+    setpoints : sequence of profile specs
+        One per actuator (N m in force mode, rad in position mode).
+    steps : int
+        Control periods.
+    progress : callable(k, steps), optional
+        Called every 1000 steps.
+
+    Returns
+    -------
+    list of (columns, estimates)
+        Per actuator: a dict of :data:`CSV_COLUMNS` arrays (steps,) and its controller's
+        estimates (steps, n_estimates).
+
+    Raises
+    ------
+    InputError
+        If ``steps`` exceeds :data:`~sea_adrc_ros.core.scenario.MAX_STEPS` (checked before
+        anything is allocated; the message gives the memory it would take).
+    ValueError
+        If the counts differ or the plants do not share one ``dt``.
+
+    """
+    plants, controllers = list(plants), list(controllers)
+    profiles = [profile_from_spec(spec) for spec in setpoints]
+    if not len(plants) == len(controllers) == len(profiles) or not plants:
+        raise ValueError(f'need as many plants, controllers and setpoints (at least one), '
+                         f'got {len(plants)}, {len(controllers)} and {len(profiles)}')
+    if len({plant.dt for plant in plants}) != 1:
+        raise ValueError('the plants of one run must share one period dt')
+    if steps > MAX_STEPS:
+        check_run_size(steps * plants[0].dt, 1.0 / plants[0].dt)
+    data = [np.full((steps, len(CSV_COLUMNS)), np.nan) for _ in plants]
+    estimates = [np.full((steps, len(c.estimate_names)), np.nan) for c in controllers]
+    live = list(range(len(plants)))                  # the actuators not diverged
+    step = _stepper(controllers, live)
+    for k in range(steps):
+        samples = []                                 # (actuator, t_k, x_k, y_k, r_k)
+        for j in live:
+            plant = plants[j]
+            t = plant.t
+            y = plant.measure()
+            samples.append((j, t, plant.x, y, profiles[j].value(t)))
+        if any(_diverged(s[2]) for s in samples):    # NaN rows from here on
+            samples = [s for s in samples if not _diverged(s[2])]
+            live = [s[0] for s in samples]
+            if not live:
+                break
+            step = _stepper(controllers, live)
+        torques = step(samples)
+        for (j, t, x, y, r), u in zip(samples, torques):
+            data[j][k] = _sample_row(plants[j], t, x, y, u, r)
+            estimates[j][k] = controllers[j].estimates()
+            plants[j].step(u)
+        if progress is not None and k % 1000 == 0:
+            progress(k, steps)
+    return [({name: d[:, i] for i, name in enumerate(CSV_COLUMNS)}, e)
+            for d, e in zip(data, estimates)]
+
+
+def _stepper(controllers, live):
+    """Return ``step(samples) -> torques`` of the ``live`` controllers (one, or a bank)."""
+    if len(live) == 1:
+        one = controllers[live[0]].step
+        return lambda samples: (one(samples[0][3], samples[0][4]),)
+    bank = ControllerBank([controllers[j] for j in live])
+    return lambda samples: bank.step([s[3] for s in samples],
+                                     [s[4] for s in samples]).tolist()
+
+
+run_multi_closed_loop = closed_loop
+"""The closed loop of K actuators (:func:`closed_loop`, the name K-form callers use)."""
+
+
 def run_closed_loop(plant: SeaPlant, controller: SeaController, setpoint, steps,
                     progress=None):
     """
-    Run ``steps`` periods: measure, compute, record, then apply the torque for one period.
-
-    The order per step ``k`` (time ``t_k = k dt``) is what the ROS lockstep does too:
-    ``y_k = plant.measure()``, ``r_k = setpoint(t_k)``, ``u_k = controller.step(y_k, r_k)``,
-    record, ``plant.step(u_k)``.
+    Run one plant and its controller: :func:`closed_loop`'s K = 1 case.
 
     Returns
     -------
@@ -51,29 +139,10 @@ def run_closed_loop(plant: SeaPlant, controller: SeaController, setpoint, steps,
     Raises
     ------
     InputError
-        If ``steps`` exceeds :data:`~sea_adrc_ros.core.scenario.MAX_STEPS` (checked before
-        anything is allocated; the message gives the memory it would take).
+        If ``steps`` exceeds :data:`~sea_adrc_ros.core.scenario.MAX_STEPS`.
 
     """
-    if steps > MAX_STEPS:
-        check_run_size(steps * plant.dt, 1.0 / plant.dt)
-    profile = profile_from_spec(setpoint)
-    data = np.full((steps, len(CSV_COLUMNS)), np.nan)
-    estimates = np.full((steps, len(controller.estimate_names)), np.nan)
-    for k in range(steps):
-        t = plant.t
-        y = plant.measure()
-        r = profile.value(t)
-        x = plant.x
-        if _diverged(x):
-            break                                         # diverged: leave NaN rows
-        u = controller.step(y, r)
-        data[k] = _sample_row(plant, t, x, y, u, r)
-        estimates[k] = controller.estimates()
-        plant.step(u)
-        if progress is not None and k % 1000 == 0:
-            progress(k, steps)
-    return {name: data[:, i] for i, name in enumerate(CSV_COLUMNS)}, estimates
+    return closed_loop([plant], [controller], [setpoint], steps, progress)[0]
 
 
 def _sample_row(plant: SeaPlant, t, x, y, u, r):
@@ -118,15 +187,30 @@ def scenario_record(scenario: Scenario, variant: str, columns, estimate_names=()
     return record
 
 
-def _run_columns(scenario: Scenario, variant: str, seed):
-    config = scenario.controller_config(variant)
-    controller = SeaController(config)
-    options = scenario.plant_options()         # torques, noise, initial state, friction, delay
-    if seed is not None:
-        options['seed'] = seed
-    plant = SeaPlant(scenario.plant, config.dt, **options)
-    columns, estimates = run_closed_loop(plant, controller, scenario.setpoint, scenario.steps)
-    return columns, estimates, controller.estimate_names
+def _run_columns(runs: Sequence[tuple], steps, seed=None) -> List[tuple]:
+    """
+    Build the controller and plant of each ``(scenario, variant)`` and run them together.
+
+    Returns ``[(columns, estimates, estimate_names)]`` in the order of ``runs``; ``seed``
+    [int] replaces every scenario's noise seed.
+    """
+    controllers, plants = [], []
+    for scenario, variant in runs:
+        controller = SeaController(scenario.controller_config(variant))
+        options = scenario.plant_options()     # torques, noise, initial state, friction, delay
+        if seed is not None:
+            options['seed'] = seed
+        controllers.append(controller)
+        plants.append(SeaPlant(scenario.plant, controller.dt, **options))
+    results = closed_loop(plants, controllers, [scenario.setpoint for scenario, _ in runs],
+                          steps)
+    return [(columns, estimates, controller.estimate_names)
+            for (columns, estimates), controller in zip(results, controllers)]
+
+
+def _quiet(scenario: Scenario) -> Scenario:
+    """Return ``scenario`` without measurement noise (its noise-free twin)."""
+    return replace(scenario, noise_std_deg=(0.0,) * len(scenario.noise_std_deg))
 
 
 def noise_free_torque(scenario: Scenario, variant: str):
@@ -137,8 +221,32 @@ def noise_free_torque(scenario: Scenario, variant: str):
     ``noise_std_deg = (0, 0)``); any producer of a record of that run (the ROS run logger
     too) passes it as ``clean_torque`` to get ``control_noise_rms``.
     """
-    clean = replace(scenario, noise_std_deg=(0.0, 0.0))
-    return _run_columns(clean, variant, None)[0]['tau_m']
+    clean = _quiet(scenario)
+    return _run_columns([(clean, variant)], clean.steps)[0][0]['tau_m']
+
+
+def _run_records(runs: Sequence[tuple], steps, seed=None, clean_twin=None) -> List[RunRecord]:
+    """
+    Run every ``(scenario, variant)`` of ``runs`` together; return a record each.
+
+    The runs whose scenario has noise (every run with ``clean_twin`` True, none with False)
+    run once more together without it, for ``control_noise_rms``; ``wall_time`` is the
+    noisy run's [s].
+    """
+    start = time.perf_counter()
+    results = _run_columns(runs, steps, seed)
+    wall = time.perf_counter() - start
+    twins = [i for i, (scenario, _) in enumerate(runs)
+             if (has_noise(scenario) if clean_twin is None else clean_twin)]
+    clean = {}
+    if twins:
+        quiet = [(_quiet(runs[i][0]), runs[i][1]) for i in twins]
+        for i, (columns, _, _) in zip(twins, _run_columns(quiet, steps)):
+            clean[i] = columns['tau_m']
+    return [scenario_record(scenario, variant, columns, names, estimates, wall_time=wall,
+                            clean_torque=clean.get(i))
+            for i, ((scenario, variant), (columns, estimates, names))
+            in enumerate(zip(runs, results))]
 
 
 def run_scenario(scenario: Scenario, variant: str, rate=None, seed=None,
@@ -165,14 +273,7 @@ def run_scenario(scenario: Scenario, variant: str, rate=None, seed=None,
     if rate is not None:
         scenario = scenario.with_rate(rate)
     check_run_size(scenario.duration, scenario.rate)   # before the plant's arrays exist
-    if clean_twin is None:
-        clean_twin = has_noise(scenario)
-    start = time.perf_counter()
-    columns, estimates, names = _run_columns(scenario, variant, seed)
-    wall = time.perf_counter() - start
-    clean_torque = noise_free_torque(scenario, variant) if clean_twin else None
-    return scenario_record(scenario, variant, columns, names, estimates,
-                           wall_time=wall, clean_torque=clean_torque)
+    return _run_records([(scenario, variant)], scenario.steps, seed, clean_twin)[0]
 
 
 def metrics_of(result: RunRecord, scenario: Scenario) -> dict:
@@ -184,88 +285,6 @@ def metrics_of(result: RunRecord, scenario: Scenario) -> dict:
 def actuator_label(actuator: str, variant: str) -> str:
     """Return the record label of an actuator's run: ``'<actuator>/<variant>'``."""
     return f'{actuator}/{variant}'
-
-
-def run_multi_closed_loop(plants: Sequence[SeaPlant], controllers: Sequence[SeaController],
-                          setpoints, steps) -> List[tuple]:
-    """
-    Run K plants and their K controllers (one batched bank) for ``steps`` periods.
-
-    The order per step ``k`` is :func:`run_closed_loop`'s, for all K at once: measure every
-    plant, every setpoint, one :meth:`ControllerBank.step`, record, step every plant. A
-    plant that diverges (non-finite or beyond 1e9) leaves NaN rows from that step on, as
-    :func:`run_closed_loop` does; the others go on (the bank is rebuilt without it, each
-    controller keeping its state).
-
-    Parameters
-    ----------
-    plants : sequence of SeaPlant
-        One per actuator, all with the same ``dt`` [s].
-    controllers : sequence of SeaController
-        One per actuator, in the same order.
-    setpoints : sequence of profile specs
-        One per actuator (N m in force mode, rad in position mode).
-    steps : int
-        Control periods.
-
-    Returns
-    -------
-    list of (columns, estimates)
-        Per actuator, what :func:`run_closed_loop` returns.
-
-    Raises
-    ------
-    InputError
-        If ``steps`` exceeds :data:`~sea_adrc_ros.core.scenario.MAX_STEPS`.
-    ValueError
-        If the counts differ or the plants do not share one ``dt``.
-
-    """
-    plants, controllers = list(plants), list(controllers)
-    profiles = [profile_from_spec(spec) for spec in setpoints]
-    if not len(plants) == len(controllers) == len(profiles) or not plants:
-        raise ValueError(f'need as many plants, controllers and setpoints (at least one), '
-                         f'got {len(plants)}, {len(controllers)} and {len(profiles)}')
-    if len({plant.dt for plant in plants}) != 1:
-        raise ValueError('the plants of one run must share one period dt')
-    if steps > MAX_STEPS:
-        check_run_size(steps * plants[0].dt, 1.0 / plants[0].dt)
-    data = [np.full((steps, len(CSV_COLUMNS)), np.nan) for _ in plants]
-    estimates = [np.full((steps, len(c.estimate_names)), np.nan) for c in controllers]
-    live = list(range(len(plants)))                  # the actuators not diverged
-    bank = ControllerBank(controllers)
-    for k in range(steps):
-        samples = []                                 # (actuator, t_k, x_k, y_k, r_k)
-        for j in live:
-            plant = plants[j]
-            t = plant.t
-            y = plant.measure()
-            samples.append((j, t, plant.x, y, profiles[j].value(t)))
-        if any(_diverged(x) for _, _, x, _, _ in samples):   # NaN rows from here on
-            samples = [s for s in samples if not _diverged(s[2])]
-            live = [j for j, _, _, _, _ in samples]
-            if not live:
-                break
-            bank = ControllerBank([controllers[j] for j in live])
-        torques = bank.step([s[3] for s in samples], [s[4] for s in samples]).tolist()
-        for (j, t, x, y, r), u in zip(samples, torques):
-            data[j][k] = _sample_row(plants[j], t, x, y, u, r)
-            estimates[j][k] = controllers[j].estimates()
-        for (j, _, _, _, _), u in zip(samples, torques):
-            plants[j].step(u)
-    return [({name: d[:, i] for i, name in enumerate(CSV_COLUMNS)}, e)
-            for d, e in zip(data, estimates)]
-
-
-def _multi_columns(cases: Sequence[ActuatorCase], steps):
-    """Build the K controllers and plants of ``cases`` and run them together."""
-    controllers = [SeaController(c.scenario.controller_config(c.variant)) for c in cases]
-    plants = [SeaPlant(c.scenario.plant, controller.dt, **c.scenario.plant_options())
-              for c, controller in zip(cases, controllers)]
-    runs = run_multi_closed_loop(plants, controllers, [c.scenario.setpoint for c in cases],
-                                 steps)
-    return [(columns, estimates, controller.estimate_names)
-            for (columns, estimates), controller in zip(runs, controllers)]
 
 
 def run_multi_scenario(multi: MultiScenario, clean_twin=None) -> Dict[str, RunRecord]:
@@ -292,20 +311,8 @@ def run_multi_scenario(multi: MultiScenario, clean_twin=None) -> Dict[str, RunRe
     """
     check_run_size(multi.duration, multi.rate)       # before the plants' arrays exist
     cases = list(multi.actuators)
-    start = time.perf_counter()
-    runs = _multi_columns(cases, multi.steps)
-    wall = time.perf_counter() - start
-    twins = [c for c in cases if (has_noise(c.scenario) if clean_twin is None else clean_twin)]
-    clean = {}
-    if twins:
-        quiet = [replace(c, scenario=replace(c.scenario, noise_std_deg=(0.0, 0.0)))
-                 for c in twins]
-        for case, (columns, _, _) in zip(twins, _multi_columns(quiet, multi.steps)):
-            clean[case.name] = columns['tau_m']
-    records = {}
-    for case, (columns, estimates, names) in zip(cases, runs):
-        record = scenario_record(case.scenario, case.variant, columns, names, estimates,
-                                 wall_time=wall, clean_torque=clean.get(case.name))
+    records = _run_records([(c.scenario, c.variant) for c in cases], multi.steps,
+                           clean_twin=clean_twin)
+    for case, record in zip(cases, records):
         record.label = actuator_label(case.name, case.variant)
-        records[case.name] = record
-    return records
+    return {case.name: record for case, record in zip(cases, records)}
