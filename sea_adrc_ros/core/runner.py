@@ -25,8 +25,8 @@ from .record import COLUMN_NAMES, RunRecord
 from .scenario import check_run_size, MAX_STEPS, MultiScenario, Scenario
 
 __all__ = ['RunResult', 'run_scenario', 'closed_loop', 'run_closed_loop', 'CSV_COLUMNS',
-           'scenario_record', 'metrics_of', 'has_noise', 'noise_free_torque', 'run_multi_closed_loop',
-           'run_multi_scenario', 'actuator_label']
+           'scenario_record', 'metrics_of', 'has_noise', 'noise_free_torque',
+           'run_multi_closed_loop', 'run_multi_scenario', 'actuator_label']
 
 CSV_COLUMNS = COLUMN_NAMES
 """Per-step columns (:data:`sea_adrc_ros.core.record.COLUMNS` has their units)."""
