@@ -27,7 +27,7 @@ from sea_adrc_ros.core.errors import (add_version_argument, check_output_file, I
                                       run_cli)
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.record import load_torque_estimate
-from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX
+from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX, setting
 from sea_adrc_ros.tools.analysis import (CLOCK, estimate_unit, is_multi_actuator_bag,
                                          load_multi_bag, load_recorded_run, reevaluate)
 
@@ -133,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--actuator', metavar='NAME', default=None,
                         help='the actuator to re-evaluate in a K-actuator bag (of the K-form '
                              'nodes; required there, e.g. --actuator knee)')
-    parser.add_argument('--mode', choices=('force', 'position'), default=None,
+    parser.add_argument('--mode', choices=setting('mode').choices, default=None,
                         help="mode to run in (default: the recorded controller's)")
     for s in _SETTINGS:
         unit = f' [{s.unit}]' if s.unit else ''

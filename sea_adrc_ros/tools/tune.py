@@ -21,7 +21,7 @@ from sea_adrc_ros.core.controllers import ControllerConfig
 from sea_adrc_ros.core.errors import (add_version_argument, check_output_file, InputError,
                                       run_cli)
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
-from sea_adrc_ros.core.settings import VARIANTS
+from sea_adrc_ros.core.settings import setting, VARIANTS
 from sea_adrc_ros.tools.analyze import analyze_configurations
 from sea_adrc_ros.tools.model_file import read_sea_model
 
@@ -230,12 +230,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--model', metavar='FILE',
                         help='params file (model.*), scenario (plant:) or mapping; default '
                              'Table 1')
-    parser.add_argument('--mode', choices=('force', 'position'), default='force',
-                        help='control mode (default force)')
+    mode, rate = setting('mode'), setting('rate')
+    parser.add_argument('--mode', choices=mode.choices, default=mode.default,
+                        help=f'control mode (default {mode.default})')
     parser.add_argument('--controller', action='append', metavar='NAME',
                         help='variant to consider (repeatable; default every variant of '
                              'the mode)')
-    parser.add_argument('--rate', type=float, default=1000.0, help='control rate [Hz]')
+    parser.add_argument('--rate', type=float, default=rate.default,
+                        help=f'control rate [{rate.unit}]')
     parser.add_argument('--noise-std-deg', type=float, nargs='+', default=[1.14],
                         metavar='DEG', help='measurement noise std [deg]: one value for '
                                             'both angles or motor and load')
