@@ -13,9 +13,9 @@ from _report_bags import (FLOAT64, NOT_CDR, offline_run, raw_bag, WALL_ORIGIN_NS
 import numpy as np
 import pytest
 from sea_adrc_ros.core.errors import InputError
-from sea_adrc_ros.tools.analysis import (CLOCK, divergence_time, load_recorded_run,
-                                         run_metrics, SIM_TIME, start_transient_end,
-                                         TIME_ORIGIN, WALL_CLOCK)
+from sea_adrc_ros.tools.analysis import (CLOCK, divergence_time, run_metrics, SIM_TIME,
+                                         start_transient_end, TIME_ORIGIN, WALL_CLOCK)
+from sea_adrc_ros.tools.records import load_recorded_run
 
 
 @pytest.fixture(scope='module')

@@ -15,7 +15,8 @@ from _report_bags import offline_run, WALL_ORIGIN_NS, write_user_bag
 import numpy as np
 import pytest
 from sea_adrc_ros import __version__
-from sea_adrc_ros.tools.analysis import load_recorded_run, reevaluate
+from sea_adrc_ros.tools.analysis import reevaluate
+from sea_adrc_ros.tools.records import load_recorded_run
 from sea_adrc_ros.tools.reeval import build_parser, main, plot_reevaluation
 
 

@@ -99,7 +99,7 @@ def read_initial(path) -> SeaParameters:
 
 def load_segments(path):
     """Return ``(segments, model)``: the bag's fit segments and its controller's model."""
-    from .analysis import load_recorded_run
+    from .records import load_recorded_run
     run = load_recorded_run(path)
     c = run.columns
     return segments_from_columns(c['t'], c['tau_m'], c['theta_m_meas'], c['theta_l_meas'],

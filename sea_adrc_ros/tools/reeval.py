@@ -28,8 +28,8 @@ from sea_adrc_ros.core.errors import (add_version_argument, check_output_file, I
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.record import load_torque_estimate
 from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX, setting
-from sea_adrc_ros.tools.analysis import (CLOCK, estimate_unit, is_multi_actuator_bag,
-                                         load_multi_bag, load_recorded_run, reevaluate)
+from sea_adrc_ros.tools.analysis import CLOCK, estimate_unit, reevaluate
+from sea_adrc_ros.tools.records import is_multi_actuator_bag, load_multi_bag, load_recorded_run
 
 __all__ = ['main', 'compare', 'build_parser', 'check_image_file', 'summary_unit',
            'plot_reevaluation', 'DESCRIPTION', 'load_run']
@@ -181,7 +181,7 @@ def load_run(bag, actuator=None):
     bag : str or Path
         MCAP file or bag folder.
     actuator : str, optional
-        The actuator of a K-actuator bag (:func:`~sea_adrc_ros.tools.analysis.
+        The actuator of a K-actuator bag (:func:`~sea_adrc_ros.tools.records.
         is_multi_actuator_bag`); required for such a bag, refused for a single one.
 
     Raises
