@@ -4,6 +4,9 @@ Compose the plant, controller and setpoint nodes (and optionally a recorder) in 
 ``sea_bringup SCENARIO.yaml [--controller NAME]... [--csv OUT.csv] [--record PATH.mcap]``
 runs a scenario (``sea_adrc_ros.core.scenario``) through the ROS nodes in lockstep; each run
 is a :class:`~sea_adrc_ros.core.record.RunRecord`, so the CSV is ``sea_sim``'s (one writer).
+One path for K >= 1 actuators (:func:`as_run`): a single-actuator scenario binds the
+single-actuator topics and parameter names (one composition per compared controller), a
+K-actuator one the array topics and ``<actuator>.<setting>`` parameters (one composition).
 
 Who steps what (lockstep): the plant node publishes ``/clock`` = t_k and sample k; the
 setpoint node answers ``/clock`` with the setpoint of sample k+1 (so the one for sample k
@@ -13,35 +16,37 @@ sample k+1. The per-step order is the offline runner's: measure, setpoint(t_k), 
 step, plant step -- so noise-free runs agree with ``run_scenario`` to rounding.
 """
 import argparse
+from dataclasses import replace
 import json
 import os
 import time
-from typing import Dict, List, Optional
+from typing import List, Optional
 
-import numpy as np
 import rclpy
 from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sea_adrc_ros.core.errors import add_version_argument, check_output_file, help_line
 from sea_adrc_ros.core.errors import InputError
 from sea_adrc_ros.core.errors import one_line, run_cli, USER_ERRORS
 from sea_adrc_ros.core.params import SEA_FIELDS
-from sea_adrc_ros.core.record import COLUMN_NAMES, empty_columns, RunRecord, TRUTH_COLUMNS
-from sea_adrc_ros.core.record import write_csv
-from sea_adrc_ros.core.runner import scenario_record
-from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX
+from sea_adrc_ros.core.record import COLUMN_NAMES, write_csv
+from sea_adrc_ros.core.scenario import ActuatorCase, MultiScenario
+from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX, setting
+from sea_adrc_ros.core.settings import SETPOINT_SETTINGS
 from sea_adrc_ros.nodes.process import make_executor, spin_until
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.domain import foreign_participants
-from sea_adrc_ros.ros.msgs import named_values_to_dict, pick_joint, stamp_to_ns
-from sea_adrc_ros.ros.qos import ANALYSIS_QOS, COMMAND_QOS, SENSOR_QOS
-from sensor_msgs.msg import JointState
+from sea_adrc_ros.tools.records import logged_records, RunLogger
 
 __all__ = ['Composition', 'build_parser', 'compose', 'run_ros_scenario', 'CSV_COLUMNS', 'main',
-           'compose_multi', 'run_ros_multi_scenario', 'MultiRunLogger']
+           'as_run', 'plant_parameters', 'controller_parameters', 'setpoint_parameters',
+           'run_ros_multi_scenario', 'multi_plant_parameters', 'multi_controller_parameters',
+           'multi_setpoint_parameters', 'RunLogger', 'WATCHED_TOPICS', 'MULTI_WATCHED_TOPICS']
 
 CSV_COLUMNS = COLUMN_NAMES
+
+MEASUREMENT_TIMEOUT = setting('measurement_timeout')
+PROFILE = {s.name: s for s in SETPOINT_SETTINGS}['profile']
 
 
 def _spec(value) -> str:
@@ -49,8 +54,67 @@ def _spec(value) -> str:
     return '' if value is None else json.dumps(value)
 
 
-def plant_parameters(scenario, duration=None, publish_truth=True) -> List[Parameter]:
-    """Return plant node parameters for ``scenario`` (lockstep, started by :func:`compose`)."""
+def _form(scenario) -> MultiScenario:
+    """Return ``scenario`` as K >= 1 actuators (a single-actuator one: K = 1, no variant)."""
+    if isinstance(scenario, MultiScenario):
+        return scenario
+    return MultiScenario(name=scenario.name, description=scenario.description,
+                         duration=scenario.duration, rate=scenario.rate,
+                         actuators=(ActuatorCase(None, None, scenario),),
+                         source=scenario.source, k_form=False)
+
+
+def as_run(scenario, variant: Optional[str] = None) -> MultiScenario:
+    """
+    Return what one composition runs: ``scenario`` as K >= 1 actuators with their variants.
+
+    Parameters
+    ----------
+    scenario : Scenario or MultiScenario
+        A single-actuator scenario (the K = 1 case: its one actuator binds the
+        single-actuator topics and runs ``variant``) or a K-actuator one (each actuator its
+        own variant, on the array topics).
+    variant : str, optional
+        The controller of a single-actuator scenario (required there).
+
+    Raises
+    ------
+    ValueError
+        For a single-actuator scenario without ``variant``, or a K-actuator one with it.
+
+    """
+    run = _form(scenario)
+    if run.k_form:
+        if variant is not None:
+            raise ValueError('a K-actuator scenario gives each actuator its variant')
+        return run
+    if variant is None and run.actuators[0].variant is None:
+        raise ValueError(f'{run.name}: a single-actuator run needs the variant to run')
+    if variant is None:
+        return run
+    return replace(run, actuators=(replace(run.actuators[0], variant=variant),))
+
+
+def _bind(run: MultiScenario, own: List[List[Parameter]], per_actuator) -> List[Parameter]:
+    """
+    Bind each actuator's parameters ``own`` to one node of ``run``'s form.
+
+    A single-actuator run takes its one actuator's parameters as they are (the node's
+    single-actuator names); a K-actuator run sets ``actuators``, the node-level parameters
+    once (the first actuator's) and every ``per_actuator`` one as ``<actuator>.<name>``.
+    """
+    if not run.k_form:
+        return list(own[0])
+    params = [Parameter('actuators', value=list(run.names))]
+    params += [p for p in own[0] if p.name not in per_actuator]
+    for case, mine in zip(run.actuators, own):
+        params += [Parameter(f'{case.name}.{p.name}', value=p.value) for p in mine
+                   if p.name in per_actuator]
+    return params
+
+
+def _plant_settings(scenario, duration, publish_truth) -> List[Parameter]:
+    """Return one actuator's plant parameters (lockstep, started by :func:`compose`)."""
     p = scenario.plant
     return [Parameter('timing', value='lockstep'),
             Parameter('publish_truth', value=bool(publish_truth)),
@@ -68,18 +132,27 @@ def plant_parameters(scenario, duration=None, publish_truth=True) -> List[Parame
         [Parameter('sea.' + f, value=float(getattr(p, f))) for f in SEA_FIELDS]
 
 
-def controller_parameters(scenario, variant: str, sim_time=True,
-                          publish_estimates=True) -> List[Parameter]:
+def plant_parameters(scenario, duration=None, publish_truth=True) -> List[Parameter]:
     """
-    Return the controller node's parameters for ``variant`` of ``scenario``.
+    Return the plant node's parameters for ``scenario`` (lockstep, started by :func:`compose`).
 
-    Same config as the offline runner: ``scenario.controller_config(variant)``.
+    ``scenario`` is a single-actuator :class:`~sea_adrc_ros.core.scenario.Scenario` (the
+    node's single-actuator parameters) or a K-actuator ``MultiScenario`` (the loop's, then
+    ``<actuator>.<setting>``).
     """
+    from sea_adrc_ros.nodes.plant_node import ACTUATOR_PLANT_SETTINGS
+    run = _form(scenario)
+    own = [_plant_settings(case.scenario, duration, publish_truth) for case in run.actuators]
+    return _bind(run, own, {s.name for s in ACTUATOR_PLANT_SETTINGS})
+
+
+def _controller_settings(scenario, variant, sim_time, publish_estimates) -> List[Parameter]:
+    """Return one actuator's controller parameters: ``scenario.controller_config(variant)``."""
     cfg = scenario.controller_config(variant)
     params = [Parameter('use_sim_time', value=bool(sim_time)),
               Parameter('publish_estimates', value=bool(publish_estimates)),
               # lockstep: the plant waits for us, however slow the wall clock is
-              Parameter('measurement_timeout', value=60.0),
+              Parameter('measurement_timeout', value=float(MEASUREMENT_TIMEOUT.maximum)),
               # the offline runner's controller starts from the zero state at full torque
               Parameter('soft_engage', value=False)]
     for s in CONTROLLER_SETTINGS:            # the one table: every design setting
@@ -91,70 +164,44 @@ def controller_parameters(scenario, variant: str, sim_time=True,
     return params
 
 
+def controller_parameters(scenario, variant: Optional[str] = None, sim_time=True,
+                          publish_estimates=True) -> List[Parameter]:
+    """
+    Return the controller node's parameters for ``variant`` of ``scenario``.
+
+    Same config as the offline runner: ``scenario.controller_config(variant)``; of a
+    K-actuator ``MultiScenario`` (no ``variant``), each actuator's whole design prefixed
+    ``<actuator>.`` and the rate once.
+    """
+    run = as_run(scenario, variant)
+    own = [_controller_settings(case.scenario, case.variant, sim_time, publish_estimates)
+           for case in run.actuators]
+    return _bind(run, own, {s.name for s in CONTROLLER_SETTINGS} - {'rate'})
+
+
 def setpoint_parameters(scenario) -> List[Parameter]:
-    """Return the setpoint node's parameters: the scenario profile, synchronised to /clock."""
-    return [Parameter('profile', value=_spec(scenario.setpoint) or '0.0'),
-            Parameter('rate', value=float(scenario.rate)),
+    """Return the setpoint node's parameters: each scenario profile, synchronised to /clock."""
+    run = _form(scenario)
+    own = [[Parameter('profile', value=_spec(case.scenario.setpoint) or PROFILE.default),
+            Parameter('rate', value=float(case.scenario.rate)),
             Parameter('sync_to_clock', value=True), Parameter('lookahead_steps', value=1)]
+           for case in run.actuators]
+    return _bind(run, own, {'profile'})
 
 
-class RunLogger(Node):
-    """Collects, per sample stamp, what the offline runner records (a RunRecord's columns)."""
-
-    def __init__(self, motor_joint='motor_joint', load_joint='load_joint', **kwargs):
-        super().__init__('run_logger', **kwargs)
-        self._joints = {'motor': motor_joint, 'load': load_joint}
-        self.rows: Dict[int, dict] = {}
-        self.estimates: Dict[int, list] = {}
-        self.estimate_names = ()
-        self.create_subscription(JointState, topics.TRUE_STATE, self._on_truth, ANALYSIS_QOS)
-        self.create_subscription(JointState, topics.ESTIMATES, self._on_est,
-                                 ANALYSIS_QOS)
-        self.create_subscription(JointState, topics.MOTOR_STATE,
-                                 lambda m: self._on_meas('theta_m_meas', 'motor', m), SENSOR_QOS)
-        self.create_subscription(JointState, topics.LOAD_STATE,
-                                 lambda m: self._on_meas('theta_l_meas', 'load', m), SENSOR_QOS)
-        self.create_subscription(JointState, topics.TORQUE_COMMAND, self._on_cmd, COMMAND_QOS)
-
-    def _row(self, msg):
-        return self.rows.setdefault(stamp_to_ns(msg.header.stamp), {})
-
-    def _on_truth(self, msg):
-        v = named_values_to_dict(msg)
-        self._row(msg).update({column: v[key] for key, column in TRUTH_COLUMNS.items()})
-
-    def _on_est(self, msg):
-        self._row(msg)['setpoint'] = named_values_to_dict(msg)['setpoint']
-        self.estimate_names = tuple(msg.name)
-        self.estimates[stamp_to_ns(msg.header.stamp)] = list(msg.position)
-
-    def _on_meas(self, column, which, msg):
-        self._row(msg)[column] = pick_joint(msg, self._joints[which])[0]
-
-    def _on_cmd(self, msg):
-        self._row(msg)['tau_m'] = float(msg.effort[0])
-
-    def columns(self, n_steps: int) -> Dict[str, np.ndarray]:
-        """Return every record column for samples 0..n_steps-1 (NaN where missing)."""
-        stamps = sorted(self.rows)[:n_steps]
-        out = empty_columns(len(stamps))
-        for i, s in enumerate(stamps):
-            out['t'][i] = s * 1e-9
-            for c, v in self.rows[s].items():
-                out[c][i] = v
-        return out
-
-    def estimate_array(self, n_steps: int) -> np.ndarray:
-        """Return the controller's estimates per sample ``(n_steps, n)`` (NaN if missing)."""
-        stamps = sorted(self.rows)[:n_steps]
-        width = len(self.estimate_names)
-        return np.array([self.estimates.get(s, [np.nan] * width) for s in stamps],
-                        dtype=float).reshape(len(stamps), width)
+multi_plant_parameters = plant_parameters
+multi_controller_parameters = controller_parameters
+multi_setpoint_parameters = setpoint_parameters
+"""The K-form names of the one parameter builders (each takes a ``MultiScenario``)."""
 
 
 #: The topics whose publishers a run checks: only the run's own nodes may publish there.
 WATCHED_TOPICS = (topics.MOTOR_STATE, topics.LOAD_STATE, topics.SETPOINT, topics.TORQUE_COMMAND,
                   topics.CLOCK, topics.EMERGENCY_STOP, topics.ESTIMATES, topics.TRUE_STATE)
+#: The K form's topics whose publishers a run checks.
+MULTI_WATCHED_TOPICS = (topics.JOINT_STATES, topics.SETPOINTS, topics.TORQUE_COMMANDS,
+                        topics.EFFORT_COMMANDS, topics.CLOCK, topics.EMERGENCY_STOP,
+                        topics.ESTIMATES, topics.TRUE_STATE)
 
 
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'   # rmw's name for an endpoint whose node is unknown
@@ -254,26 +301,25 @@ class Composition:
             node.destroy_node()
 
 
-def compose(scenario, variant: str, context, *, duration: Optional[float] = None,
+def compose(run: MultiScenario, context, *, duration: Optional[float] = None,
             log: bool = True, record: Optional[str] = None, executor: str = 'events',
             sim_time: bool = True) -> Composition:
     """
-    Create the nodes of ``scenario`` with controller ``variant`` in one executor.
+    Create the plant, controller and setpoint nodes of ``run`` in one executor.
 
     Parameters
     ----------
-    scenario : sea_adrc_ros.core.scenario.Scenario
-        The scenario to run.
-    variant : str
-        Controller name (``VARIANTS[scenario.mode]``).
+    run : MultiScenario
+        What runs (:func:`as_run`): one actuator on the single-actuator topics, or K on the
+        array topics.
     context : rclpy.context.Context
         An initialised context (the nodes and the executor use it).
     duration : float, optional
         Simulated time [s] (default: the scenario's).
     log : bool
-        Add a :class:`RunLogger` (needed for :meth:`columns`).
+        Add a :class:`~sea_adrc_ros.tools.records.RunLogger` (needed for the records).
     record : str, optional
-        Also record every topic to this MCAP file, with
+        Also record every topic of the run's form to this MCAP file, with
         ``sea_adrc_ros.nodes.recorder_node.make_recorder``.
     executor : {'events', 'single_threaded'}
         Executor kind (:func:`sea_adrc_ros.nodes.process.make_executor`).
@@ -288,19 +334,21 @@ def compose(scenario, variant: str, context, *, duration: Optional[float] = None
     ex = make_executor(context, executor)
     analysis = log or record is not None
     plant = PlantNode(context=context, parameter_overrides=plant_parameters(
-        scenario, duration, publish_truth=analysis))
+        run, duration, publish_truth=analysis))
     controller = ControllerNode(context=context, parameter_overrides=controller_parameters(
-        scenario, variant, sim_time=sim_time, publish_estimates=analysis))
-    setpoint = SetpointNode(context=context, parameter_overrides=setpoint_parameters(scenario))
-    logger = RunLogger(context=context) if log else None
+        run, sim_time=sim_time, publish_estimates=analysis))
+    setpoint = SetpointNode(context=context, parameter_overrides=setpoint_parameters(run))
+    logger = RunLogger(run, context=context) if log else None
     recorder = None
     if record is not None:
         try:
             from sea_adrc_ros.nodes.recorder_node import make_recorder
         except ImportError as exc:   # the recorder is another layer; report, do not crash
             raise RuntimeError(f'--record needs sea_adrc_ros.nodes.recorder_node: {exc}')
-        recorder = make_recorder(context, str(record), use_sim_time=True)
-    comp = Composition(context, ex, plant, controller, setpoint, logger, recorder)
+        recorded = {'topics': list(topics.MULTI_ACTUATOR_TOPICS)} if run.k_form else {}
+        recorder = make_recorder(context, str(record), use_sim_time=True, **recorded)
+    comp = Composition(context, ex, plant, controller, setpoint, logger, recorder,
+                       watched=MULTI_WATCHED_TOPICS if run.k_form else WATCHED_TOPICS)
     for node in comp.nodes:
         ex.add_node(node)
     return comp
@@ -321,248 +369,48 @@ def _own_context(domain_id, log_level):
     return context
 
 
-def run_ros_scenario(scenario, variant: str, *, duration: Optional[float] = None,
-                     record: Optional[str] = None, executor: str = 'events',
-                     sim_time: bool = True, domain_id: Optional[int] = None,
-                     context=None, log_level: Optional[str] = None) -> RunRecord:
+def run_ros_scenario(scenario, variant: Optional[str] = None, *,
+                     duration: Optional[float] = None, record: Optional[str] = None,
+                     executor: str = 'events', sim_time: bool = True,
+                     domain_id: Optional[int] = None, context=None,
+                     log_level: Optional[str] = None):
     """
-    Run one controller of ``scenario`` through the ROS nodes (lockstep, one executor).
+    Run ``scenario`` through the ROS nodes (lockstep, one executor): K >= 1 actuators.
 
-    Returns the run's :class:`~sea_adrc_ros.core.record.RunRecord` (``source='ros'``, with
-    metrics; the plant's counters under ``configuration['plant_counters']``). A private
-    context is created (and shut down) unless one is given; ``log_level`` (``'warn'`` ...)
-    is rcl's ``--log-level`` for it (process wide, as rcl's default severity is).
+    A single-actuator scenario runs its controller ``variant`` on the single-actuator topics
+    and gives its :class:`~sea_adrc_ros.core.record.RunRecord`; a K-actuator one (no
+    ``variant``) runs on the array topics and gives ``{actuator: RunRecord}`` in actuator
+    order, each equal to :func:`~sea_adrc_ros.core.runner.run_multi_scenario`'s record of
+    that actuator to rounding. Records have ``source='ros'``, metrics and the plant's
+    counters under ``configuration['plant_counters']``. A private context is created (and
+    shut down) unless one is given; ``log_level`` (``'warn'`` ...) is rcl's ``--log-level``
+    for it (process wide, as rcl's default severity is).
     """
     if duration is not None and not (isinstance(duration, (int, float)) and duration > 0
                                      and duration < float('inf')):
         raise InputError(f'duration must be a positive number of seconds, got {duration!r}')
+    run = as_run(scenario, variant)
     own = context is None
     if own:
         context = _own_context(domain_id, log_level)
     try:
-        comp = compose(scenario, variant, context, duration=duration, record=record,
-                       executor=executor, sim_time=sim_time)
+        comp = compose(run, context, duration=duration, record=record, executor=executor,
+                       sim_time=sim_time)
         try:
             wall = comp.run()
-            steps = comp.plant.k
-            columns = comp.logger.columns(steps)
-            names = comp.logger.estimate_names
-            estimates = comp.logger.estimate_array(steps)
+            logged = comp.logger.logged(comp.plant.k)
             counters = comp.plant.describe()
         finally:
             comp.destroy()
     finally:
         if own:
             rclpy.try_shutdown(context=context)
-    result = scenario_record(scenario, variant, columns, names, estimates, source='ros',
-                             wall_time=wall)
-    result.configuration['plant_counters'] = counters
-    return result
+    records = logged_records(run, logged, wall, counters)
+    return records if run.k_form else records[None]
 
 
-# -- the K-actuator form (docs/ros.md, "Many actuators") ---------------------------------------
-#: The K form's topics whose publishers a run checks.
-MULTI_WATCHED_TOPICS = (topics.JOINT_STATES, topics.SETPOINTS, topics.TORQUE_COMMANDS,
-                        topics.EFFORT_COMMANDS, topics.CLOCK, topics.EMERGENCY_STOP,
-                        topics.ESTIMATES, topics.TRUE_STATE)
-#: The single controller's node-level parameters that a K run sets once for the node.
-_NODE_LEVEL = ('use_sim_time', 'publish_estimates', 'measurement_timeout', 'soft_engage')
-
-
-def _prefixed(name, params, keep):
-    return [Parameter(f'{name}.{p.name}', value=p.value) for p in params if p.name in keep]
-
-
-def multi_plant_parameters(multi, duration=None, publish_truth=True) -> List[Parameter]:
-    """Return the K-form plant node's parameters: the loop's, then ``<actuator>.<setting>``."""
-    from sea_adrc_ros.nodes.plant_node import ACTUATOR_PLANT_SETTINGS
-    per_actuator = {s.name for s in ACTUATOR_PLANT_SETTINGS} | {'noise_std_deg', 'seed',
-                                                                'initial_state'}
-    first = plant_parameters(multi.actuators[0].scenario, duration, publish_truth)
-    params = [p for p in first if p.name not in per_actuator]
-    params.append(Parameter('actuators', value=list(multi.names)))
-    for case in multi.actuators:
-        params += _prefixed(case.name, plant_parameters(case.scenario, duration, publish_truth),
-                            per_actuator)
-    return params
-
-
-def multi_controller_parameters(multi, sim_time=True, publish_estimates=True
-                                ) -> List[Parameter]:
-    """Return the K-form controller's parameters: each actuator's whole design, prefixed."""
-    per_actuator = {s.name for s in CONTROLLER_SETTINGS} - {'rate'}
-    params = [Parameter('actuators', value=list(multi.names)),
-              Parameter('rate', value=float(multi.rate))]
-    first = True
-    for case in multi.actuators:
-        own = controller_parameters(case.scenario, case.variant, sim_time, publish_estimates)
-        if first:
-            params += [p for p in own if p.name in _NODE_LEVEL]
-            first = False
-        params += _prefixed(case.name, own, per_actuator)
-    return params
-
-
-def multi_setpoint_parameters(multi) -> List[Parameter]:
-    """Return the K-form setpoint node's parameters: one profile per actuator."""
-    params = [Parameter('actuators', value=list(multi.names)),
-              Parameter('rate', value=float(multi.rate)),
-              Parameter('sync_to_clock', value=True), Parameter('lookahead_steps', value=1)]
-    for case in multi.actuators:
-        params.append(Parameter(f'{case.name}.profile',
-                                value=_spec(case.scenario.setpoint) or '0.0'))
-    return params
-
-
-class MultiRunLogger(Node):
-    """Collects, per actuator and sample stamp, what the offline runner records."""
-
-    def __init__(self, multi, **kwargs):
-        super().__init__('run_logger', **kwargs)
-        self.names = tuple(multi.names)
-        self.rows = {name: {} for name in self.names}
-        self.estimates = {name: {} for name in self.names}
-        self.estimate_names = {name: () for name in self.names}
-        self._joints = {}
-        self._motors = {}
-        for name in self.names:
-            self._joints[f'{name}_motor'] = (name, 'theta_m_meas')
-            self._joints[f'{name}_load'] = (name, 'theta_l_meas')
-            self._motors[f'{name}_motor'] = name
-        self.create_subscription(JointState, topics.TRUE_STATE, self._on_truth, ANALYSIS_QOS)
-        self.create_subscription(JointState, topics.ESTIMATES, self._on_est, ANALYSIS_QOS)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, SENSOR_QOS)
-        self.create_subscription(JointState, topics.TORQUE_COMMANDS, self._on_cmd, COMMAND_QOS)
-
-    def _row(self, name, msg):
-        return self.rows[name].setdefault(stamp_to_ns(msg.header.stamp), {})
-
-    def _split(self, msg):
-        """``{actuator: {name: value}}`` of a named-values message (``<actuator>.<name>``)."""
-        out = {}
-        for key, value in named_values_to_dict(msg).items():
-            actuator, _, name = key.partition('.')
-            out.setdefault(actuator, {})[name] = value
-        return out
-
-    def _on_truth(self, msg):
-        for actuator, values in self._split(msg).items():
-            if actuator in self.rows:
-                self._row(actuator, msg).update(
-                    {column: values[key] for key, column in TRUTH_COLUMNS.items()})
-
-    def _on_est(self, msg):
-        stamp = stamp_to_ns(msg.header.stamp)
-        per = {}
-        for key, value in zip(msg.name, msg.position):
-            actuator, _, name = key.partition('.')
-            per.setdefault(actuator, ([], []))
-            per[actuator][0].append(name)
-            per[actuator][1].append(float(value))
-        for actuator, (names, values) in per.items():
-            if actuator not in self.rows:
-                continue
-            self._row(actuator, msg)['setpoint'] = values[names.index('setpoint')]
-            self.estimate_names[actuator] = tuple(names)
-            self.estimates[actuator][stamp] = values
-
-    def _on_joints(self, msg):
-        for joint, position in zip(msg.name, msg.position):
-            if joint in self._joints:
-                actuator, column = self._joints[joint]
-                self._row(actuator, msg)[column] = float(position)
-
-    def _on_cmd(self, msg):
-        for joint, effort in zip(msg.name, msg.effort):
-            if joint in self._motors:
-                self._row(self._motors[joint], msg)['tau_m'] = float(effort)
-
-    def columns(self, name: str, n_steps: int) -> Dict[str, np.ndarray]:
-        """Return actuator ``name``'s record columns for samples 0..n_steps-1."""
-        rows = self.rows[name]
-        stamps = sorted(rows)[:n_steps]
-        out = empty_columns(len(stamps))
-        for i, stamp in enumerate(stamps):
-            out['t'][i] = stamp * 1e-9
-            for column, value in rows[stamp].items():
-                out[column][i] = value
-        return out
-
-    def estimate_array(self, name: str, n_steps: int) -> np.ndarray:
-        """Return actuator ``name``'s estimates per sample ``(n_steps, n)``."""
-        stamps = sorted(self.rows[name])[:n_steps]
-        width = len(self.estimate_names[name])
-        return np.array([self.estimates[name].get(s, [np.nan] * width) for s in stamps],
-                        dtype=float).reshape(len(stamps), width)
-
-
-def compose_multi(multi, context, *, duration: Optional[float] = None, log: bool = True,
-                  record: Optional[str] = None, executor: str = 'events',
-                  sim_time: bool = True) -> Composition:
-    """Create the K-form plant, controller and setpoint nodes of ``multi`` in one executor."""
-    from sea_adrc_ros.nodes.controller_node import ControllerNode
-    from sea_adrc_ros.nodes.plant_node import PlantNode
-    from sea_adrc_ros.nodes.setpoint_node import SetpointNode
-
-    ex = make_executor(context, executor)
-    analysis = log or record is not None
-    plant = PlantNode(context=context, parameter_overrides=multi_plant_parameters(
-        multi, duration, publish_truth=analysis))
-    controller = ControllerNode(context=context, parameter_overrides=multi_controller_parameters(
-        multi, sim_time=sim_time, publish_estimates=analysis))
-    setpoint = SetpointNode(context=context,
-                            parameter_overrides=multi_setpoint_parameters(multi))
-    logger = MultiRunLogger(multi, context=context) if log else None
-    recorder = None
-    if record is not None:
-        from sea_adrc_ros.nodes.recorder_node import make_recorder
-        recorder = make_recorder(context, str(record), topics=list(topics.MULTI_ACTUATOR_TOPICS),
-                                 use_sim_time=True)
-    comp = Composition(context, ex, plant, controller, setpoint, logger, recorder,
-                       watched=MULTI_WATCHED_TOPICS)
-    for node in comp.nodes:
-        ex.add_node(node)
-    return comp
-
-
-def run_ros_multi_scenario(multi, *, duration: Optional[float] = None,
-                           record: Optional[str] = None, executor: str = 'events',
-                           domain_id: Optional[int] = None, context=None,
-                           log_level: Optional[str] = None) -> Dict[str, RunRecord]:
-    """
-    Run a K-actuator scenario through the K-form nodes (lockstep, one executor).
-
-    Returns ``{actuator: RunRecord}`` in actuator order (``source='ros'``), each equal to
-    :func:`~sea_adrc_ros.core.multi.run_multi_scenario`'s record of that actuator to rounding.
-    """
-    from sea_adrc_ros.core.runner import actuator_label
-    own = context is None
-    if own:
-        context = _own_context(domain_id, log_level)
-    try:
-        comp = compose_multi(multi, context, duration=duration, record=record,
-                             executor=executor)
-        try:
-            wall = comp.run()
-            steps = comp.plant.k
-            logged = {name: (comp.logger.columns(name, steps),
-                             comp.logger.estimate_names[name],
-                             comp.logger.estimate_array(name, steps)) for name in multi.names}
-            counters = comp.plant.describe()
-        finally:
-            comp.destroy()
-    finally:
-        if own:
-            rclpy.try_shutdown(context=context)
-    records = {}
-    for case in multi.actuators:
-        columns, names, estimates = logged[case.name]
-        record_ = scenario_record(case.scenario, case.variant, columns, names, estimates,
-                                  source='ros', wall_time=wall)
-        record_.label = actuator_label(case.name, case.variant)
-        record_.configuration['plant_counters'] = counters
-        records[case.name] = record_
-    return records
+run_ros_multi_scenario = run_ros_scenario
+"""The K-form name of :func:`run_ros_scenario` (``run_ros_multi_scenario(multi, ...)``)."""
 
 
 def build_parser():
@@ -614,64 +462,55 @@ def _check_outputs(args):
 
 
 def _run(args):
-    from sea_adrc_ros.core.multi import is_multi_actuator_file
-    from sea_adrc_ros.core.scenario import load_scenario
+    """``sea_bringup`` on a scenario of either form: one composition per run, a record each."""
+    from sea_adrc_ros.core.scenario import load_any_scenario
     from sea_adrc_ros.tools.sim import check_variants
-    if is_multi_actuator_file(args.scenario):
-        return _run_multi(args)
-    scenario = load_scenario(args.scenario)
+    scenario = load_any_scenario(args.scenario)
+    if scenario.k_form and args.controller:
+        raise InputError('--controller: a K-actuator scenario gives each actuator its '
+                         f'variant ({scenario.name}: ' + ', '.join(
+                             f'{c.name} {c.variant}' for c in scenario.actuators) + ')')
     scenario = _with_duration(scenario, args.duration)
-    variants = check_variants(scenario, args.controller or list(scenario.controllers))
-    if args.record and len(variants) > 1:
-        raise InputError(f'--record takes one --controller (the scenario lists {variants})')
+    if scenario.k_form:
+        runs = [scenario]
+    else:
+        single = scenario.single
+        variants = check_variants(single, args.controller or list(single.controllers))
+        if args.record and len(variants) > 1:
+            raise InputError(f'--record takes one --controller (the scenario lists '
+                             f'{variants})')
+        runs = [as_run(single, variant) for variant in variants]
     _check_outputs(args)
-    runs = []
-    for variant in variants:
+    records = []
+    for run in runs:
         try:
-            result = run_ros_scenario(scenario, variant, record=args.record,
-                                      executor=args.executor)   # scenario has --duration
+            result = run_ros_scenario(run, record=args.record, executor=args.executor)
         except USER_ERRORS:
             raise
         except Exception as exc:   # a run that failed (e.g. a lockstep timeout): one line
-            raise InputError(f'{scenario.name}/{variant}: {one_line(exc)}') from None
-        sim = result.steps / scenario.rate
-        print(f'{scenario.name} {variant}: {result.steps} steps, {sim:g} s simulated in '
-              f'{result.wall_time:.2f} s (real-time factor '
-              f'{sim / max(result.wall_time, 1e-9):.1f})')
-        runs.append(result)
+            what = run.name if run.k_form else f'{run.name}/{run.actuators[0].variant}'
+            raise InputError(f'{what}: {one_line(exc)}') from None
+        done = list(result.values()) if run.k_form else [result]
+        _print_run(run, done)
+        records += done
     if args.csv:
-        write_csv(args.csv, runs)
+        write_csv(args.csv, records)
         print(f'wrote {args.csv}')
     return 0
 
 
-def _run_multi(args):
-    """``sea_bringup`` on a K-actuator scenario: the K-form nodes, one run, a record each."""
-    from sea_adrc_ros.core.multi import load_multi_scenario
-    multi = load_multi_scenario(args.scenario)
-    if args.controller:
-        raise InputError('--controller: a K-actuator scenario gives each actuator its '
-                         f'variant ({multi.name}: ' + ', '.join(
-                             f'{c.name} {c.variant}' for c in multi.actuators) + ')')
-    multi = _with_duration(multi, args.duration)
-    _check_outputs(args)
-    try:
-        records = run_ros_multi_scenario(multi, record=args.record, executor=args.executor)
-    except USER_ERRORS:
-        raise
-    except Exception as exc:   # a run that failed (e.g. a lockstep timeout): one line
-        raise InputError(f'{multi.name}: {one_line(exc)}') from None
-    first = next(iter(records.values()))
-    sim = first.steps / multi.rate
-    print(f'{multi.name}: {len(records)} actuators, {first.steps} steps, {sim:g} s simulated '
-          f'in {first.wall_time:.2f} s (real-time factor '
-          f'{sim / max(first.wall_time, 1e-9):.1f})')
-    for name, record in records.items():
+def _print_run(run, records):
+    """Print one line about a finished run (and one per actuator of a K-actuator run)."""
+    first = records[0]
+    sim = first.steps / run.rate
+    rtf = f'{first.wall_time:.2f} s (real-time factor {sim / max(first.wall_time, 1e-9):.1f})'
+    if not run.k_form:
+        print(f'{run.name} {first.variant}: {first.steps} steps, {sim:g} s simulated in {rtf}')
+        return
+    print(f'{run.name}: {len(records)} actuators, {first.steps} steps, {sim:g} s simulated '
+          f'in {rtf}')
+    for record in records:
         print(f'  {record.label}: rms error {record.metrics["rms_error"]:.4g}')
-    if args.csv:
-        write_csv(args.csv, list(records.values()))
-        print(f'wrote {args.csv}')
-    return 0
 
 
 if __name__ == '__main__':
