@@ -16,7 +16,7 @@ from sea_adrc_ros.core.multi import (ACTUATOR_KEYS, is_multi_actuator_file,
                                      load_multi_scenario, multi_scenario_from_dict)
 from sea_adrc_ros.core.record import CONTROL_NOISE_METRIC
 from sea_adrc_ros.core.runner import run_multi_scenario, run_scenario
-from sea_adrc_ros.core.scenario import load_scenario
+from sea_adrc_ros.core.scenario import load_any_scenario, load_scenario, scenario_from_dict
 from sea_adrc_ros.core.settings import VARIANTS
 
 SCENARIOS = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'
@@ -240,3 +240,27 @@ def test_rate_and_duration_change_every_actuator_and_stay_checked():
         leg.with_rate(1e9)
     with pytest.raises(KeyError, match='no actuator'):
         leg.case('elbow')
+
+
+def test_a_single_actuator_file_is_read_as_the_k_1_case_of_the_same_reader(tmp_path):
+    single = tmp_path / 'one.yaml'
+    single.write_text('name: one\nmode: force\nduration: 0.05\nseed: 3\n'
+                      'controllers: [ladrc, model_eso]\n', encoding='utf-8')
+    read = load_any_scenario(single)
+    assert not read.k_form and len(read.actuators) == 1
+    case = read.actuators[0]
+    assert (case.name, case.variant) == (None, None)          # the single-actuator binding
+    assert read.single == case.scenario == load_scenario(single)
+    assert case.scenario.controllers == ('ladrc', 'model_eso')
+    assert (read.name, read.duration, read.rate, read.steps) == ('one', 0.05, 1000.0, 50)
+    leg = load_any_scenario(LEG)
+    assert leg.k_form and leg.single is None and leg.names == load_multi_scenario(LEG).names
+
+
+def test_a_single_scenarios_one_actuator_reads_like_a_k_block():
+    block = {'mode': 'position', 'seed': 4, 'plant': {'I_L': 0.05}, 'noise_std_deg': [0.1, 0.2]}
+    single = scenario_from_dict(dict(block, name='leg/hip', duration=0.05,
+                                     controllers=['gpio']))
+    multi = multi_scenario_from_dict({'name': 'leg', 'duration': 0.05,
+                                      'actuators': [dict(block, name='hip', variant='gpio')]})
+    assert multi.actuators[0].scenario == single

@@ -5,12 +5,14 @@ import time
 
 import numpy as np
 import pytest
-from sea_adrc_ros.core.controllers import SeaController, VARIANTS
+from sea_adrc_ros.core.controllers import ControllerConfig, SeaController, VARIANTS
 from sea_adrc_ros.core.errors import InputError
 from sea_adrc_ros.core.metrics import compute_metrics
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
-from sea_adrc_ros.core.runner import CSV_COLUMNS, metrics_of, run_closed_loop, run_scenario
+from sea_adrc_ros.core.profiles import profile_from_spec
+from sea_adrc_ros.core.runner import (closed_loop, CSV_COLUMNS, metrics_of, run_closed_loop,
+                                      run_scenario)
 from sea_adrc_ros.core.scenario import (BYTES_PER_STEP, check_run_size, load_scenario,
                                         MAX_STEPS, Scenario, scenario_from_dict, SCENARIO_KEYS)
 
@@ -290,3 +292,44 @@ def test_with_rate_names_the_rate_and_its_unit():
     assert scenario.with_rate(2000).rate == 2000.0
     assert _message(scenario.with_rate, -1) == 'scenario rate must be > 0 Hz, got -1.0'
     assert _message(scenario.with_rate, None) == 'scenario rate must be a number > 0 Hz, got None'
+
+
+# -- the one closed loop: K = 1 is the controller's own step, K > 1 one bank ---------------
+def _plain_loop(plant, controller, profile, steps):
+    """Run the closed loop written out by hand: measure, setpoint, step, apply (the oracle)."""
+    torques = []
+    for _ in range(steps):
+        t = plant.t
+        u = controller.step(plant.measure(), profile.value(t))
+        torques.append(u)
+        plant.step(u)
+    return np.array(torques)
+
+
+def _pair(variant, mode='force', seed=2):
+    config = ControllerConfig.default(mode, variant=variant)
+    return (SeaPlant(SeaParameters(), config.dt, noise_std_deg=(0.2, 0.2), seed=seed),
+            SeaController(config))
+
+
+def test_the_closed_loop_of_one_actuator_is_its_controllers_own_step():
+    spec = {'type': 'step', 'time': 0.01, 'final': 0.5}
+    plant, controller = _pair('model_eso')
+    (columns, estimates), = closed_loop([plant], [controller], [spec], 300)
+    plant, controller = _pair('model_eso')
+    expected = _plain_loop(plant, controller, profile_from_spec(spec), 300)
+    assert np.array_equal(columns['tau_m'], expected)        # bit for bit
+    plant, controller = _pair('model_eso')
+    single, _ = run_closed_loop(plant, controller, spec, 300)
+    assert all(np.array_equal(single[k], columns[k], equal_nan=True) for k in columns)
+
+
+def test_the_closed_loop_of_k_actuators_is_each_run_alone_to_rounding():
+    spec = {'type': 'step', 'time': 0.01, 'final': 0.3}
+    variants = [('force', 'ladrc'), ('position', 'gpio'), ('force', 'split_eso')]
+    pairs = [_pair(v, m, seed=i) for i, (m, v) in enumerate(variants)]
+    runs = closed_loop([p for p, _ in pairs], [c for _, c in pairs], [spec] * 3, 400)
+    for i, (m, v) in enumerate(variants):
+        plant, controller = _pair(v, m, seed=i)
+        alone = _plain_loop(plant, controller, profile_from_spec(spec), 400)
+        assert np.allclose(runs[i][0]['tau_m'], alone, rtol=0, atol=1e-9 * np.abs(alone).max())

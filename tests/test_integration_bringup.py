@@ -104,3 +104,27 @@ def test_bringup_rejects_an_unknown_flag(capsys):
         bringup_main(['config/scenarios/force_nominal.yaml', '--contoller', 'gpio'])
     assert exit_info.value.code == 2
     assert 'unrecognized arguments: --contoller' in capsys.readouterr().err
+
+
+def test_a_single_scenario_binds_the_single_names_and_a_k_scenario_the_prefixed_ones():
+    from sea_adrc_ros.core.multi import load_multi_scenario
+    from sea_adrc_ros.tools.bringup import (as_run, controller_parameters, plant_parameters,
+                                            setpoint_parameters)
+    single = load_scenario(SCENARIOS[0])
+    names = {p.name for p in controller_parameters(single, 'ladrc')}
+    assert 'actuators' not in names and {'rate', 'observer_bandwidth', 'soft_engage'} <= names
+    assert {p.name for p in plant_parameters(single)} >= {'seed', 'sea.I_L', 'load_torque'}
+    assert {p.name for p in setpoint_parameters(single)} >= {'profile', 'rate'}
+    leg = load_multi_scenario(os.path.join(HERE, '..', 'config', 'scenarios',
+                                           'leg_three_actuators.yaml'))
+    k_names = {p.name for p in controller_parameters(leg)}
+    assert {'actuators', 'rate', 'soft_engage', 'hip.observer_bandwidth'} <= k_names
+    assert 'observer_bandwidth' not in k_names and 'hip.rate' not in k_names
+    assert {p.name for p in plant_parameters(leg)} >= {'actuators', 'hip.seed', 'knee.sea.I_L'}
+    assert {p.name for p in setpoint_parameters(leg)} >= {'actuators', 'hip.profile'}
+    # one run: a single scenario needs its variant, a K one has its own
+    assert as_run(single, 'ladrc').actuators[0].variant == 'ladrc'
+    with pytest.raises(ValueError, match='needs the variant'):
+        as_run(single)
+    with pytest.raises(ValueError, match='each actuator its variant'):
+        as_run(leg, 'ladrc')

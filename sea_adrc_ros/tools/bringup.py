@@ -301,17 +301,19 @@ class Composition:
             node.destroy_node()
 
 
-def compose(run: MultiScenario, context, *, duration: Optional[float] = None,
+def compose(scenario, variant: Optional[str], context, *, duration: Optional[float] = None,
             log: bool = True, record: Optional[str] = None, executor: str = 'events',
             sim_time: bool = True) -> Composition:
     """
-    Create the plant, controller and setpoint nodes of ``run`` in one executor.
+    Create the plant, controller and setpoint nodes of ``scenario`` in one executor.
 
     Parameters
     ----------
-    run : MultiScenario
+    scenario : Scenario or MultiScenario
         What runs (:func:`as_run`): one actuator on the single-actuator topics, or K on the
         array topics.
+    variant : str or None
+        The controller of a single-actuator scenario (None for a K-actuator one).
     context : rclpy.context.Context
         An initialised context (the nodes and the executor use it).
     duration : float, optional
@@ -331,6 +333,7 @@ def compose(run: MultiScenario, context, *, duration: Optional[float] = None,
     from sea_adrc_ros.nodes.plant_node import PlantNode
     from sea_adrc_ros.nodes.setpoint_node import SetpointNode
 
+    run = as_run(scenario, variant)
     ex = make_executor(context, executor)
     analysis = log or record is not None
     plant = PlantNode(context=context, parameter_overrides=plant_parameters(
@@ -394,8 +397,8 @@ def run_ros_scenario(scenario, variant: Optional[str] = None, *,
     if own:
         context = _own_context(domain_id, log_level)
     try:
-        comp = compose(run, context, duration=duration, record=record, executor=executor,
-                       sim_time=sim_time)
+        comp = compose(run, None, context, duration=duration, record=record,
+                       executor=executor, sim_time=sim_time)
         try:
             wall = comp.run()
             logged = comp.logger.logged(comp.plant.k)

@@ -128,8 +128,7 @@ def main(argv=None):
     except DomainIdError as error:
         print(f'sea_demo: error: {error}', file=sys.stderr)
         return 1
-    from sea_adrc_ros.core.multi import is_multi_actuator_file, load_multi_scenario
-    from sea_adrc_ros.core.scenario import load_scenario
+    from sea_adrc_ros.core.scenario import load_any_scenario
     from sea_adrc_ros.tools.bringup import run_ros_scenario
     from sea_adrc_ros.tools.report import make_report
 
@@ -138,8 +137,9 @@ def main(argv=None):
     if bags_dir.exists():
         shutil.rmtree(bags_dir)
     files = sorted(scenario_dir().glob('*.yaml'))
-    multis = [load_multi_scenario(f) for f in files if is_multi_actuator_file(f)]
-    scenarios = [load_scenario(f) for f in files if not is_multi_actuator_file(f)]
+    read = [load_any_scenario(f) for f in files]      # K >= 1 actuators each
+    multis = [r for r in read if r.k_form]
+    scenarios = [r.single for r in read if not r.k_form]
     if args.scenario:
         scenarios = [s for s in scenarios if s.name in args.scenario]
         multis = [m for m in multis if m.name in args.scenario]
@@ -214,14 +214,14 @@ def multi_step(multi, bags_dir, report_dir, duration=None):
     offline runner's (to 1e-9 in the angles and torques), else the step fails.
     """
     from sea_adrc_ros.core.runner import run_multi_scenario
-    from sea_adrc_ros.tools.bringup import run_ros_multi_scenario
+    from sea_adrc_ros.tools.bringup import run_ros_scenario
     from sea_adrc_ros.tools.report import write_actuator_report
 
     if duration is not None:
         multi = multi.with_duration(duration)
     bag = bags_dir / multi.name / 'actuators.mcap'
     bag.parent.mkdir(parents=True, exist_ok=True)
-    ros = run_ros_multi_scenario(multi, record=str(bag), log_level='warn')
+    ros = run_ros_scenario(multi, record=str(bag), log_level='warn')
     offline = run_multi_scenario(multi)
     worst = max(float(np.nanmax(np.abs(ros[n].columns[c] - offline[n].columns[c])))
                 for n in multi.names for c in ('tau_m', 'theta_m', 'theta_l'))
