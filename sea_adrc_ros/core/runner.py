@@ -91,19 +91,22 @@ def closed_loop(plants: Sequence[SeaPlant], controllers: Sequence[SeaController]
     step = _stepper(controllers, live)
     for k in range(steps):
         samples = []                                 # (actuator, t_k, x_k, y_k, r_k)
+        diverged = False
         for j in live:
             plant = plants[j]
             t = plant.t
             y = plant.measure()
-            samples.append((j, t, plant.x, y, profiles[j].value(t)))
-        if any(_diverged(s[2]) for s in samples):    # NaN rows from here on
+            x = plant.x
+            if _diverged(x):
+                diverged = True
+            samples.append((j, t, x, y, profiles[j].value(t)))
+        if diverged:                                 # NaN rows from here on
             samples = [s for s in samples if not _diverged(s[2])]
             live = [s[0] for s in samples]
             if not live:
                 break
             step = _stepper(controllers, live)
-        torques = step(samples)
-        for (j, t, x, y, r), u in zip(samples, torques):
+        for (j, t, x, y, r), u in zip(samples, step(samples)):
             data[j][k] = _sample_row(plants[j], t, x, y, u, r)
             estimates[j][k] = controllers[j].estimates()
             plants[j].step(u)
@@ -117,7 +120,7 @@ def _stepper(controllers, live):
     """Return ``step(samples) -> torques`` of the ``live`` controllers (one, or a bank)."""
     if len(live) == 1:
         one = controllers[live[0]].step
-        return lambda samples: (one(samples[0][3], samples[0][4]),)
+        return lambda samples: (one(*samples[0][3:]),)
     bank = ControllerBank([controllers[j] for j in live])
     return lambda samples: bank.step([s[3] for s in samples],
                                      [s[4] for s in samples]).tolist()
