@@ -19,7 +19,7 @@ import time
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from sea_adrc_ros.core.multi import load_multi_scenario  # noqa
+from sea_adrc_ros.core.scenario import load_multi_scenario  # noqa
 from sea_adrc_ros.core.runner import run_multi_scenario, run_scenario  # noqa
 
 LEG = ROOT / 'config' / 'scenarios' / 'leg_three_actuators.yaml'

@@ -12,8 +12,8 @@ import tempfile
 from _fuzz_settings import fuzz_settings
 from hypothesis import given, strategies as st
 from sea_adrc_ros.core.errors import InputError
-from sea_adrc_ros.core.multi import ACTUATOR_KEYS, load_multi_scenario, MULTI_SCENARIO_KEYS
-from sea_adrc_ros.core.scenario import MAX_STEPS
+from sea_adrc_ros.core.scenario import (ACTUATOR_KEYS, load_multi_scenario, MAX_STEPS,
+                                        MULTI_SCENARIO_KEYS)
 from sea_adrc_ros.core.settings import ACTUATOR_NAME
 import yaml
 

@@ -2,7 +2,7 @@
 Core (no ROS): the offline runner's refusals, its diverged runs and what a run records.
 
 A run larger than ``MAX_STEPS`` is refused before it allocates, its memory written in binary
-units (1 KiB = 1024 B, three significant digits, by hand); ``run_multi_closed_loop`` refuses
+units (1 KiB = 1024 B, three significant digits, by hand); ``closed_loop`` refuses
 counts that differ and plants of different periods, and a plant diverged before the first step
 still gives a record of NaN rows; ``run_multi_scenario``'s wall time and its noise-free twin
 (the same actuators with no noise at all); ``run_scenario``'s seed draws the noise, and its
@@ -16,12 +16,11 @@ import pytest
 from sea_adrc_ros.core.config import ControllerConfig
 from sea_adrc_ros.core.controllers import make_controller, SeaController
 from sea_adrc_ros.core.errors import InputError
-from sea_adrc_ros.core.multi import multi_scenario_from_dict
 from sea_adrc_ros.core.params import SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
-from sea_adrc_ros.core.runner import (run_closed_loop, run_multi_closed_loop, run_multi_scenario,
-                                      run_scenario)
-from sea_adrc_ros.core.scenario import _size_text, check_run_size, MAX_STEPS, scenario_from_dict
+from sea_adrc_ros.core.runner import closed_loop, run_closed_loop, run_multi_scenario, run_scenario
+from sea_adrc_ros.core.scenario import (_size_text, check_run_size, MAX_STEPS,
+                                        multi_scenario_from_dict, scenario_from_dict)
 
 
 # -- the size of a refused run, in binary units ---------------------------------------------------
@@ -60,7 +59,7 @@ def test_a_refused_run_beyond_1024_pib_stays_in_pib():
         'would need about 2.56e+03 PiB of memory); lower the rate or the duration')
 
 
-# -- run_closed_loop and run_multi_closed_loop: what they refuse, a diverged plant ----------------
+# -- run_closed_loop and closed_loop: what they refuse, a diverged plant ----------------
 def test_a_closed_loop_run_over_the_step_limit_is_refused_before_it_allocates():
     controller = make_controller(ControllerConfig.default('force', variant='ladrc'))
     plant = SeaPlant(SeaParameters(), controller.dt)
@@ -70,7 +69,7 @@ def test_a_closed_loop_run_over_the_step_limit_is_refused_before_it_allocates():
         run_closed_loop(plant, controller, 0.0, 2 * MAX_STEPS)
 
 
-# -- run_multi_closed_loop ------------------------------------------------------------------
+# -- closed_loop ------------------------------------------------------------------
 def _scenario():
     return scenario_from_dict({'name': 'pin', 'mode': 'force', 'duration': 0.01,
                                'setpoint': 0.5})
@@ -83,35 +82,35 @@ def _pair(dt_factor=1.0, x0=None):
     return plant, controller
 
 
-def test_run_multi_closed_loop_refuses_counts_that_differ_or_are_zero():
+def test_closed_loop_refuses_counts_that_differ_or_are_zero():
     (p1, c1), (p2, _) = _pair(), _pair()
     with pytest.raises(ValueError, match=r'need as many plants, controllers and setpoints '
                                          r'\(at least one\), got 2, 1 and 2'):
-        run_multi_closed_loop([p1, p2], [c1], [0.5, 0.5], 3)
+        closed_loop([p1, p2], [c1], [0.5, 0.5], 3)
     with pytest.raises(ValueError, match=r'\(at least one\), got 0, 0 and 0'):
-        run_multi_closed_loop([], [], [], 3)
+        closed_loop([], [], [], 3)
 
 
-def test_run_multi_closed_loop_refuses_plants_of_different_periods():
+def test_closed_loop_refuses_plants_of_different_periods():
     (p1, c1), (p2, c2) = _pair(), _pair(dt_factor=2.0)
     with pytest.raises(ValueError, match='^the plants of one run must share one period dt$'):
-        run_multi_closed_loop([p1, p2], [c1, c2], [0.5, 0.5], 3)
+        closed_loop([p1, p2], [c1, c2], [0.5, 0.5], 3)
 
 
-def test_run_multi_closed_loop_refuses_too_many_steps_before_allocating():
+def test_closed_loop_refuses_too_many_steps_before_allocating():
     # 2e13 steps at the controller's 1 kHz: 2e10 s, refused by its duration and rate
     plant, controller = _pair()
     assert plant.dt == 1e-3
     steps = 2 * 10 ** 13
     assert steps > MAX_STEPS
     with pytest.raises(InputError, match=r'^2e\+10 s at 1000 Hz is 2e\+13 steps, more than'):
-        run_multi_closed_loop([plant], [controller], [0.5], steps)
+        closed_loop([plant], [controller], [0.5], steps)
 
 
-def test_run_multi_closed_loop_whose_only_plant_diverged_returns_nan_rows():
+def test_closed_loop_whose_only_plant_diverged_returns_nan_rows():
     # a state beyond 1e9 counts as diverged at the first step: nothing is run, NaN recorded
     plant, controller = _pair(x0=[2e9, 0.0, 0.0, 0.0])
-    runs = run_multi_closed_loop([plant], [controller], [0.5], 4)
+    runs = closed_loop([plant], [controller], [0.5], 4)
     assert isinstance(runs, list) and len(runs) == 1
     columns, estimates = runs[0]
     assert columns['tau_m'].shape == (4,) and np.all(np.isnan(columns['tau_m']))

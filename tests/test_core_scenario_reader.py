@@ -10,8 +10,7 @@ import re
 
 import pytest
 from sea_adrc_ros.core.errors import InputError
-from sea_adrc_ros.core.multi import multi_scenario_from_dict
-from sea_adrc_ros.core.scenario import load_scenario, read_scenario_yaml
+from sea_adrc_ros.core.scenario import load_scenario, multi_scenario_from_dict, read_scenario_yaml
 
 
 # -- files that are not scenario files ------------------------------------------------------------

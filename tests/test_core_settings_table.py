@@ -25,14 +25,7 @@ CONFIG = PACKAGE / 'core' / 'config.py'
 DESIGN = [s for s in CONTROLLER_SETTINGS if not s.field.startswith(MODEL_PREFIX)]
 NUMBERS = [s for s in DESIGN if s.kind == 'float']
 
-LITERALS_ALLOWED = {
-    # TEMPORARY (issue 21): the scenario reader and sea_tune still write the control rate's
-    # default; they are being moved onto the table on another branch. The lead removes these
-    # entries at merge (test_allowed_literals_still_exist fails once one is gone).
-    ('core/scenario.py', 'rate'): 3,
-    ('core/multi.py', 'rate'): 1,
-    ('tools/tune.py', 'rate'): 1,
-}
+LITERALS_ALLOWED = {}   # none: every literal default is written once, in core/settings.py
 """``(module, setting name): how many literal defaults of it the module still writes``."""
 
 
@@ -186,10 +179,3 @@ def test_no_module_but_the_table_writes_a_controller_default():
     extra = {key: lines for key, lines in found.items()
              if len(lines) > LITERALS_ALLOWED.get(key, 0)}
     assert extra == {}, f'literal defaults outside core/settings.py (module, setting): {extra}'
-
-
-def test_allowed_literals_still_exist():
-    found = literal_defaults()
-    stale = sorted(key for key, count in LITERALS_ALLOWED.items()
-                   if len(found.get(key, ())) < count)
-    assert stale == [], f'fewer literal defaults than allowed, update LITERALS_ALLOWED: {stale}'

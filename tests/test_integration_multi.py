@@ -1,7 +1,7 @@
 """
 K actuators end to end (issue 12): the leg's three SEAs through the K-form nodes.
 
-All nodes in one executor (``tools/bringup.py: run_ros_multi_scenario``) and as separate
+All nodes in one executor (``tools/bringup.py: run_ros_scenario``) and as separate
 processes (the installed executables with params files), both against the offline runner
 (``core/runner.py: run_multi_scenario``) per actuator to 1e-9; ``sea_bringup`` and
 ``make demo`` on the leg scenario, with the recording.
@@ -17,12 +17,12 @@ import pytest
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from sea_adrc_ros.bag.reader import BagReader
-from sea_adrc_ros.core.multi import load_multi_scenario
 from sea_adrc_ros.core.runner import run_multi_scenario
+from sea_adrc_ros.core.scenario import load_multi_scenario
 from sea_adrc_ros.ros.msgs import stamp_to_ns
 from sea_adrc_ros.ros.qos import COMMAND_QOS, DIAGNOSTICS_QOS
-from sea_adrc_ros.tools.bringup import (multi_controller_parameters, multi_plant_parameters,
-                                        multi_setpoint_parameters, run_ros_multi_scenario)
+from sea_adrc_ros.tools.bringup import (controller_parameters, plant_parameters, run_ros_scenario,
+                                        setpoint_parameters)
 from sensor_msgs.msg import JointState
 import yaml
 
@@ -43,7 +43,7 @@ def offline(leg):
 
 def test_the_leg_through_the_k_nodes_equals_the_offline_runner_per_actuator(
         leg, offline, domain_id):
-    ros = run_ros_multi_scenario(leg, domain_id=domain_id, log_level='warn')
+    ros = run_ros_scenario(leg, domain_id=domain_id, log_level='warn')
     assert list(ros) == ['hip', 'knee', 'ankle']
     for name, record in ros.items():
         assert record.steps == leg.steps and record.source == 'ros'
@@ -79,14 +79,14 @@ def test_the_k_nodes_as_separate_processes_equal_the_offline_runner(
         replace(c, scenario=replace(c.scenario, setpoint=constants[c.name]))
         for c in leg.actuators))
     expected = run_multi_scenario(short)
-    plant_params = [p for p in multi_plant_parameters(short) if p.name != 'autostart']
+    plant_params = [p for p in plant_parameters(short) if p.name != 'autostart']
     files = {
         'plant_node': _params_file(tmp_path / 'plant.yaml', 'plant_node', plant_params),
         'controller_node': _params_file(
             tmp_path / 'controller.yaml', 'controller_node',
-            multi_controller_parameters(short) + [Parameter('diagnostics_period', value=0.1)]),
+            controller_parameters(short) + [Parameter('diagnostics_period', value=0.1)]),
         'setpoint_node': _params_file(tmp_path / 'setpoint.yaml', 'setpoint_node',
-                                      multi_setpoint_parameters(short)),
+                                      setpoint_parameters(short)),
     }
     probe = Probe(ros_context)
     commands = []

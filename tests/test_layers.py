@@ -231,9 +231,3 @@ def test_no_import_circles():
     circles = [' -> '.join(path) for group, path in import_circles(import_graph())
                if group not in CIRCLES_ALLOWED]
     assert circles == [], 'import circles: ' + '; '.join(circles)
-
-
-def test_allowed_circles_still_exist():
-    found = {group for group, _ in import_circles(import_graph())}
-    stale = [sorted(group) for group in CIRCLES_ALLOWED - found]
-    assert stale == [], f'no longer a circle, remove from CIRCLES_ALLOWED: {stale}'

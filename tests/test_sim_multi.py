@@ -14,9 +14,9 @@ import sys
 
 import numpy as np
 import pytest
-from sea_adrc_ros.core.multi import load_multi_scenario
 from sea_adrc_ros.core.record import CSV_HEADER
 from sea_adrc_ros.core.runner import run_multi_scenario, run_scenario
+from sea_adrc_ros.core.scenario import load_multi_scenario
 from sea_adrc_ros.tools.sim import actuator_output_path, main
 
 SCENARIOS = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'

@@ -21,16 +21,16 @@ import math
 import time
 
 from sea_adrc_ros.core.settings import (ACTUATOR_NODE_SETTINGS, check_actuator_names,
-                                        MULTI_ACTUATOR_SETTINGS, NODE_SETTINGS,
-                                        REALTIME_SETTINGS, setting, VARIANTS)
-from sea_adrc_ros.nodes.controller_topics import (ACTUATOR_CONTROLLER_SETTINGS,
-                                                  ActuatorState, COMMON_KEYS, EXTRA_ESTIMATES,
-                                                  RATE_KEYS, TAIL_KEYS)
+                                        MULTI_ACTUATOR_SETTINGS, NODE_SETTINGS, REALTIME_SETTINGS,
+                                        setting, VARIANTS)
+from sea_adrc_ros.nodes.controller_topics import (ACTUATOR_CONTROLLER_SETTINGS, ActuatorState,
+                                                  COMMON_KEYS, EXTRA_ESTIMATES, RATE_KEYS,
+                                                  TAIL_KEYS)
 from sea_adrc_ros.nodes.parameters import declare_actuator_settings
 from sea_adrc_ros.ros import contract as topics
-from sea_adrc_ros.ros.msgs import (checked_stamp_ns, forward_command, joints_of,
-                                   MessageRejected, named_values, REJECT_REASONS, set_stamp,
-                                   setpoints_values, torque_commands)
+from sea_adrc_ros.ros.msgs import (checked_stamp_ns, forward_command, joints_of, MessageRejected,
+                                   named_values, REJECT_REASONS, set_stamp, setpoints_values,
+                                   torque_commands)
 from sea_adrc_ros.ros.qos import COMMAND_QOS, SENSOR_QOS, SETPOINT_QOS
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray

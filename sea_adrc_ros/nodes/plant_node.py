@@ -38,14 +38,14 @@ from sea_adrc_ros.core.health import ERROR, OK, WARN
 from sea_adrc_ros.core.plant import SeaPlant, SeaPlantBank
 from sea_adrc_ros.core.settings import PLANT_SETTINGS, REALTIME_SETTINGS
 from sea_adrc_ros.nodes.parameters import declare_settings
-from sea_adrc_ros.nodes.plant_topics import (ACTUATOR_PLANT_SETTINGS, bind_topics,
-                                             build_plant, declare_actuators, measure_plants,
+from sea_adrc_ros.nodes.plant_topics import (ACTUATOR_PLANT_SETTINGS, bind_topics, build_plant,
+                                             declare_actuators, measure_plants,
                                              plant_configuration, TRUTH_NAMES, truth_values)
 from sea_adrc_ros.nodes.process import run_main, Throttle
 from sea_adrc_ros.nodes.realtime import apply_realtime, GcControl
 from sea_adrc_ros.ros import contract as topics
-from sea_adrc_ros.ros.msgs import (configuration_message, MessageRejected, named_values,
-                                   sec_to_ns, set_stamp)
+from sea_adrc_ros.ros.msgs import (configuration_message, MessageRejected, named_values, sec_to_ns,
+                                   set_stamp)
 from sea_adrc_ros.ros.qos import ANALYSIS_QOS, CLOCK_QOS, CONFIGURATION_QOS, DIAGNOSTICS_QOS
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String

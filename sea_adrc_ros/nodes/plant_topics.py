@@ -30,13 +30,11 @@ from typing import Sequence
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.plant import SeaPlant
 from sea_adrc_ros.core.profiles import profile_from_spec
-from sea_adrc_ros.core.settings import (ACTUATORS_SETTING, check_actuator_names,
-                                        PLANT_SETTINGS)
-from sea_adrc_ros.nodes.parameters import (declare_actuator_settings, declare_settings,
-                                           parse_spec)
+from sea_adrc_ros.core.settings import ACTUATORS_SETTING, check_actuator_names, PLANT_SETTINGS
+from sea_adrc_ros.nodes.parameters import declare_actuator_settings, declare_settings, parse_spec
 from sea_adrc_ros.ros import contract as topics
-from sea_adrc_ros.ros.msgs import (efforts_from_array, joint_state, MessageRejected,
-                                   set_stamp, torque_from_command, torques_from_commands)
+from sea_adrc_ros.ros.msgs import (efforts_from_array, joint_state, MessageRejected, set_stamp,
+                                   torque_from_command, torques_from_commands)
 from sea_adrc_ros.ros.qos import COMMAND_QOS, SENSOR_QOS
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray

@@ -51,8 +51,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sea_adrc_ros.bag.qos_yaml import adapt_request_to_offers, profile_from_rclpy, profile_to_rclpy
 from sea_adrc_ros.bag.writer import BagWriter, DEFAULT_CHUNK_SIZE
-from sea_adrc_ros.core.errors import add_version_argument, help_line, settings_epilog
-from sea_adrc_ros.core.errors import without_ros_arguments
+from sea_adrc_ros.core.errors import (add_version_argument, help_line, settings_epilog,
+                                      without_ros_arguments)
 from sea_adrc_ros.core.settings import RECORDER_SETTINGS
 from sea_adrc_ros.nodes.parameters import declare_settings
 from sea_adrc_ros.nodes.process import run_main, spin_until

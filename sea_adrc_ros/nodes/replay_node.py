@@ -44,8 +44,8 @@ from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.bag.qos_yaml import adapt_offer_to_recorded, profile_to_rclpy
 from sea_adrc_ros.bag.reader import BagReader
 from sea_adrc_ros.bag.schedule import Pacer, parse_remaps, play_passes, ReplaySchedule
-from sea_adrc_ros.core.errors import add_version_argument, help_line, InputError
-from sea_adrc_ros.core.errors import settings_epilog, without_ros_arguments
+from sea_adrc_ros.core.errors import (add_version_argument, help_line, InputError, settings_epilog,
+                                      without_ros_arguments)
 from sea_adrc_ros.core.settings import REPLAY_SETTINGS
 from sea_adrc_ros.nodes.parameters import declare_settings
 from sea_adrc_ros.nodes.process import run_main, spin_until

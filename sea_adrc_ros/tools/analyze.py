@@ -32,8 +32,7 @@ from sea_adrc_ros.core import lti
 from sea_adrc_ros.core.config import ControllerConfig
 from sea_adrc_ros.core.controllers import SeaController
 from sea_adrc_ros.core.design import DesignError
-from sea_adrc_ros.core.errors import (add_version_argument, check_output_file, InputError,
-                                      run_cli)
+from sea_adrc_ros.core.errors import add_version_argument, check_output_file, InputError, run_cli
 from sea_adrc_ros.core.params import SEA_FIELDS
 from sea_adrc_ros.core.scenario import load_scenario
 from sea_adrc_ros.core.settings import VARIANTS

@@ -23,13 +23,12 @@ import sys
 import numpy as np
 
 from sea_adrc_ros.core.config import ControllerConfig
-from sea_adrc_ros.core.errors import (add_version_argument, check_output_file, InputError,
-                                      run_cli)
+from sea_adrc_ros.core.errors import add_version_argument, check_output_file, InputError, run_cli
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.record import load_torque_estimate
-from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX
-from sea_adrc_ros.tools.analysis import (CLOCK, estimate_unit, is_multi_actuator_bag,
-                                         load_multi_bag, load_recorded_run, reevaluate)
+from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX, setting
+from sea_adrc_ros.tools.analysis import CLOCK, estimate_unit, reevaluate
+from sea_adrc_ros.tools.records import is_multi_actuator_bag, load_multi_bag, load_recorded_run
 
 __all__ = ['main', 'compare', 'build_parser', 'check_image_file', 'summary_unit',
            'plot_reevaluation', 'DESCRIPTION', 'load_run']
@@ -133,7 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--actuator', metavar='NAME', default=None,
                         help='the actuator to re-evaluate in a K-actuator bag (of the K-form '
                              'nodes; required there, e.g. --actuator knee)')
-    parser.add_argument('--mode', choices=('force', 'position'), default=None,
+    parser.add_argument('--mode', choices=setting('mode').choices, default=None,
                         help="mode to run in (default: the recorded controller's)")
     for s in _SETTINGS:
         unit = f' [{s.unit}]' if s.unit else ''
@@ -181,7 +180,7 @@ def load_run(bag, actuator=None):
     bag : str or Path
         MCAP file or bag folder.
     actuator : str, optional
-        The actuator of a K-actuator bag (:func:`~sea_adrc_ros.tools.analysis.
+        The actuator of a K-actuator bag (:func:`~sea_adrc_ros.tools.records.
         is_multi_actuator_bag`); required for such a bag, refused for a single one.
 
     Raises

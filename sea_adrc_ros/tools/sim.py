@@ -8,7 +8,7 @@ Usage::
 
 The CSV has one row per control step and controller; the ``controller`` column names it.
 
-A K-actuator scenario (a top-level ``actuators:`` list, :mod:`sea_adrc_ros.core.multi`) runs
+A K-actuator scenario (a top-level ``actuators:`` list, :mod:`sea_adrc_ros.core.scenario`) runs
 all its actuators together (:func:`~sea_adrc_ros.core.runner.run_multi_scenario`); the
 metrics are printed per actuator, and ``--csv``/``--plot`` write one file per actuator,
 ``OUT_<actuator>.csv`` / ``OUT_<actuator>.png`` (labels ``<actuator>/<variant>``).
@@ -22,10 +22,9 @@ import sys
 from ..core.errors import add_version_argument, check_output_file, help_line, InputError
 from ..core.errors import run_cli
 from ..core.metrics import format_metric, METRIC_LABELS
-from ..core.multi import is_multi_actuator_file, load_multi_scenario
 from ..core.record import write_csv
 from ..core.runner import run_multi_scenario, run_scenario
-from ..core.scenario import load_scenario
+from ..core.scenario import is_multi_actuator_file, load_multi_scenario, load_scenario
 from ..core.settings import ALL_VARIANTS
 
 __all__ = ['build_parser', 'check_variants', 'main', 'format_metrics_table', 'seed_argument',
