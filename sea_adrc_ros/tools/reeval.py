@@ -257,7 +257,7 @@ def plot_reevaluation(run, result, path, name):
     Parameters
     ----------
     run : RunRecord
-        The recorded run (:func:`~sea_adrc_ros.tools.analysis.load_recorded_run`).
+        The recorded run (:func:`~sea_adrc_ros.tools.records.load_recorded_run`).
     result : dict
         :func:`~sea_adrc_ros.tools.analysis.reevaluate`'s result.
     path : str
