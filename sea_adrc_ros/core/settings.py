@@ -13,8 +13,8 @@ so) and whether ``inf`` is allowed. The one dynamic rule, bandwidths below the N
 frequency ``pi * rate``, is checked by ``ControllerConfig.validate`` for the settings marked
 ``below_nyquist`` and stated in their descriptions.
 
-Designed for ``K`` actuators: an actuator-prefixed parameter (``hip.observer_bandwidth``)
-takes the same :class:`Setting` (a later issue).
+For ``K`` actuators an actuator-prefixed parameter (``hip.observer_bandwidth``) takes the
+same :class:`Setting` (``nodes.parameters.declare_actuator_settings``).
 """
 from dataclasses import dataclass
 import math
