@@ -28,7 +28,7 @@ MUTANTS = {
         'sea_adrc_ros/core/metrics.py', 'np.mean(e[-n_tail:])', 'np.mean(e[:n_tail])',
         ['tests/test_core_metrics.py', 'tests/test_core_scenario_runner.py']),
     'ladrc_without_f_hat': (
-        'sea_adrc_ros/core/controllers.py', 'np.array([-k1, -k2, -1.0]) / b',
+        'sea_adrc_ros/core/variants.py', 'np.array([-k1, -k2, -1.0]) / b',
         'np.array([-k1, -k2, 0.0]) / b',
         ['tests/test_core_closed_loop.py', 'tests/test_core_controllers.py']),
 }
