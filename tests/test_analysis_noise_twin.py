@@ -15,7 +15,7 @@ import pytest
 from sea_adrc_ros.core.runner import noise_free_torque, run_scenario
 from sea_adrc_ros.core.scenario import load_scenario
 from sea_adrc_ros.tools.analysis import noise_free_twin_torque, run_metrics
-from sea_adrc_ros.tools.records import load_recorded_run
+from sea_adrc_ros.tools.bag_records import load_recorded_run
 
 NOISE = 'config/scenarios/position_noise.yaml'
 

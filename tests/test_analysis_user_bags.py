@@ -15,7 +15,7 @@ import pytest
 from sea_adrc_ros.core.errors import InputError
 from sea_adrc_ros.tools.analysis import (CLOCK, divergence_time, run_metrics, SIM_TIME,
                                          start_transient_end, TIME_ORIGIN, WALL_CLOCK)
-from sea_adrc_ros.tools.records import load_recorded_run
+from sea_adrc_ros.tools.bag_records import load_recorded_run
 
 
 @pytest.fixture(scope='module')

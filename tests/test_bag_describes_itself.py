@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from sea_adrc_ros.core.scenario import load_scenario
 from sea_adrc_ros.tools.analysis import reevaluate
+from sea_adrc_ros.tools.bag_records import load_recorded_run
 from sea_adrc_ros.tools.bringup import run_ros_scenario
-from sea_adrc_ros.tools.records import load_recorded_run
 from sea_adrc_ros.tools.report import make_report
 
 SCENARIOS = Path(__file__).resolve().parents[1] / 'config' / 'scenarios'

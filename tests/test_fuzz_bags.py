@@ -105,7 +105,7 @@ def test_random_bytes_after_the_magic(payload):
 @fuzz_settings(40)
 @given(st.data())
 def test_the_report_loader_on_damaged_runs(originals, data):
-    from sea_adrc_ros.tools.records import load_recorded_run
+    from sea_adrc_ros.tools.bag_records import load_recorded_run
     content = damaged(data.draw(st.sampled_from(originals[:2])), data.draw)
     with tempfile.TemporaryDirectory() as folder:
         path = os.path.join(folder, 'run.mcap')

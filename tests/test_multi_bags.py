@@ -17,8 +17,8 @@ from sea_adrc_ros.core.errors import InputError
 from sea_adrc_ros.core.runner import run_multi_scenario
 from sea_adrc_ros.core.scenario import load_multi_scenario
 from sea_adrc_ros.tools.analysis import run_metrics
-from sea_adrc_ros.tools.records import (ACTUATOR, is_multi_actuator_bag, load_multi_bag,
-                                        PUBLISHED_EXTRAS, variant_from_topics)
+from sea_adrc_ros.tools.bag_records import (ACTUATOR, is_multi_actuator_bag, load_multi_bag,
+                                            PUBLISHED_EXTRAS, variant_from_topics)
 from sea_adrc_ros.tools.report import multi_bag_folder
 
 LEG = 'config/scenarios/leg_three_actuators.yaml'
@@ -146,7 +146,7 @@ def test_the_open_loop_variant_is_inferred_from_its_estimates():
 
 def test_an_open_loop_single_bag_without_configuration_is_labelled_open_loop(tmp_path):
     from _report_bags import FORCE, offline_run, write_user_bag
-    from sea_adrc_ros.tools.records import load_recorded_run
+    from sea_adrc_ros.tools.bag_records import load_recorded_run
     scenario, record = offline_run(dict(FORCE, controllers=['open_loop']))
     path = write_user_bag(tmp_path / 'ladrc.mcap', scenario, record, configuration=False,
                           diagnostics=False)

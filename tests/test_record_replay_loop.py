@@ -19,8 +19,8 @@ from sea_adrc_ros.nodes.controller_node import ControllerNode
 from sea_adrc_ros.nodes.replay_node import make_replay
 from sea_adrc_ros.ros.qos import COMMAND_QOS
 from sea_adrc_ros.tools.analysis import reevaluate
+from sea_adrc_ros.tools.bag_records import load_recorded_run
 from sea_adrc_ros.tools.bringup import controller_parameters, run_ros_scenario
-from sea_adrc_ros.tools.records import load_recorded_run
 from sea_adrc_ros.tools.report import make_report
 from sensor_msgs.msg import JointState
 

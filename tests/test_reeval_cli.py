@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from sea_adrc_ros import __version__
 from sea_adrc_ros.tools.analysis import reevaluate
-from sea_adrc_ros.tools.records import load_recorded_run
+from sea_adrc_ros.tools.bag_records import load_recorded_run
 from sea_adrc_ros.tools.reeval import build_parser, main, plot_reevaluation
 
 

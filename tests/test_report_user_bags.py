@@ -10,8 +10,8 @@ import json
 
 from _report_bags import offline_run, POSITION, WALL_ORIGIN_NS, write_user_bag
 import pytest
+from sea_adrc_ros.tools.bag_records import load_recorded_run
 from sea_adrc_ros.tools.plotting import plot_runs
-from sea_adrc_ros.tools.records import load_recorded_run
 from sea_adrc_ros.tools.report import make_report
 
 

@@ -2,9 +2,10 @@
 Analyse runs: the start transient, divergence, the judged metrics, and re-running a bag.
 
 A run is a :class:`~sea_adrc_ros.core.record.RunRecord` whoever produced it: the offline
-runner, the ROS run logger or the bag loader (:mod:`sea_adrc_ros.tools.records`, the ROS-side
-producers). How a user's bag is judged (docs/reports.md): the time axis runs from the bag's
-first measurement pair (the record's ``configuration[TIME_ORIGIN]`` keeps its absolute
+runner, the ROS run logger or the bag loader (the ROS-side producers,
+:mod:`sea_adrc_ros.tools.run_logger` and :mod:`sea_adrc_ros.tools.bag_records`). How a
+user's bag is judged (docs/reports.md): the time axis runs from the bag's first measurement
+pair (the record's ``configuration[TIME_ORIGIN]`` keeps its absolute
 stamp); the bag's clock is sim time or wall clock by :func:`clock_of`; divergence is judged
 after the start transient by :func:`divergence_time`, and :func:`run_metrics` applies the
 same rule.

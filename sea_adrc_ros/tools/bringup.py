@@ -35,7 +35,7 @@ from sea_adrc_ros.core.settings import (CONTROLLER_SETTINGS, MODEL_PREFIX, SETPO
 from sea_adrc_ros.nodes.process import make_executor, spin_until
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.domain import foreign_participants
-from sea_adrc_ros.tools.records import logged_records, RunLogger
+from sea_adrc_ros.tools.run_logger import logged_records, RunLogger
 
 __all__ = ['Composition', 'build_parser', 'compose', 'run_ros_scenario', 'CSV_COLUMNS', 'main',
            'as_run', 'plant_parameters', 'controller_parameters', 'setpoint_parameters',
@@ -311,7 +311,7 @@ def compose(scenario, variant: Optional[str], context, *, duration: Optional[flo
     duration : float, optional
         Simulated time [s] (default: the scenario's).
     log : bool
-        Add a :class:`~sea_adrc_ros.tools.records.RunLogger` (needed for the records).
+        Add a :class:`~sea_adrc_ros.tools.bag_records.RunLogger` (needed for the records).
     record : str, optional
         Also record every topic of the run's form to this MCAP file, with
         ``sea_adrc_ros.nodes.recorder_node.make_recorder``.

@@ -28,7 +28,7 @@ from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.record import load_torque_estimate
 from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX, setting
 from sea_adrc_ros.tools.analysis import CLOCK, estimate_unit, reevaluate
-from sea_adrc_ros.tools.records import is_multi_actuator_bag, load_multi_bag, load_recorded_run
+from sea_adrc_ros.tools.bag_records import is_multi_actuator_bag, load_multi_bag, load_recorded_run
 
 __all__ = ['main', 'compare', 'build_parser', 'check_image_file', 'summary_unit',
            'plot_reevaluation', 'DESCRIPTION', 'load_run']
@@ -180,7 +180,7 @@ def load_run(bag, actuator=None):
     bag : str or Path
         MCAP file or bag folder.
     actuator : str, optional
-        The actuator of a K-actuator bag (:func:`~sea_adrc_ros.tools.records.
+        The actuator of a K-actuator bag (:func:`~sea_adrc_ros.tools.bag_records.
         is_multi_actuator_bag`); required for such a bag, refused for a single one.
 
     Raises
@@ -257,7 +257,7 @@ def plot_reevaluation(run, result, path, name):
     Parameters
     ----------
     run : RunRecord
-        The recorded run (:func:`~sea_adrc_ros.tools.records.load_recorded_run`).
+        The recorded run (:func:`~sea_adrc_ros.tools.bag_records.load_recorded_run`).
     result : dict
         :func:`~sea_adrc_ros.tools.analysis.reevaluate`'s result.
     path : str

@@ -14,7 +14,7 @@ How the bags are read (docs/reports.md): time from each bag's first sample, labe
 recorded configuration (else the bag's topics, never the file name), divergence judged after
 the start transient (:func:`~sea_adrc_ros.tools.analysis.divergence_time`).
 
-A bag of the K-form nodes (:func:`~sea_adrc_ros.tools.records.is_multi_actuator_bag`) gets
+A bag of the K-form nodes (:func:`~sea_adrc_ros.tools.bag_records.is_multi_actuator_bag`) gets
 its own report in a subfolder (:func:`multi_bag_folder`) with one panel group per actuator
 (:func:`write_actuator_report`), linked from ``report.md``; ``--mode`` applies to single bags
 only (each actuator's mode is its recorded one).
@@ -37,8 +37,8 @@ from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.record import CONTROL_NOISE_METRIC
 from sea_adrc_ros.tools.analysis import CLOCK, run_metrics, TIME_ORIGIN, WALL_CLOCK
 from sea_adrc_ros.tools.analyze import result_table
+from sea_adrc_ros.tools.bag_records import is_multi_actuator_bag, load_multi_bag, load_recorded_run
 from sea_adrc_ros.tools.plotting import plot_bode, plot_runs
-from sea_adrc_ros.tools.records import is_multi_actuator_bag, load_multi_bag, load_recorded_run
 
 __all__ = ['make_report', 'main', 'build_parser', 'check_output_folder', 'DESCRIPTION',
            'write_actuator_report', 'metrics_table', 'multi_bag_folder']
