@@ -165,6 +165,13 @@ def pick_joint(msg: JointState, joint: str) -> Tuple[float, Optional[float]]:
     return position, velocity
 
 
+def _refuse_repeated_joints(names):
+    """Raise ``MessageRejected('duplicate_joint')`` naming every joint that appears twice."""
+    if len(set(names)) != len(names):
+        twice = sorted({n for n in names if names.count(n) > 1})
+        raise MessageRejected('duplicate_joint', f'joints {twice} appear more than once')
+
+
 def joints_of(msg: JointState) -> Tuple[int, Dict[str, Tuple[float, Optional[float]]]]:
     """
     Stamp [ns] and every joint of a multi-joint ``JointState`` (the K form's ``joint_states``).
@@ -192,9 +199,7 @@ def joints_of(msg: JointState) -> Tuple[int, Dict[str, Tuple[float, Optional[flo
     if n_pos != len(names) or n_vel not in (0, len(names)):
         raise MessageRejected('size_mismatch', f'JointState has {len(names)} name(s), {n_pos} '
                                                f'position(s) and {n_vel} velocities')
-    if len(set(names)) != len(names):
-        twice = sorted({n for n in names if names.count(n) > 1})
-        raise MessageRejected('duplicate_joint', f'joints {twice} appear more than once')
+    _refuse_repeated_joints(names)
     joints = {}
     for i, name in enumerate(names):
         velocity = float(msg.velocity[i]) if n_vel else None
@@ -353,9 +358,7 @@ def torques_from_commands(msg: JointState,
     if unknown:
         raise MessageRejected('unknown_joint', f'joints {unknown} are not motor joints of '
                                                f'this plant {sorted(joint_index)}')
-    if len(set(names)) != len(names):
-        twice = sorted({n for n in names if names.count(n) > 1})
-        raise MessageRejected('duplicate_joint', f'joints {twice} appear more than once')
+    _refuse_repeated_joints(names)
     torques = {}
     for name, effort in zip(names, msg.effort):
         torque = float(effort)
