@@ -10,12 +10,13 @@
 """
 import argparse
 import datetime
+import errno
 import json
 import os
 
 from sea_adrc_ros.bag.reader import BagReader, clock_kind, recover
-from sea_adrc_ros.bag.writer import COMPRESSIONS
-from sea_adrc_ros.core.errors import add_version_argument, help_line, run_cli
+from sea_adrc_ros.bag.writer import COMPRESSIONS, resolve_output
+from sea_adrc_ros.core.errors import add_version_argument, help_line, run_cli, write_error
 
 __all__ = ['build_parser', 'format_info', 'info_dict', 'main']
 
@@ -95,6 +96,22 @@ def format_info(info):
     return '\n'.join(lines)
 
 
+WRITE_ERRORS = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EROFS)
+"""The errors of writing a file that already opened (a full disk, a quota, an I/O error)."""
+
+
+def _recover(args):
+    """``recover`` the bag of ``args``; a failed write of the output names it (one line)."""
+    existed = os.path.exists(resolve_output(args.output)[0])
+    try:
+        return recover(args.input, args.output, compression=args.compression,
+                       overwrite=args.force)
+    except OSError as error:
+        if error.errno not in WRITE_ERRORS:
+            raise
+        raise write_error(args.output, error, 'output', existed) from None
+
+
 def build_parser():
     """Return the argument parser of ``sea_bag``."""
     parser = argparse.ArgumentParser(prog='sea_bag', description=help_line(__doc__),
@@ -124,8 +141,7 @@ def main(argv=None):
             info = info_dict(BagReader(args.bag))
             print(json.dumps(info, indent=2) if args.json else format_info(info))
             return 0
-        reader, writer = recover(args.input, args.output, compression=args.compression,
-                                 overwrite=args.force)
+        reader, writer = _recover(args)
         state = 'complete already' if reader.complete else 'truncated'
         print(f'{args.input} ({state}): {writer.message_count} messages on '
               f'{len(writer.topics)} topics -> {writer.path}')

@@ -6,21 +6,35 @@ Every command-line tool and node ends on bad input with one line on stderr,
 exit code. :class:`InputError` is the project's error for such input; the other documented
 types (:data:`USER_ERRORS`) are the standard ones a reader or parser raises on a bad file.
 :func:`run_cli` turns any of them into that line; anything else is a bug and keeps its
-traceback.
+traceback. Every file a tool writes goes through :func:`output_file`, which writes it whole
+or not at all and names it when the write fails (a full disk); a tool whose standard output
+is closed early (``sea_bag info | head``) ends quietly with :data:`EXIT_STDOUT_CLOSED`.
 
 This module imports only the standard library, so every layer may use it.
 """
 import argparse
+import contextlib
 import os
+import signal
 import sys
+import tempfile
 from typing import Callable, Optional, Sequence
 
-__all__ = ['EXIT_BAD_INPUT', 'InputError', 'USER_ERRORS', 'add_version_argument',
-           'check_output_file', 'help_line', 'one_line', 'package_version', 'run_cli',
-           'settings_epilog', 'without_ros_arguments']
+__all__ = ['EXIT_BAD_INPUT', 'EXIT_STDOUT_CLOSED', 'InputError', 'USER_ERRORS',
+           'add_version_argument', 'check_output_file', 'help_line', 'one_line',
+           'output_file', 'package_version', 'run_cli', 'settings_epilog',
+           'without_ros_arguments', 'write_error', 'write_text']
 
 EXIT_BAD_INPUT = 1
 """Exit code of a command that stopped on bad input (argparse's own usage errors exit 2)."""
+
+EXIT_STDOUT_CLOSED = 128 + int(getattr(signal, 'SIGPIPE', 13))
+"""
+Exit code of a command whose standard output was closed before it finished (141).
+
+What a shell reports for a program killed by SIGPIPE (``yes | head``), the Unix convention:
+the output was cut short, so the command did not finish its work, and nothing is printed.
+"""
 
 
 class InputError(ValueError):
@@ -138,6 +152,118 @@ def check_output_file(path, what='output', overwrite=True):
     return path
 
 
+def write_error(path, error: OSError, what='output', existed=False) -> InputError:
+    """
+    Return the one-line :class:`InputError` of a failed write of ``path``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file that was being written (as the user named it).
+    error : OSError
+        What the write raised (``ENOSPC``: a full disk, ``EDQUOT``, ``EIO``, ...).
+    what : str
+        How the message names the file (the flag, ``'--plot'``; ``''`` for the path only).
+    existed : bool
+        The file existed before (it keeps its previous content) or not (nothing was written).
+
+    """
+    reason = error.strerror or one_line(error)
+    kept = 'it keeps its previous content' if existed else 'the file was not written'
+    name = f'{what} {os.fspath(path)}' if what else os.fspath(path)
+    return InputError(f'{name}: cannot write: {reason}; {kept}')
+
+
+@contextlib.contextmanager
+def output_file(path, what='output'):
+    """
+    Write ``path`` whole or not at all, and name it when the write fails.
+
+    Yields a temporary path in the same folder with the same suffix (so a plotting library
+    picks the format from it); when the block ends without an error the temporary file is
+    renamed onto ``path`` (through a symlink, onto its target), so no reader ever sees a
+    partial file and an existing file is replaced only by a complete one. If the block or
+    the rename raises ``OSError`` (a full disk, a quota, an I/O error), the temporary file is
+    removed and :func:`write_error` names ``path``. A closed standard output
+    (``BrokenPipeError``) propagates as it is (:func:`run_cli`).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write.
+    what : str
+        How a message names it (the flag: ``'--csv'``).
+
+    Yields
+    ------
+    str
+        The path to write to.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be written (the message names ``path`` and the reason).
+
+    """
+    path = os.fspath(path)
+    target = os.path.realpath(path)
+    folder, name = os.path.split(target)
+    stem, suffix = os.path.splitext(name)
+    existed = os.path.exists(target)
+    temporary = None
+    try:
+        handle, temporary = tempfile.mkstemp(prefix=f'.{stem}.', suffix=f'.partial{suffix}',
+                                             dir=folder)
+        os.close(handle)
+        if existed:
+            mode = os.stat(target).st_mode & 0o7777
+        else:
+            mask = os.umask(0)
+            os.umask(mask)
+            mode = 0o666 & ~mask
+        os.chmod(temporary, mode)
+        yield temporary
+        os.replace(temporary, target)
+        temporary = None
+    except BrokenPipeError:
+        raise
+    except OSError as error:
+        raise write_error(path, error, what, existed) from None
+    finally:
+        if temporary is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(temporary)
+
+
+def write_text(path, text: str, what='output') -> None:
+    """Write ``text`` to ``path`` (UTF-8) through :func:`output_file`."""
+    with output_file(path, what) as temporary:
+        with open(temporary, 'w', encoding='utf-8') as stream:
+            stream.write(text)
+
+
+def _stdout_closed() -> int:
+    """Point the standard output at /dev/null (no error at exit); return the exit code."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (AttributeError, OSError, ValueError):   # no real file behind sys.stdout
+        pass
+    return EXIT_STDOUT_CLOSED
+
+
+def _flush_stdout() -> None:
+    """Flush the standard output; a failure other than a closed pipe names it."""
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        raise
+    except OSError as error:
+        raise InputError(f'standard output: cannot write: {error.strerror or one_line(error)}') \
+            from None
+
+
 def run_cli(prog: str, body: Callable[[], Optional[int]],
             errors: Sequence[type] = USER_ERRORS) -> int:
     """
@@ -155,11 +281,16 @@ def run_cli(prog: str, body: Callable[[], Optional[int]],
     Returns
     -------
     int
-        ``body``'s exit code, 0 for None, :data:`EXIT_BAD_INPUT` on bad input.
+        ``body``'s exit code, 0 for None, :data:`EXIT_BAD_INPUT` on bad input,
+        :data:`EXIT_STDOUT_CLOSED` (quietly) when the standard output was closed early, as
+        by ``| head`` (a ``BrokenPipeError``, whatever ``errors`` says).
 
     """
     try:
         code = body()
+        _flush_stdout()            # buffered output meets a closed pipe here, not at exit
+    except BrokenPipeError:
+        return _stdout_closed()
     except tuple(errors) as error:
         print(f'{prog}: error: {one_line(error)}', file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -99,7 +99,20 @@ class IdentificationData:
         return np.column_stack([self.theta_m, self.theta_l])
 
 
-def segments_from_columns(t, torque, theta_m, theta_l, label='', min_samples=MIN_SAMPLES):
+def _not_finite_text(columns, sources):
+    """Say which measured columns are not finite and in how many samples ('' if none)."""
+    parts = []
+    for key, name, values in columns:
+        bad = int(np.count_nonzero(~np.isfinite(values)))
+        if bad:
+            where = f' ({sources[key]})' if key in sources else ''
+            parts.append(f'the {name} {key}{where} is not finite (NaN or inf) in {bad} of '
+                         f'{values.size} samples')
+    return ', '.join(parts)
+
+
+def segments_from_columns(t, torque, theta_m, theta_l, label='', min_samples=MIN_SAMPLES,
+                          sources=None):
     """
     Split a recording into contiguous, fully answered segments.
 
@@ -116,6 +129,9 @@ def segments_from_columns(t, torque, theta_m, theta_l, label='', min_samples=MIN
         Name used in messages.
     min_samples : int
         Shorter segments are dropped.
+    sources : dict, optional
+        Where each column comes from, for messages: ``{'torque': ..., 'theta_m': ...,
+        'theta_l': ...}`` (a bag's topic names).
 
     Returns
     -------
@@ -124,7 +140,8 @@ def segments_from_columns(t, torque, theta_m, theta_l, label='', min_samples=MIN
     Raises
     ------
     InputError
-        If no segment is long enough, or the torque does not vary (no excitation).
+        If no segment is long enough (the message names a column that is not finite, with
+        its count of samples), or the torque does not vary (no excitation).
 
     """
     t, u = np.asarray(t, dtype=float), np.asarray(torque, dtype=float)
@@ -136,7 +153,13 @@ def segments_from_columns(t, torque, theta_m, theta_l, label='', min_samples=MIN
     if not period > 0:
         raise InputError(f'{label}: sample times do not increase')
     good = np.isfinite(u) & np.isfinite(ym) & np.isfinite(yl)
+    angles = _not_finite_text((('theta_m', 'motor angle', ym), ('theta_l', 'load angle', yl)),
+                              sources or {})
     if not good.any():
+        if angles:
+            commands = '' if np.isfinite(u).any() else \
+                '; and no torque command answers the measurements'
+            raise InputError(f'{label}: no sample to identify from: {angles}{commands}')
         raise InputError(f'{label}: no torque commands answering the measurements '
                          '(no command topic?)')
     breaks = np.abs(np.diff(t) - period) > 0.25 * period
@@ -152,8 +175,9 @@ def segments_from_columns(t, torque, theta_m, theta_l, label='', min_samples=MIN
                                                    yl[start:stop], label))
             start = None
     if not segments:
+        why = f' ({angles})' if angles else ''
         raise InputError(f'{label}: too short to identify: no contiguous stretch of '
-                         f'{min_samples} answered samples ({min_samples * period:g} s)')
+                         f'{min_samples} answered samples ({min_samples * period:g} s){why}')
     if max(float(np.std(s.torque)) for s in segments) < MIN_TORQUE_STD:
         raise InputError(f'{label}: no excitation: the motor torque is constant '
                          f'({float(np.mean(u[good])):g} N m)')

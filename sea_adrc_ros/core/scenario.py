@@ -27,6 +27,7 @@ from .errors import InputError
 from .params import SeaParameters
 from .profiles import profile_from_spec
 from .settings import ACTUATOR_NAME, ALL_VARIANTS, PLANT_SETTINGS, setting, VARIANTS
+from .yaml_loader import load_yaml
 
 __all__ = ['BYTES_PER_STEP', 'MAX_STEPS', 'Scenario', 'SCENARIO_KEYS', 'check_run_size',
            'load_scenario', 'scenario_from_dict', 'read_scenario_yaml', 'shared_timing',
@@ -644,7 +645,7 @@ def read_scenario_yaml(path):
     except UnicodeDecodeError:
         raise InputError(f'{path}: not a text file (not UTF-8)') from None
     try:
-        return yaml.safe_load(text)
+        return load_yaml(text)
     except yaml.YAMLError as error:
         mark = getattr(error, 'problem_mark', None)
         where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''

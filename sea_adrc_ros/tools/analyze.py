@@ -32,14 +32,15 @@ from sea_adrc_ros.core import lti
 from sea_adrc_ros.core.config import ControllerConfig
 from sea_adrc_ros.core.controllers import SeaController
 from sea_adrc_ros.core.design import DesignError
-from sea_adrc_ros.core.errors import add_version_argument, check_output_file, InputError, run_cli
+from sea_adrc_ros.core.errors import (add_version_argument, check_output_file, InputError,
+                                      output_file, run_cli, write_text)
 from sea_adrc_ros.core.params import SEA_FIELDS
 from sea_adrc_ros.core.scenario import load_scenario
 from sea_adrc_ros.core.settings import VARIANTS
 
 __all__ = ['main', 'build_parser', 'parse_sweep', 'sweep_grid', 'analyze_configurations',
-           'configuration', 'result_table', 'DESCRIPTION', 'DEFAULT_KEYS', 'flat_row',
-           'SWEEPABLE']
+           'check_designed', 'configuration', 'result_table', 'DESCRIPTION', 'DEFAULT_KEYS',
+           'flat_row', 'SWEEPABLE']
 
 DESCRIPTION = ('Predict stability, margins, bandwidth, disturbance rejection, noise and '
                'robustness of each controller of a scenario from its discrete closed loop, '
@@ -138,7 +139,7 @@ def _analyze_one(task):
     start = time.perf_counter()
     try:
         controller = SeaController(config)
-    except (DesignError, ValueError) as error:
+    except (DesignError, ValueError, ArithmeticError) as error:   # N = 1e-300: 0-division
         return {'design_error': ' '.join(str(error).split())}, \
             time.perf_counter() - start, 0.0
     designed = time.perf_counter()
@@ -226,6 +227,43 @@ def _json_value(value):
     return value
 
 
+def check_designed(source, index, done):
+    """
+    Refuse a run in which no configuration could be designed.
+
+    A table of ``design_error`` rows only is no prediction: the command ends with one line
+    naming the scenario file and the first design error, and exit code 1 (as ``sea_sim``
+    does on the same file). Some designable configurations keep the table (and the CSV of a
+    sweep), with the others' ``design_error``.
+
+    Parameters
+    ----------
+    source : str
+        The scenario file, for the message.
+    index : list of (dict, str)
+        The sweep changes and the variant of each configuration.
+    done : list of (dict, float, float)
+        :func:`analyze_configurations`' results, in the same order.
+
+    Raises
+    ------
+    InputError
+        If every result is a ``design_error``.
+
+    """
+    errors = [(changes, variant, result['design_error'])
+              for (changes, variant), (result, _, _) in zip(index, done)
+              if 'design_error' in result]
+    if not done or len(errors) < len(done):
+        return
+    changes, variant, error = errors[0]
+    where = f' with {changes}' if changes else ''
+    others = f'; the other {len(errors) - 1} cannot be designed either' \
+        if len(errors) > 1 else ''
+    raise InputError(f'{source}: no controller to analyse: {variant}{where} cannot be '
+                     f'designed: {error}{others}')
+
+
 def _variants(scenario, requested):
     if not requested:
         return list(scenario.controllers) or list(VARIANTS[scenario.mode])
@@ -309,6 +347,7 @@ def run(args, out=None):
     start = time.perf_counter()
     done = analyze_configurations(tasks, jobs=args.jobs if sweeps else 1)
     wall = time.perf_counter() - start
+    check_designed(args.scenario, index, done)
     document = {'scenario': scenario.name, 'mode': scenario.mode,
                 'noise_std_deg': list(scenario.noise_std_deg),
                 'load_frequency_rad_s': frequency}
@@ -327,7 +366,7 @@ def run(args, out=None):
                 config, plant = configuration(scenario, variant, {})
                 curves[variant] = lti.frequency_responses(config, plant)
             plot_bode(curves, args.plot, title=f'{scenario.name}: predicted loop',
-                      mode=scenario.mode)
+                      mode=scenario.mode, what='--plot')
     else:
         rows = []
         for (changes, variant), (result, design_s, analysis_s) in zip(index, done):
@@ -338,7 +377,8 @@ def run(args, out=None):
         if args.csv:
             columns = names + ['variant'] + sorted({k for r in rows for k in r}
                                                    - set(names) - {'variant'})
-            with open(args.csv, 'w', newline='') as stream:
+            with output_file(args.csv, '--csv') as temporary, \
+                    open(temporary, 'w', newline='') as stream:
                 writer = csv.DictWriter(stream, fieldnames=columns, restval='')
                 writer.writeheader()
                 for row in rows:
@@ -346,7 +386,7 @@ def run(args, out=None):
         if args.plot:
             from sea_adrc_ros.tools.plotting import plot_sweep
             plot_sweep(rows, sweeps, variants, keys, args.plot,
-                       title=f'{scenario.name}: sweep')
+                       title=f'{scenario.name}: sweep', what='--plot')
         design = sum(d for _, d, _ in done)
         analysis = sum(a for _, _, a in done)
         print(f'{scenario.name}: {len(tasks)} configurations in {wall:.2f} s '
@@ -354,9 +394,7 @@ def run(args, out=None):
               f'design {design / len(tasks) * 1e3:.1f} ms, analysis '
               f'{analysis / len(tasks) * 1e3:.1f} ms of worker time)', file=out)
     if args.json:
-        with open(args.json, 'w') as stream:
-            json.dump(document, stream, indent=2, sort_keys=True)
-            stream.write('\n')
+        write_text(args.json, json.dumps(document, indent=2, sort_keys=True) + '\n', '--json')
     return document
 
 

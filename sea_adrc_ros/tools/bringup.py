@@ -26,7 +26,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 from sea_adrc_ros.core.errors import (add_version_argument, check_output_file, help_line,
-                                      InputError, one_line, run_cli, USER_ERRORS)
+                                      InputError, one_line, output_file, run_cli, USER_ERRORS)
 from sea_adrc_ros.core.params import SEA_FIELDS
 from sea_adrc_ros.core.record import COLUMN_NAMES, write_csv
 from sea_adrc_ros.core.scenario import ActuatorCase, MultiScenario
@@ -485,7 +485,8 @@ def _run(args):
         _print_run(run, done)
         records += done
     if args.csv:
-        write_csv(args.csv, records)
+        with output_file(args.csv, '--csv') as temporary:
+            write_csv(temporary, records)
         print(f'wrote {args.csv}')
     return 0
 

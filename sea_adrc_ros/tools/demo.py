@@ -25,7 +25,8 @@ import sys
 import time
 
 import numpy as np
-from sea_adrc_ros.core.errors import add_version_argument, help_line
+from sea_adrc_ros.core.errors import (add_version_argument, help_line, InputError, run_cli,
+                                      write_text)
 
 __all__ = ['main', 'scenario_dir', 'identification_step', 'multi_step']
 
@@ -65,7 +66,6 @@ def identification_step(bag, bags_dir, out, duration=None, run=None):
     """
     from dataclasses import replace
 
-    from sea_adrc_ros.core.errors import InputError
     from sea_adrc_ros.core.identify import identify
     from sea_adrc_ros.core.params import SeaParameters
     from sea_adrc_ros.core.scenario import load_scenario
@@ -79,7 +79,7 @@ def identification_step(bag, bags_dir, out, duration=None, run=None):
     except InputError as error:
         print(f'identification skipped: {error}', flush=True)
         return []
-    (out / 'identified.yaml').write_text(params_file_text(fit, [bag]))
+    write_text(out / 'identified.yaml', params_file_text(fit, [bag]), '')
     truth = load_scenario(scenario_dir() / 'identify_open_loop.yaml').plant
     cells = []
     for n in fit.free:
@@ -114,6 +114,12 @@ def main(argv=None):
     parser.add_argument('--duration', type=float, default=None,
                         help="simulated time per run [s] (default: the scenario's)")
     args = parser.parse_args(argv)
+    # a closed standard output (| head) ends quietly; a file it cannot write: one line
+    return run_cli('sea_demo', lambda: _demo(args), errors=(InputError,))
+
+
+def _demo(args):
+    """Run the demo of the parsed ``args``; return the exit code."""
     if args.duration is not None and not 0.0 < args.duration < float('inf'):
         print(f'sea_demo: error: --duration must be a positive number of seconds, got '
               f'{args.duration:g}', file=sys.stderr)
@@ -202,7 +208,7 @@ def _link_multi_reports(report_dir, names):
     text += '\n## Many actuators (one controller node and one plant node for K SEAs)\n\n'
     text += ''.join(f'- [{name}]({name}/report.md): one panel group per actuator\n'
                     for name in names)
-    main.write_text(text)
+    write_text(main, text, '')
 
 
 def multi_step(multi, bags_dir, report_dir, duration=None):

@@ -23,7 +23,7 @@ import numpy as np
 
 from .model_file import read_sea_model
 from ..core.errors import (add_version_argument, check_output_file, help_line, InputError,
-                           run_cli)
+                           run_cli, write_text)
 from ..core.identify import (DEFAULT_FIXED, frequency_response, identify,
                              model_frequency_response, segments_from_columns)
 from ..core.params import SEA_FIELDS, SEA_UNITS, SeaParameters
@@ -97,13 +97,27 @@ def read_initial(path) -> SeaParameters:
     return read_sea_model(path, '--initial')
 
 
+def _sources(recorded):
+    """Return the recorded topic of each fitted column (for messages), as the bag names it."""
+    from ..ros import contract as topics
+    out = {}
+    for key, name, field in (('torque', topics.TORQUE_COMMAND, 'effort'),
+                             ('theta_m', topics.MOTOR_STATE, 'position'),
+                             ('theta_l', topics.LOAD_STATE, 'position')):
+        found = [t for t in recorded if t.lstrip('/') == name or t.endswith('/' + name)]
+        out[key] = f'{found[0] if found else "/" + name} {field}'
+    return out
+
+
 def load_segments(path):
     """Return ``(segments, model)``: the bag's fit segments and its controller's model."""
     from .records import load_recorded_run
     run = load_recorded_run(path)
     c = run.columns
     return segments_from_columns(c['t'], c['tau_m'], c['theta_m_meas'], c['theta_l_meas'],
-                                 label=str(path)), run.model
+                                 label=str(path),
+                                 sources=_sources(run.configuration.get('topics', {}))), \
+        run.model
 
 
 def params_file_text(fit, sources) -> str:
@@ -137,6 +151,8 @@ def plot_fit(fit, path):
     matplotlib.use('Agg')
     from matplotlib import pyplot as plt
 
+    from .plotting import save_figure
+
     data = fit.datasets[0]
     f, H, coherence = frequency_response(data)
     keep = (f > 0) & (coherence.max(axis=1) > 0.5)
@@ -164,23 +180,44 @@ def plot_fit(fit, path):
     axes[1, 1].set(xlabel='t [s]', ylabel='residual [deg]', title=data.label[-60:])
     axes[1, 1].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, 110, '--plot')
+
+
+def _relative(se, value):
+    """Return the standard error relative to ``value`` in percent ('-' for a zero value)."""
+    return f'{100 * se / abs(value):.3g}%' if value else '-'
+
+
+def parameter_table(rows) -> list:
+    """
+    Return the lines of a table whose columns never run together, whatever the values.
+
+    Each column is as wide as its widest cell (the header included) and columns are two
+    spaces apart: the first (the names) and the last (units) left-aligned, the numbers
+    right-aligned. ``rows`` are lists of cells (strings), the header first.
+    """
+    widths = [max(len(row[j]) for row in rows) for j in range(len(rows[0]))]
+    last = len(widths) - 1
+    lines = []
+    for row in rows:
+        cells = [cell.ljust(width) if j in (0, last) else cell.rjust(width)
+                 for j, (cell, width) in enumerate(zip(row, widths))]
+        lines.append('  '.join(cells).rstrip())
+    return lines
 
 
 def _report(fit, initial):
-    lines = [f'{"parameter":<10}{"identified":>14}{"std error":>12}{"rel.":>9}'
-             f'{"initial":>14}  unit']
+    rows = [['parameter', 'identified', 'std error', 'rel.', 'initial', 'unit']]
     for n in SEA_FIELDS:
         value, se = getattr(fit.params, n), fit.standard_errors[n]
-        rel = f'{100 * se / value:.3g}%' if n in fit.free else 'fixed'
-        lines.append(f'{n:<10}{value:>14.6g}{se:>12.3g}{rel:>9}{getattr(initial, n):>14.6g}'
-                     f'  {SEA_UNITS[n]}')
+        rel = _relative(se, value) if n in fit.free else 'fixed'
+        rows.append([n, f'{value:.6g}', f'{se:.3g}', rel, f'{getattr(initial, n):.6g}',
+                     SEA_UNITS[n]])
     if fit.coulomb_friction is not None:
         value, se = fit.coulomb_friction, fit.coulomb_friction_se
-        rel = f'{100 * se / abs(value):.3g}%' if value else '-'
-        lines.append(f'{"F_c":<10}{value:>14.6g}{se:>12.3g}{rel:>9}{0.0:>14.6g}  N m '
-                     '(Coulomb friction on the motor)')
+        rows.append(['F_c', f'{value:.6g}', f'{se:.3g}', _relative(se, value), f'{0.0:.6g}',
+                     'N m (Coulomb friction on the motor)'])
+    lines = parameter_table(rows)
     for i, (nrmse, vaf) in enumerate(zip(fit.nrmse, fit.vaf)):
         lines.append(f'recording {i} ({fit.datasets[i].label}, {fit.datasets[i].samples} '
                      f'samples): VAF theta_m {vaf["theta_m"]:.3f} %, theta_l '
@@ -225,16 +262,13 @@ def _run(args):
     block = scenario_block_text(fit)
     print('scenario block:\n' + block, end='')
     if args.out:
-        with open(args.out, 'w', encoding='utf-8') as stream:
-            stream.write(params_file_text(fit, args.bags))
+        write_text(args.out, params_file_text(fit, args.bags), '--out')
         print(f'wrote {args.out}')
     if args.scenario_out:
-        with open(args.scenario_out, 'w', encoding='utf-8') as stream:
-            stream.write(block)
+        write_text(args.scenario_out, block, '--scenario-out')
         print(f'wrote {args.scenario_out}')
     if args.json:
-        with open(args.json, 'w', encoding='utf-8') as stream:
-            json.dump(fit.as_dict(), stream, indent=1, default=float)
+        write_text(args.json, json.dumps(fit.as_dict(), indent=1, default=float), '--json')
         print(f'wrote {args.json}')
     if args.plot:
         plot_fit(fit, args.plot)

@@ -33,9 +33,11 @@ def read_sea_model(path, flag) -> SeaParameters:
 
     """
     import yaml
+
+    from sea_adrc_ros.core.yaml_loader import load_yaml
     try:
         with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
+            data = load_yaml(stream)
     except OSError as error:
         raise InputError(f'{flag} {path}: cannot read: {error.strerror or error}') from None
     except (yaml.YAMLError, UnicodeDecodeError):

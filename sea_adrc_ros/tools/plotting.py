@@ -1,12 +1,28 @@
 """Paper-style figures (PNG): tracking, control signal, disturbance against its estimate."""
 import numpy as np
 
+from sea_adrc_ros.core.errors import output_file
 from sea_adrc_ros.tools.analysis import CLOCK, divergence_time
 
-__all__ = ['plot_runs', 'divergence_time', 'plot_bode', 'plot_sweep']
+__all__ = ['plot_runs', 'divergence_time', 'plot_bode', 'plot_sweep', 'save_figure']
 
 
-def plot_runs(runs, path, title=None):
+def save_figure(fig, path, dpi, what='figure'):
+    """
+    Save ``fig`` as ``path`` whole or not at all, and close it.
+
+    Through :func:`~sea_adrc_ros.core.errors.output_file`: a full disk ends in one line
+    naming ``path`` (``what`` names its flag, ``'--plot'``), and no partial PNG is left.
+    """
+    from matplotlib import pyplot as plt
+    try:
+        with output_file(path, what) as temporary:
+            fig.savefig(temporary, dpi=dpi)
+    finally:
+        plt.close(fig)
+
+
+def plot_runs(runs, path, title=None, what='figure'):
     """
     Draw several runs of one scenario on shared axes and save a PNG.
 
@@ -25,6 +41,8 @@ def plot_runs(runs, path, title=None):
         Output PNG.
     title : str, optional
         Title of the top axes (default: by ``mode``).
+    what : str
+        How a write error names the file (``'--plot'``; default ``'figure'``).
 
     Returns
     -------
@@ -92,8 +110,7 @@ def plot_runs(runs, path, title=None):
              'labels': [text.get_text() for text in ax_track.get_legend().get_texts()],
              'clock': clock}
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, 110, what)
     return shown
 
 
@@ -125,7 +142,7 @@ def _db(values):
     return 20.0 * np.log10(np.maximum(np.abs(values), 1e-300))
 
 
-def plot_bode(curves, path, title=None, mode='force'):
+def plot_bode(curves, path, title=None, mode='force', what='figure'):
     """
     Draw the predicted loops' Bode plots and save a PNG.
 
@@ -141,6 +158,8 @@ def plot_bode(curves, path, title=None, mode='force'):
         Figure title.
     mode : {'force', 'position'}
         Force mode adds the impedance magnitude and phase.
+    what : str
+        How a write error names the file (``'--plot'``; default ``'figure'``).
 
     Returns
     -------
@@ -186,12 +205,11 @@ def plot_bode(curves, path, title=None, mode='force'):
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save_figure(fig, path, 90, what)
     return panels
 
 
-def plot_sweep(rows, sweeps, variants, keys, path, title=None):
+def plot_sweep(rows, sweeps, variants, keys, path, title=None, what='figure'):
     """
     Draw heat maps (two swept names) or lines (one) of ``keys`` per variant; save a PNG.
 
@@ -211,6 +229,8 @@ def plot_sweep(rows, sweeps, variants, keys, path, title=None):
         Output PNG.
     title : str, optional
         Figure title.
+    what : str
+        How a write error names the file (``'--plot'``; default ``'figure'``).
 
     Returns
     -------
@@ -259,6 +279,5 @@ def plot_sweep(rows, sweeps, variants, keys, path, title=None):
     if title:
         fig.suptitle(title + (f' ({fixed})' if fixed else ''))
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
+    save_figure(fig, path, 80, what)
     return len(keys) * len(variants)

@@ -23,7 +23,8 @@ import sys
 import numpy as np
 
 from sea_adrc_ros.core.config import ControllerConfig
-from sea_adrc_ros.core.errors import add_version_argument, check_output_file, InputError, run_cli
+from sea_adrc_ros.core.errors import (add_version_argument, check_output_file, InputError,
+                                      output_file, run_cli)
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.record import load_torque_estimate
 from sea_adrc_ros.core.settings import CONTROLLER_SETTINGS, MODEL_PREFIX, setting
@@ -208,7 +209,7 @@ def load_run(bag, actuator=None):
 
 def _write_csv(path, result):
     names = list(result['estimate_names'])
-    with open(path, 'w', newline='') as stream:
+    with output_file(path, '--csv') as temporary, open(temporary, 'w', newline='') as stream:
         writer = csv.writer(stream)
         writer.writerow(['t', 'tau_recorded', 'tau_new'] + [f'{n}_new' for n in names])
         for k in range(len(result['t'])):
@@ -274,6 +275,8 @@ def plot_reevaluation(run, result, path, name):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
+    from sea_adrc_ros.tools.plotting import save_figure
     fig, (ax_u, ax_f) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     t = result['t']
     ax_u.plot(t, result['tau_recorded'], 'k', lw=1.2, label=f'recorded ({run.controller})')
@@ -310,8 +313,7 @@ def plot_reevaluation(run, result, path, name):
     shown = {'ylabel': ax_f.get_ylabel(), 'labels': ax_f.get_legend_handles_labels()[1],
              'xlabel': ax_f.get_xlabel()}
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, 110, '--plot')
     return shown
 
 

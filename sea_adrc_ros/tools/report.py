@@ -31,7 +31,7 @@ import sys
 import numpy as np
 
 from sea_adrc_ros.core import lti
-from sea_adrc_ros.core.errors import add_version_argument, InputError, run_cli
+from sea_adrc_ros.core.errors import add_version_argument, InputError, run_cli, write_text
 from sea_adrc_ros.core.metrics import format_metric, METRIC_LABELS, METRIC_UNITS
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.record import CONTROL_NOISE_METRIC
@@ -331,10 +331,11 @@ def make_report(bags, out_dir, mode=None, progress=print):
             progress(f'report: {group}: {len(runs)} bag(s) -> {figure}')
     if multi:
         lines += _multi_sections(multi, out_dir, results, progress)
-    (out_dir / 'report.md').write_text('\n'.join(lines) + '\n')
-    (out_dir / 'metrics.json').write_text(json.dumps(results, indent=2, sort_keys=True) + '\n')
-    (out_dir / 'frequency_domain.json').write_text(
-        json.dumps(analyses, indent=2, sort_keys=True) + '\n')
+    write_text(out_dir / 'report.md', '\n'.join(lines) + '\n', '')
+    write_text(out_dir / 'metrics.json', json.dumps(results, indent=2, sort_keys=True) + '\n',
+               '')
+    write_text(out_dir / 'frequency_domain.json',
+               json.dumps(analyses, indent=2, sort_keys=True) + '\n', '')
     return results
 
 
@@ -446,8 +447,9 @@ def write_actuator_report(groups, out_dir, title, progress=None):
         lines.append('')
         if progress:
             progress(f'report: {name}: {len(runs)} run(s) -> {figure}')
-    (out_dir / 'report.md').write_text('\n'.join(lines) + '\n')
-    (out_dir / 'metrics.json').write_text(json.dumps(results, indent=2, sort_keys=True) + '\n')
+    write_text(out_dir / 'report.md', '\n'.join(lines) + '\n', '')
+    write_text(out_dir / 'metrics.json', json.dumps(results, indent=2, sort_keys=True) + '\n',
+               '')
     return results
 
 

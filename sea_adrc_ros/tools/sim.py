@@ -20,7 +20,7 @@ from pathlib import Path
 import sys
 
 from ..core.errors import add_version_argument, check_output_file, help_line, InputError
-from ..core.errors import run_cli
+from ..core.errors import one_line, output_file, run_cli
 from ..core.metrics import format_metric, METRIC_LABELS
 from ..core.record import write_csv
 from ..core.runner import run_multi_scenario, run_scenario
@@ -96,6 +96,37 @@ def check_variants(scenario, variants):
     return list(variants)
 
 
+DESIGN_ERRORS = (ValueError, ArithmeticError)
+"""What a design that cannot be done raises (``DesignError`` is a ``ValueError``)."""
+
+
+def check_designs(source, cases):
+    """
+    Design every controller of a run before it starts; one that cannot be designed is bad input.
+
+    Parameters
+    ----------
+    source : str
+        The scenario file, for the message.
+    cases : iterable of (str, ControllerConfig)
+        A name (the variant, or actuator/variant) and its configuration.
+
+    Raises
+    ------
+    InputError
+        Naming the file, the controller and the design error (an arithmetic error of a
+        degenerate model, such as ``N`` = 1e-300, included).
+
+    """
+    from ..core.controllers import SeaController
+    for name, config in cases:
+        try:
+            SeaController(config)
+        except DESIGN_ERRORS as error:
+            raise InputError(f'{source}: {name} cannot be designed: {one_line(error)}') \
+                from None
+
+
 def build_parser():
     """Return the argument parser of ``sea_sim``."""
     parser = argparse.ArgumentParser(prog='sea_sim', description=help_line(__doc__))
@@ -134,6 +165,7 @@ def _run(args):
         except InputError as error:
             raise InputError(f'--rate: {error}') from None
     variants = check_variants(scenario, args.controller or list(scenario.controllers))
+    check_designs(args.scenario, [(v, scenario.controller_config(v)) for v in variants])
     # outputs are checked before the run, not after it
     for flag, path in (('--csv', args.csv), ('--plot', args.plot)):
         if path is not None:
@@ -156,11 +188,12 @@ def _run(args):
         print(f'{r.controller}: {scenario.steps} steps in {r.wall_time:.3f} s wall, real-time '
               f'factor {scenario.duration / max(r.wall_time, 1e-12):.1f}x', file=sys.stderr)
     if args.csv:
-        write_csv(args.csv, results)
+        with output_file(args.csv, '--csv') as temporary:
+            write_csv(temporary, results)
         print(f'wrote {args.csv}', file=sys.stderr)
     if args.plot:
         from .plotting import plot_runs
-        plot_runs(results, args.plot, title=scenario.name)
+        plot_runs(results, args.plot, title=scenario.name, what='--plot')
         print(f'wrote {args.plot}', file=sys.stderr)
     if args.report:
         _write_report({scenario.name: results}, args.report, scenario.name)
@@ -187,6 +220,9 @@ def _run_multi(args):
             multi = multi.with_rate(args.rate)
         except InputError as error:
             raise InputError(f'--rate: {error}') from None
+    check_designs(args.scenario, [(f'{c.name}/{c.variant}',
+                                   c.scenario.controller_config(c.variant))
+                                  for c in multi.actuators])
     for flag, path in (('--csv', args.csv), ('--plot', args.plot)):
         for name in multi.names if path is not None else ():
             check_output_file(actuator_output_path(path, name), flag)
@@ -210,12 +246,13 @@ def _run_multi(args):
           f'factor {multi.duration / max(wall, 1e-12):.1f}x', file=sys.stderr)
     for name, record in records.items():
         if args.csv:
-            write_csv(actuator_output_path(args.csv, name), [record])
+            with output_file(actuator_output_path(args.csv, name), '--csv') as temporary:
+                write_csv(temporary, [record])
             print(f'wrote {actuator_output_path(args.csv, name)}', file=sys.stderr)
         if args.plot:
             from .plotting import plot_runs
             plot_runs([record], actuator_output_path(args.plot, name),
-                      title=f'{multi.name}: {name}')
+                      title=f'{multi.name}: {name}', what='--plot')
             print(f'wrote {actuator_output_path(args.plot, name)}', file=sys.stderr)
     if args.report:
         _write_report({name: [record] for name, record in records.items()}, args.report,

@@ -18,7 +18,8 @@ import sys
 import numpy as np
 
 from sea_adrc_ros.core.config import ControllerConfig
-from sea_adrc_ros.core.errors import add_version_argument, check_output_file, InputError, run_cli
+from sea_adrc_ros.core.errors import (add_version_argument, check_output_file, InputError,
+                                      run_cli, write_text)
 from sea_adrc_ros.core.params import SEA_FIELDS, SeaParameters
 from sea_adrc_ros.core.settings import setting, VARIANTS
 from sea_adrc_ros.tools.analyze import analyze_configurations
@@ -302,6 +303,13 @@ def run(args, out=None):
     candidates = tune(model, args.mode, variants, args.rate, noise, args.max_torque_noise,
                       args.min_phase_margin, args.inertia_margin, observer, control,
                       args.points, args.disturbance_frequency, args.jobs, settings)
+    undesignable = [c for c in candidates if 'design_error' in c]
+    if candidates and len(undesignable) == len(candidates):
+        first = undesignable[0]
+        raise InputError(f'{args.model or "the Table 1 model"}: no candidate can be designed '
+                         f'({len(candidates)} tried): {first["variant"]} with omega_o '
+                         f'{first["observer_bandwidth"]:.4g}, omega_c '
+                         f'{first["control_bandwidth"]:.4g} rad/s: {first["design_error"]}')
     passing = sum(c['ok'] for c in candidates)
     print(f'# sea_tune: {args.mode}, {args.rate:g} Hz, noise {noise} deg; budgets: torque '
           f'noise <= {args.max_torque_noise:g} N m, |PM| >= {args.min_phase_margin:g} deg, '
@@ -316,8 +324,8 @@ def run(args, out=None):
                   f'{best["noise_torque_rms"]:.4g} N m RMS at {noise} deg, |PM| '
                   f'{abs(best["phase_margin_deg"] or 0.0):.3g} deg, rejection '
                   f'{best["rejection"]:.4g}, stable I_L factor {best["stable_I_L_factor"]}']
-        with open(args.out, 'w') as stream:
-            stream.write(params_text(best, args.mode, args.rate, model, header, settings))
+        write_text(args.out, params_text(best, args.mode, args.rate, model, header, settings),
+                   '--out')
         print(f'wrote {args.out}', file=out)
     return candidates
 
