@@ -162,8 +162,8 @@ def test_the_identification_table_keeps_columns_apart_for_extreme_values():
     # I_M 7.5e-6 with a standard error of 5.6e-11 printed '5.6e-110.000747%' before
     fields = ('I_M', 'I_L', 'C_M', 'C_L', 'K_L', 'k', 'N')
     assert SEA_FIELDS == fields
-    values = dict(zip(fields, (7.4966e-6, 1e300, math.nan, -3.0, 1e-300, 0.8, 20.0)))
-    errors = dict(zip(fields, (5.6e-11, 1e300, math.nan, 1e-9, 0.0, 0.8, 0.0)))
+    values = dict(zip(fields, (7.4966e-6, 1e300, math.nan, 0.0, -3.0, 0.8, 20.0)))
+    errors = dict(zip(fields, (5.6e-11, 1e300, math.nan, 1e-9, 1e-9, 0.8, 0.0)))
     fit = SimpleNamespace(params=SimpleNamespace(**values), standard_errors=errors,
                           free=fields[:-1], coulomb_friction=None, nrmse=[], vaf=[],
                           datasets=[], noise_std=[0.0, 0.0], condition_number=math.inf,
@@ -182,7 +182,7 @@ def test_the_identification_table_keeps_columns_apart_for_extreme_values():
     assert rows['I_L'][1:4] == ['1e+300', '1e+300', '100%']
     assert rows['C_M'][1:5] == ['nan', 'nan', 'nan%', 'nan']
     assert rows['k'][3] == '100%' and rows['N'][3] == 'fixed'
-    assert rows['K_L'][3] == '0%' and rows['C_L'][3] == '3.33e-08%'
+    assert rows['C_L'][3] == '-' and rows['K_L'][3] == '3.33e-08%'   # 0: no division
 
 
 # -- 21: a full disk --------------------------------------------------------------------------
@@ -278,6 +278,16 @@ def test_a_full_disk_names_the_output_of_every_tool(tool, full_disk, tmp_path, c
     line = _one_line(capsys.readouterr().err, prog)
     assert f'{flag} {target}: cannot write: No space left on device' in line
     assert not target.exists() and _leftovers(full_disk) == []
+
+
+@pytest.mark.parametrize('flag', ['--json', '--csv'])
+def test_an_output_onto_dev_full_is_named_and_written_in_place(flag, tmp_path, capsys):
+    # /dev/full is a device, not a regular file: written in place (no temporary beside it)
+    path = _scenario(tmp_path, mode='force', controllers=['ladrc'])
+    main, prog = (analyze_main, 'sea_analyze') if flag == '--json' else (sim_main, 'sea_sim')
+    assert main([str(path), flag, '/dev/full']) == 1
+    line = _one_line(capsys.readouterr().err, prog)
+    assert f'{flag} /dev/full: cannot write: No space left on device' in line
 
 
 # -- 24: a standard output closed by its reader -----------------------------------------------

@@ -185,7 +185,8 @@ def output_file(path, what='output'):
     partial file and an existing file is replaced only by a complete one. If the block or
     the rename raises ``OSError`` (a full disk, a quota, an I/O error), the temporary file is
     removed and :func:`write_error` names ``path``. A closed standard output
-    (``BrokenPipeError``) propagates as it is (:func:`run_cli`).
+    (``BrokenPipeError``) propagates as it is (:func:`run_cli`). A path that exists and is
+    not a regular file (``/dev/stdout``, a FIFO) is written in place.
 
     Parameters
     ----------
@@ -210,6 +211,14 @@ def output_file(path, what='output'):
     folder, name = os.path.split(target)
     stem, suffix = os.path.splitext(name)
     existed = os.path.exists(target)
+    if existed and not os.path.isfile(target):   # /dev/stdout, a FIFO: written in place
+        try:
+            yield path
+        except BrokenPipeError:
+            raise
+        except OSError as error:
+            raise write_error(path, error, what, existed=False) from None
+        return
     temporary = None
     try:
         handle, temporary = tempfile.mkstemp(prefix=f'.{stem}.', suffix=f'.partial{suffix}',
