@@ -111,7 +111,7 @@ def _sources(recorded):
 
 def load_segments(path):
     """Return ``(segments, model)``: the bag's fit segments and its controller's model."""
-    from .records import load_recorded_run
+    from .bag_records import load_recorded_run
     run = load_recorded_run(path)
     c = run.columns
     return segments_from_columns(c['t'], c['tau_m'], c['theta_m_meas'], c['theta_l_meas'],
