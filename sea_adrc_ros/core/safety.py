@@ -23,6 +23,12 @@ The rules (docs/ros.md, "Safety"):
   stamped in the future). :meth:`SafetyMonitor.classify` then drops the held samples and the
   high-water mark, counts the reset and stores the sample; the node logs a WARN and
   re-engages the controller (soft engage). Smaller backward steps are still old samples.
+* **Consistent tolerances** (:func:`check_tolerances`): ``stamp_tolerance <
+  time_jump_threshold`` (a sample that pairs within the tolerance lags the last answered
+  stamp by at most the tolerance, so it must never count as a time reset) and
+  ``stamp_tolerance < measurement_timeout`` (a pair never joins samples further apart than a
+  measurement may age); the timeout is finite and > 0. The controller node refuses a start
+  or a parameter change that breaks one, naming the rule.
 """
 import math
 from typing import NamedTuple, Optional, Tuple
@@ -30,7 +36,7 @@ from typing import NamedTuple, Optional, Tuple
 __all__ = ['Sample', 'TRIGGERS', 'WATCHDOG_CHECKS_PER_TIMEOUT', 'WATCHDOG_MIN_PERIOD',
            'DEFAULT_JUMP_THRESHOLD', 'STAMP_CLASSES', 'stamp_is_new', 'stamp_is_time_reset',
            'pair_stamp', 'pair_is_stale', 'watchdog_expired', 'watchdog_period',
-           'SafetyMonitor']
+           'TOLERANCE_SETTINGS', 'check_tolerances', 'SafetyMonitor']
 
 #: Trigger modes of the controller node.
 TRIGGERS = ('measurement', 'timer')
@@ -185,6 +191,48 @@ def watchdog_period(timeout: float) -> float:
     answered pair (plus scheduling), then once per period while stale.
     """
     return max(timeout / WATCHDOG_CHECKS_PER_TIMEOUT, WATCHDOG_MIN_PERIOD)
+
+
+#: The settings :func:`check_tolerances` relates, in its argument order.
+TOLERANCE_SETTINGS = ('stamp_tolerance', 'time_jump_threshold', 'measurement_timeout')
+
+
+def check_tolerances(stamp_tolerance: float, time_jump_threshold: float,
+                     measurement_timeout: float) -> None:
+    """
+    Refuse stamp and time tolerances that contradict each other.
+
+    Parameters
+    ----------
+    stamp_tolerance : float >= 0
+        Largest stamp difference of a motor/load pair [s].
+    time_jump_threshold : float >= 0
+        Largest backward stamp step that is still an old sample [s].
+    measurement_timeout : float > 0
+        Wall time without an answered pair before zero torque [s].
+
+    Raises
+    ------
+    ValueError
+        Naming the rule broken: the timeout must be finite and > 0;
+        ``stamp_tolerance < time_jump_threshold`` (else a sample that pairs, lagging the
+        last answered stamp by up to the tolerance, is taken for a time reset: control
+        re-engages on every pair); ``stamp_tolerance < measurement_timeout`` (else a pair may
+        join samples further apart than a measurement may age before zero torque).
+
+    """
+    tolerance, threshold = float(stamp_tolerance), float(time_jump_threshold)
+    timeout = _check_timeout(measurement_timeout)
+    if not tolerance < threshold:
+        raise ValueError(
+            f'stamp_tolerance ({tolerance:g} s) must be smaller than time_jump_threshold '
+            f'({threshold:g} s): a sample that pairs within the tolerance would be taken for '
+            'a time reset')
+    if not tolerance < timeout:
+        raise ValueError(
+            f'stamp_tolerance ({tolerance:g} s) must be smaller than measurement_timeout '
+            f'({timeout:g} s): a pair would join samples further apart than a measurement '
+            'may age')
 
 
 def _check_timeout(timeout: float) -> float:

@@ -287,11 +287,13 @@ NODE_SETTINGS = (
             'steady-clock timer at rate, holding the latest measurements',
             choices=('measurement', 'timer'), read_only=True),
     Setting('stamp_tolerance', 'float', 0.0, 's',
-            'Largest stamp difference between a motor and a load sample of one pair',
+            'Largest stamp difference between a motor and a load sample of one pair; must be '
+            'smaller than time_jump_threshold and than measurement_timeout (refused otherwise)',
             minimum=0.0, maximum=1.0),
     Setting('measurement_timeout', 'float', 0.05, 's',
             'Wall time without a fresh measurement pair before commanding zero torque '
-            '(ERROR diagnostic)', minimum=1e-3, maximum=60.0),
+            '(ERROR diagnostic); must be larger than stamp_tolerance', minimum=1e-3,
+            maximum=60.0),
     Setting('publish_estimates', 'bool', True, '',
             'Publish controller/estimates (named ESO estimates, setpoint, torque)',
             read_only=True),
@@ -319,7 +321,8 @@ NODE_SETTINGS = (
     Setting('time_jump_threshold', 'float', 0.1, 's',
             'A measurement stamp this far behind the last answered one is a time reset (driver '
             'restart, looping replay): WARN, observer re-initialised, soft engage; a smaller '
-            'step back is an old sample, rejected', minimum=1e-3, maximum=3600.0),
+            'step back is an old sample, rejected; must be larger than stamp_tolerance',
+            minimum=1e-3, maximum=3600.0),
 )
 """The controller node's own settings (not part of a controller's design)."""
 

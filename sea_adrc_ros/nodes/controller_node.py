@@ -49,9 +49,10 @@ from sea_adrc_ros.nodes.controller_health import actuator_statuses, count_publis
 from sea_adrc_ros.nodes.controller_topics import (ACTUATOR_CONTROLLER_SETTINGS, EXTRA_ESTIMATES,
                                                   SingleTopics)
 from sea_adrc_ros.nodes.managed import ManagedTorqueNode
-from sea_adrc_ros.nodes.parameters import CandidateSettings, declare_settings
+from sea_adrc_ros.nodes.parameters import (CandidateSettings, declare_settings,
+                                           guard_parameters, TOLERANCE_RULE)
 from sea_adrc_ros.nodes.process import (destroy_state_machine, guard_change_state_service,
-                                        release_state_machine_on_shutdown, run_main, Throttle)
+                                        release_state_machine_on_shutdown, run_main, ThrottledLog)
 from sea_adrc_ros.nodes.realtime import apply_realtime, GcControl
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import configuration_message, sec_to_ns
@@ -106,9 +107,9 @@ class ControllerNode(ManagedTorqueNode, LifecycleNode):
         self.estop_held = False         # zero torque until released AND activated again
         self.estop_events = 0
         self.publisher_counts = dict.fromkeys(self.binding.WATCHED_TOPICS, 0)
-        self._throttle = {key: Throttle(2.0)
-                          for key in self.binding.THROTTLED + ('stale', 'fault')}
+        self._log = ThrottledLog(self.get_logger(), 2.0)   # every repeated line, per key
         self.add_on_set_parameters_callback(self.settings.propose)
+        guard_parameters(self, [TOLERANCE_RULE])   # last: it runs first (no unset, tolerances)
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
         self.binding.create_publishers()
@@ -254,8 +255,7 @@ class ControllerNode(ManagedTorqueNode, LifecycleNode):
 
     # -- inputs (decoded by the binding): validate and store -------------------------------
     def warn_throttled(self, key, text, level='warn'):
-        if self._throttle[key].ready():
-            getattr(self.get_logger(), level)(text)
+        self._log.log(key, text, level)
 
     def _say(self, event, a, **fields) -> str:
         return self.binding.TEXTS[event].format(name=a.name, **fields)
@@ -266,8 +266,8 @@ class ControllerNode(ManagedTorqueNode, LifecycleNode):
             'old', a, role=role, stamp_ns=stamp_ns, last=a.safety.last_stamp_ns))
 
     def time_reset(self, a, role, stamp_ns):
-        self.get_logger().warn(self._say('reset', a, role=role, stamp_s=stamp_ns * 1e-9,
-                                         threshold=a.safety.jump_threshold))
+        self.warn_throttled('reset', self._say('reset', a, role=role, stamp_s=stamp_ns * 1e-9,
+                                               threshold=a.safety.jump_threshold))
         if self.active:
             a.engage_pending = True
 
@@ -356,7 +356,7 @@ class ControllerNode(ManagedTorqueNode, LifecycleNode):
                 tau = 0.0
                 self._fault(a)
             if a.safety.answered(stamp_ns, now):
-                self.get_logger().info(self._say('fresh', a))
+                self.warn_throttled('fresh', self._say('fresh', a), 'info')
                 self._clear_fault(a)
             a.steps += 1
             if saturated[i] if batched else controller.saturated:

@@ -133,11 +133,11 @@ class ManagedTorqueNode:
             if self.active:
                 self.lifecycle_state = 'inactive'
                 self.trigger_deactivate()
-            self.get_logger().error(f'EMERGENCY STOP: zero torque{self.TORQUE_SCOPE} until '
-                                    'released (false) and activated again')
+            self.warn_throttled('estop', f'EMERGENCY STOP: zero torque{self.TORQUE_SCOPE} '
+                                'until released (false) and activated again', 'error')
         else:
-            self.get_logger().warn('emergency stop released: zero torque until the next '
-                                   'activation')
+            self.warn_throttled('estop released', 'emergency stop released: zero torque '
+                                'until the next activation')
         self._publish_diagnostics()
 
     # -- faults and the watchdog -------------------------------------------------------------
@@ -149,8 +149,8 @@ class ManagedTorqueNode:
         if not self.stop_all_on_fault or actuator.index in self.fault_hold:
             return
         if not self.fault_hold:
-            self.get_logger().error(f'{actuator.name} faulted: zero torque on every actuator '
-                                    'until all are fresh again (stop_all_on_fault)')
+            self.warn_throttled('hold', f'{actuator.name} faulted: zero torque on every '
+                                'actuator until all are fresh again (stop_all_on_fault)', 'error')
             if self.bank is not None:
                 for c in self.bank.controllers:
                     c.disengage(0.0)
@@ -161,7 +161,8 @@ class ManagedTorqueNode:
             return
         self.fault_hold.discard(actuator.index)
         if not self.fault_hold and self.active:
-            self.get_logger().info('every actuator fresh again: soft engage of all')
+            self.warn_throttled('hold released', 'every actuator fresh again: soft engage of '
+                                'all', 'info')
             for a in self.actuators:
                 a.engage_pending = True
 
@@ -178,7 +179,8 @@ class ManagedTorqueNode:
             if not a.safety.watchdog(now):
                 continue     # fresh, or not started (nothing to hold)
             if not was_stale:
-                self.get_logger().error(self._say('stale', a, timeout=a.safety.timeout))
+                self.warn_throttled('stale', self._say('stale', a, timeout=a.safety.timeout),
+                                    'error')
             a.stale_commands += 1
             stale.append(a)
             self._fault(a)

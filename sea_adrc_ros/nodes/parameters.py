@@ -1,23 +1,23 @@
 """
-Node parameters from the one table (core.settings): descriptors, declaration, overrides.
+Node parameters from the one table (core.settings): descriptors, declaration, changes.
 
 Every node declares its parameters here, with descriptors (description, range, read-only)
-generated from :mod:`sea_adrc_ros.core.settings`; ``--ros-args`` overrides are checked
-before ``rclpy.init`` sees them (:func:`check_ros_args`) and against what the node declared
-(:func:`check_overrides_declared`). :class:`CandidateSettings` maps a change of them onto
-candidate configurations of every actuator and commits only a valid whole.
+generated from :mod:`sea_adrc_ros.core.settings`, and installs :func:`guard_parameters`
+(no parameter can be unset, rules across parameters hold at start and on every change).
+:class:`CandidateSettings` maps a change of them onto candidate configurations of every
+actuator and commits only a valid whole. The command line's overrides are checked in
+:mod:`sea_adrc_ros.nodes.ros_args`.
 """
 import math
-import sys
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rcl_interfaces.msg import ParameterType, SetParametersResult
+from sea_adrc_ros.core.safety import check_tolerances, TOLERANCE_SETTINGS
 import yaml
 
 __all__ = ['float_descriptor', 'int_descriptor', 'plain_descriptor', 'parse_spec',
            'setting_descriptor', 'declare_settings', 'declare_actuator_settings',
-           'check_ros_args', 'check_overrides_declared', 'RCLPY_PARAMETERS', 'WILDCARD_FILE',
-           'CandidateSettings']
+           'guard_parameters', 'TOLERANCE_RULE', 'CandidateSettings']
 
 
 INF = math.inf
@@ -184,121 +184,51 @@ def parse_spec(value):
     raise ValueError(f'cannot interpret {value!r} as a profile spec')
 
 
-def _check_override(rule: str):
-    name, sep, value = rule.partition(':=')
-    if not sep or not name:
-        raise ValueError(f'-p {rule!r}: a parameter override is NAME:=VALUE')
-    try:
-        parsed = yaml.safe_load(value) if value.strip() else ''
-    except yaml.YAMLError as exc:
-        raise ValueError(f'-p {rule!r}: the value is not valid YAML '
-                         f'({" ".join(str(exc).split())})') from None
-    items = parsed if isinstance(parsed, list) else [parsed]
-    if any(isinstance(v, (dict, list)) for v in items) or \
-            isinstance(parsed, list) and len({type(v) for v in parsed}) > 1:
-        raise ValueError(
-            f'-p {rule!r}: a ROS parameter value is a scalar or a list of scalars of one type; '
-            'pass a profile or list of profiles as a quoted string: '
-            f"-p {name}:=\"'{value}'\"")
+#: The controller's rule across its stamp and time tolerances (core.safety.check_tolerances).
+TOLERANCE_RULE = (TOLERANCE_SETTINGS, check_tolerances)
 
 
-def _flatten(prefix, tree):
-    if isinstance(tree, dict):
-        for key, value in tree.items():
-            yield from _flatten(f'{prefix}.{key}' if prefix else str(key), value)
-    else:
-        yield prefix
-
-
-def check_ros_args(args) -> dict:
+def guard_parameters(node, rules=()) -> None:
     """
-    Check the ``--ros-args`` of a command line before ``rclpy.init`` sees them.
+    Install the guard every node of the package has on its parameter changes.
 
-    rcl rejects a bad ``-p`` value or a missing ``--params-file`` with a log line and a
-    traceback; this names the argument and what is wrong in one ``ValueError`` line instead.
-    Only ``-p``/``--param`` and ``--params-file`` are checked; the rest is left to rcl.
+    * A set of type ``PARAMETER_NOT_SET`` (``ros2 param delete``, or ``~/set_parameters``
+      with an unset value) would undeclare the parameter in rclpy: every later set and
+      configure of the node would fail for good. It is refused, naming the parameter(s).
+    * ``rules``: ``(names, check)`` pairs; ``check(*values)`` of the parameters ``names``
+      raises ``ValueError`` naming the rule they break (e.g. :data:`TOLERANCE_RULE`). They
+      are checked now, so a node that starts with values breaking one raises that
+      ``ValueError`` (one line, exit 1 from ``run_main``), and on every change, with the
+      proposed values over the current ones: a change that breaks one is refused with it.
 
-    Returns
-    -------
-    dict
-        ``{node name or '/**': set of parameter names}`` that the command line sets
-        (``-p`` names count for every node), for :func:`check_overrides_declared`.
-
+    rclpy calls the on-set callback installed last first: install this after the node's
+    own, so an unset value is refused before they see it.
     """
-    names = {}
-    argv = list(args if args is not None else sys.argv)
-    in_ros_args = False
-    i = 0
-    while i < len(argv):
-        arg = argv[i]
-        if arg == '--ros-args':
-            in_ros_args = True
-        elif arg == '--':
-            in_ros_args = False
-        elif in_ros_args and arg in ('-p', '--param', '--params-file'):
-            if i + 1 >= len(argv):
-                raise ValueError(f'{arg} needs a value')
-            value = argv[i + 1]
-            if arg == '--params-file':
-                try:
-                    with open(value) as stream:
-                        document = yaml.safe_load(stream)
-                except OSError as exc:
-                    raise ValueError(f'--params-file {value}: {exc.strerror}') from None
-                except yaml.YAMLError as exc:
-                    raise ValueError(f'--params-file {value}: not valid YAML '
-                                     f'({" ".join(str(exc).split())})') from None
-                if not isinstance(document, dict):
-                    raise ValueError(f'--params-file {value}: not a parameters file '
-                                     '(expected NODE: {ros__parameters: {...}})')
-                for node_name, section in document.items():
-                    if isinstance(section, dict) and \
-                            isinstance(section.get('ros__parameters'), dict):
-                        key = WILDCARD_FILE if str(node_name) in ('/**', '**') \
-                            else str(node_name)
-                        names.setdefault(key, set()).update(
-                            _flatten('', section['ros__parameters']))
-            else:
-                _check_override(value)
-                rule = value.partition(':=')[0]
-                node_name, sep, param = rule.rpartition(':')
-                names.setdefault(node_name if sep else '/**', set()).add(param)
-            i += 1
-        i += 1
-    return names
+    from rclpy.parameter import Parameter
 
+    def check(values):
+        for names, rule in rules:
+            rule(*(values[n] for n in names))
 
-#: Parameters every rclpy node declares itself.
-RCLPY_PARAMETERS = {'use_sim_time', 'start_type_description_service'}
-#: Key of :func:`check_ros_args`' result for a params file's ``/**`` section (shared by all
-#: nodes of a launch, so a name another node owns is only a WARN there).
-WILDCARD_FILE = '/** (params file)'
+    check({n: node.get_parameter(n).value for names, _ in rules for n in names})
 
+    def guard(params) -> SetParametersResult:
+        # (a declaration without a value, as of ``<actuator>.<setting>``, is not an unset)
+        unset = [p.name for p in params
+                 if p.type_ == Parameter.Type.NOT_SET and node.has_parameter(p.name)]
+        if unset:
+            return SetParametersResult(successful=False, reason=(
+                f'{", ".join(unset)}: a parameter cannot be unset or deleted (set a value '
+                'instead)'))
+        values = {n: node.get_parameter(n).value for names, _ in rules for n in names}
+        values.update((p.name, p.value) for p in params if p.name in values)
+        try:
+            check(values)
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
 
-def check_overrides_declared(node, names: dict) -> None:
-    """
-    Raise ``ValueError`` naming the parameters the command line sets but ``node`` lacks.
-
-    rclpy ignores an override of a parameter a node does not declare, so a typo
-    (``-p torque_limt:=0.5``) would run with the default silently; this makes it an error
-    for ``-p`` and for a params-file section named after the node. Names in a params file's
-    ``/**`` section that the node lacks are a WARN (such a file may serve several nodes).
-    ``names`` is :func:`check_ros_args`' result; sections for other nodes are skipped.
-    """
-    full = node.get_fully_qualified_name()
-    declared = set(node.list_parameters([], 0).names) | RCLPY_PARAMETERS   # depth 0: all
-    strict = set()
-    for key, params in names.items():
-        if key in ('/**', node.get_name(), full, full.lstrip('/')):
-            strict |= params
-    unknown = sorted(strict - declared)
-    if unknown:
-        raise ValueError(f'unknown parameter(s) {", ".join(unknown)} (not declared by '
-                         f'{node.get_name()}; see docs/ros.md)')
-    shared = sorted(names.get(WILDCARD_FILE, set()) - declared)
-    if shared:
-        node.get_logger().warn(f'params file /** sets parameter(s) this node does not have, '
-                               f'ignored: {", ".join(shared)}')
+    node.add_on_set_parameters_callback(guard)
 
 
 def _mode_dependent(s) -> bool:

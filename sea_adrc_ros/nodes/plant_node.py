@@ -37,11 +37,11 @@ from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.core.health import ERROR, OK, WARN
 from sea_adrc_ros.core.plant import SeaPlant, SeaPlantBank
 from sea_adrc_ros.core.settings import PLANT_SETTINGS, REALTIME_SETTINGS
-from sea_adrc_ros.nodes.parameters import declare_settings
+from sea_adrc_ros.nodes.parameters import declare_settings, guard_parameters
 from sea_adrc_ros.nodes.plant_topics import (ACTUATOR_PLANT_SETTINGS, bind_topics, build_plant,
                                              declare_actuators, measure_plants,
                                              plant_configuration, TRUTH_NAMES, truth_values)
-from sea_adrc_ros.nodes.process import run_main, Throttle
+from sea_adrc_ros.nodes.process import run_main, ThrottledLog
 from sea_adrc_ros.nodes.realtime import apply_realtime, GcControl
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import (configuration_message, MessageRejected, named_values, sec_to_ns,
@@ -100,6 +100,7 @@ class PlantNode(Node):
         self.plants = self.binding.plants
         self.motor_joints = self.binding.motor_joints
         self.load_joints = self.binding.load_joints
+        guard_parameters(self)   # after every declaration: no parameter can be unset
         self._bank = SeaPlantBank(self.plants)   # each plant bit for bit its own step
         count = len(self.plants)
         self.taus = [0.0] * count                 # torque held / applied per actuator [N m]
@@ -128,7 +129,7 @@ class PlantNode(Node):
         self._published_at = 0.0      # wall time of the (first) publication of sample k
         self._last_publish = 0.0      # wall time of the last publication
         self._republished_k = False
-        self._throttle = Throttle(2.0)
+        self._log = ThrottledLog(self.get_logger(), 2.0)   # every repeated line, per key
         self.raise_errors = True      # False: record a LockstepTimeout in ``error`` and finish
         self.error = None
         steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
@@ -228,8 +229,7 @@ class PlantNode(Node):
     def reject(self, what: str, exc: MessageRejected):
         """Count an invalid command message (``what``: its name in the throttled WARN)."""
         self.rejected_commands += 1
-        if self._throttle.ready():
-            self.get_logger().warn(f'rejected {what}: {exc.reason}')
+        self._log.log('rejected', f'rejected {what}: {exc.reason}')
 
     def apply_torques(self, stamp_ns: int, torques: dict):
         """

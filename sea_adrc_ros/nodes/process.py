@@ -15,9 +15,9 @@ from typing import Callable, Optional
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from sea_adrc_ros.core.errors import one_line
-from sea_adrc_ros.nodes.parameters import check_overrides_declared, check_ros_args
+from sea_adrc_ros.nodes.ros_args import check_overrides_declared, check_ros_args
 
-__all__ = ['make_executor', 'spin_until', 'run_main', 'Throttle', 'EXECUTORS',
+__all__ = ['make_executor', 'spin_until', 'run_main', 'Throttle', 'ThrottledLog', 'EXECUTORS',
            'guard_change_state_service', 'destroy_state_machine',
            'release_state_machine_on_shutdown', 'install_sigterm_handler', 'stop_requested']
 
@@ -233,11 +233,17 @@ def release_state_machine_on_shutdown(node):
 
 
 class Throttle:
-    """Allow an action at most once per ``period`` [s] (wall clock); for log throttling."""
+    """
+    Allow an action at most once per ``period`` [s] (wall clock); for log throttling.
+
+    :meth:`ready` counts the actions it refuses; :meth:`text` adds that count to the next
+    allowed line (``(N more suppressed)``), so a flood is visible without its lines.
+    """
 
     def __init__(self, period: float = 1.0):
         self.period = float(period)
         self._last = -INF
+        self.suppressed = 0   # refused since the last allowed action
 
     def ready(self) -> bool:
         """Return True (and restart the period) if the last allowed action is ``period`` ago."""
@@ -245,4 +251,40 @@ class Throttle:
         if now - self._last >= self.period:
             self._last = now
             return True
+        self.suppressed += 1
         return False
+
+    def text(self, text: str) -> Optional[str]:
+        """Return ``text`` (with the suppressed count, reset) if :meth:`ready`, else None."""
+        if not self.ready():
+            return None
+        count, self.suppressed = self.suppressed, 0
+        if count:
+            return f'{text} ({count} more like this suppressed in the last ' \
+                f'{self.period:g} s or more)'
+        return text
+
+
+class ThrottledLog:
+    """
+    One :class:`Throttle` per key in front of a logger: each repeated line at most once a period.
+
+    ``log(key, text, level)`` logs ``text`` at ``level`` ('info', 'warn', 'error') unless a
+    line of the same ``key`` went out less than ``period`` [s] ago; the next line that goes
+    out says how many were suppressed.
+    """
+
+    def __init__(self, logger, period: float = 2.0):
+        self._logger = logger
+        self.period = float(period)
+        self.throttles = {}
+
+    def log(self, key, text: str, level: str = 'warn') -> bool:
+        """Log ``text`` unless throttled; return whether it went out."""
+        throttle = self.throttles.get(key)
+        if throttle is None:
+            throttle = self.throttles[key] = Throttle(self.period)
+        line = throttle.text(text)
+        if line is not None:
+            getattr(self._logger, level)(line)
+        return line is not None

@@ -54,7 +54,7 @@ from sea_adrc_ros.bag.writer import BagWriter, DEFAULT_CHUNK_SIZE
 from sea_adrc_ros.core.errors import (add_version_argument, help_line, settings_epilog,
                                       without_ros_arguments)
 from sea_adrc_ros.core.settings import RECORDER_SETTINGS
-from sea_adrc_ros.nodes.parameters import declare_settings
+from sea_adrc_ros.nodes.parameters import declare_settings, guard_parameters
 from sea_adrc_ros.nodes.process import run_main, spin_until
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.contract import message_class
@@ -134,6 +134,7 @@ class RecorderNode(Node):
                                   defaults={'topics': list(DEFAULT_TOPICS),
                                             'chunk_size': DEFAULT_CHUNK_SIZE,
                                             'qos_depth': DEFAULT_QOS_DEPTH})
+        guard_parameters(self)   # no parameter can be unset
         topics = list(values['topics'] or [])
         compression = values['compression']
         self._depth = int(values['qos_depth'])

@@ -47,7 +47,7 @@ from sea_adrc_ros.bag.schedule import Pacer, parse_remaps, play_passes, ReplaySc
 from sea_adrc_ros.core.errors import (add_version_argument, help_line, InputError, settings_epilog,
                                       without_ros_arguments)
 from sea_adrc_ros.core.settings import REPLAY_SETTINGS
-from sea_adrc_ros.nodes.parameters import declare_settings
+from sea_adrc_ros.nodes.parameters import declare_settings, guard_parameters
 from sea_adrc_ros.nodes.process import run_main, spin_until
 from sea_adrc_ros.ros.contract import message_class
 from sea_adrc_ros.ros.qos import CLOCK_QOS   # as rclpy's TimeSource subscribes to /clock
@@ -84,6 +84,7 @@ class ReplayNode(Node):
     def _start(self):
         # every parameter from the one table (core.settings), checked there
         declare_settings(self, REPLAY_SETTINGS, defaults={'qos_depth': DEFAULT_QOS_DEPTH})
+        guard_parameters(self)   # no parameter can be unset
         bag = self.get_parameter('bag').value
         if not bag:
             raise InputError("parameter 'bag' is required (--ros-args -p bag:=RUN.mcap)")

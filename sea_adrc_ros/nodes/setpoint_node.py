@@ -16,7 +16,8 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sea_adrc_ros.core.profiles import profile_from_spec
 from sea_adrc_ros.core.settings import ACTUATORS_SETTING, SETPOINT_SETTINGS
-from sea_adrc_ros.nodes.parameters import declare_actuator_settings, declare_settings, parse_spec
+from sea_adrc_ros.nodes.parameters import (declare_actuator_settings, declare_settings,
+                                           guard_parameters, parse_spec)
 from sea_adrc_ros.nodes.process import run_main
 from sea_adrc_ros.ros import contract as topics
 from sea_adrc_ros.ros.msgs import stamp_to_ns
@@ -63,6 +64,7 @@ class SetpointNode(Node):
         self._candidate = {}
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
+        guard_parameters(self)   # last: it runs first (no parameter can be unset)
 
         self._pub = (self.create_publisher(Float64MultiArray, topics.SETPOINTS, SETPOINT_QOS)
                      if self.actuators else
