@@ -19,7 +19,7 @@ import time
 from _bad_input_helpers import assert_one_line_error, run_console, write_float64_bag
 from node_helpers import make_executor, spin_until
 import pytest
-from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.node import Node
@@ -68,7 +68,7 @@ class ParameterClient:
             SetParameters, f'{node.get_fully_qualified_name()}/set_parameters')
         assert spin_until(self.ex, self.client.service_is_ready, timeout=10.0)
 
-    def set(self, name, value=None):
+    def change(self, name, value=None):
         """Set ``name`` to ``value`` (None: PARAMETER_NOT_SET, a delete); return the result."""
         message = ParameterMsg(name=name, value=ParameterValue()) if value is None else \
             Parameter(name, value=value).to_parameter_msg()
@@ -111,27 +111,26 @@ def test_deleting_a_parameter_is_refused_by_every_node_and_later_sets_work(
         parameter_client, kind, dynamic, name, value):
     c = parameter_client(kind)
     if dynamic is not None:              # rclpy alone would undeclare it
-        result = c.set(dynamic)                          # ros2 param delete
+        result = c.change(dynamic)                          # ros2 param delete
         assert not result.successful, kind
         assert result.reason == f'{dynamic}: a parameter cannot be unset or deleted (set a ' \
             'value instead)'
         assert c.node.has_parameter(dynamic)
     for static in ('use_sim_time', name):
-        assert not c.set(static).successful
+        assert not c.change(static).successful
         assert c.node.has_parameter(static)
-    result = c.set(name, value)                          # a later set still works
+    result = c.change(name, value)                          # a later set still works
     assert result.successful, result.reason
     assert c.node.get_parameter(name).value == value
 
 
 @pytest.mark.parametrize('kind, name', [('controller', 'torque_excitation'),
                                         ('controller K', 'hip.controller')])
-def test_after_a_refused_delete_cleanup_and_configure_still_work(parameter_client, kind,
-                                                                   name):
+def test_after_a_refused_delete_cleanup_and_configure_still_work(parameter_client, kind, name):
     c = parameter_client(kind)
     assert c.node.lifecycle_state == 'active'
-    assert not c.set(name).successful
-    assert c.set('torque_limit', 0.5).successful
+    assert not c.change(name).successful
+    assert c.change('torque_limit', 0.5).successful
     assert c.node.trigger_deactivate() == SUCCESS
     assert c.node.trigger_cleanup() == SUCCESS
     assert c.node.trigger_configure() == SUCCESS, c.node._transition_error
@@ -183,14 +182,14 @@ def test_the_controller_refuses_to_start_with_contradictory_tolerances(ros_env, 
 @pytest.mark.parametrize('kind', ['controller', 'controller K'])
 def test_a_parameter_set_that_contradicts_the_tolerances_is_refused(parameter_client, kind):
     c = parameter_client(kind)
-    result = c.set('stamp_tolerance', 1.0)                   # against the default 0.1 s jump
+    result = c.change('stamp_tolerance', 1.0)                   # against the default 0.1 s jump
     assert not result.successful and RULE_TJT in result.reason, result.reason
     assert c.node.get_parameter('stamp_tolerance').value == 0.0
-    assert c.set('time_jump_threshold', 0.01).successful     # consistent with tolerance 0
-    result = c.set('stamp_tolerance', 0.02)
+    assert c.change('time_jump_threshold', 0.01).successful     # consistent with tolerance 0
+    result = c.change('stamp_tolerance', 0.02)
     assert not result.successful and RULE_TJT in result.reason, result.reason
-    assert c.set('stamp_tolerance', 0.005).successful
-    result = c.set('measurement_timeout', 0.004)
+    assert c.change('stamp_tolerance', 0.005).successful
+    result = c.change('measurement_timeout', 0.004)
     assert not result.successful and RULE_MT in result.reason, result.reason
     assert c.node.actuators[-1].safety.timeout == 30.0
     assert c.node.safety.tolerance_ns == 5_000_000 and c.node.safety.jump_threshold == 0.01
