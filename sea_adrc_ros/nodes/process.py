@@ -285,6 +285,13 @@ class ThrottledLog:
         if throttle is None:
             throttle = self.throttles[key] = Throttle(self.period)
         line = throttle.text(text)
-        if line is not None:
-            getattr(self._logger, level)(line)
-        return line is not None
+        if line is None:
+            return False
+        # one call site per severity: rclpy refuses a call site whose severity changes
+        if level == 'error':
+            self._logger.error(line)
+        elif level == 'info':
+            self._logger.info(line)
+        else:
+            self._logger.warn(line)
+        return True
