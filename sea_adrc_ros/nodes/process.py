@@ -260,8 +260,7 @@ class Throttle:
             return None
         count, self.suppressed = self.suppressed, 0
         if count:
-            return f'{text} ({count} more like this suppressed in the last ' \
-                f'{self.period:g} s or more)'
+            return f'{text} ({count} more like this suppressed since the last)'
         return text
 
 
