@@ -20,6 +20,7 @@ from sensor_msgs.msg import JointState
 
 RESETS = 40            # time resets in the flood
 PERIOD_S = 2.0         # the nodes' log throttle period [s] (docs/errors.md)
+FLAPS = 15             # stale -> fresh cycles of a flapping encoder
 DRIVER_S = 10_000      # the driver's clock before it keeps jumping back [ms]
 RESET_WORDS = 'time reset'    # both bindings' WARN
 
@@ -27,8 +28,8 @@ RESET_WORDS = 'time reset'    # both bindings' WARN
 class Rig:
     """The controller node in one binding and a probe that sends pairs and reads answers."""
 
-    def __init__(self, ctx, binding):
-        params = {'measurement_timeout': 30.0}
+    def __init__(self, ctx, binding, timeout=30.0):
+        params = {'measurement_timeout': timeout}
         if binding == 'K form':
             params['actuators'] = ['hip']
         self.binding = binding
@@ -81,8 +82,8 @@ class Rig:
 def rig(ros_context):
     made = []
 
-    def make(binding):
-        made.append(Rig(ros_context, binding))
+    def make(binding, **params):
+        made.append(Rig(ros_context, binding, **params))
         return made[-1]
     yield make
     for r in made:
@@ -118,3 +119,25 @@ def test_a_flood_of_time_resets_logs_a_bounded_number_of_lines(rig, capfd, bindi
     assert len(last) == 1, last
     lines = flood + last
     assert len(lines) + sum(_suppressed(line) for line in lines) == RESETS + 1, lines
+
+
+@pytest.mark.parametrize('binding', ['single', 'K form'])
+def test_a_flapping_encoder_logs_stale_and_fresh_a_bounded_number_of_times(rig, capfd,
+                                                                           binding):
+    """Each pair after a silence longer than the timeout: stale (ERROR), then fresh again."""
+    r = rig(binding, timeout=0.005)
+    capfd.readouterr()
+    a = r.node.actuators[0]
+    start = time.monotonic()
+    for i in range(FLAPS):
+        zeros = a.stale_commands
+        assert r.send((i + 1) * MS)
+        assert spin_until(r.ex, lambda: a.stale_commands > zeros, timeout=5.0)  # stale again
+    elapsed = time.monotonic() - start
+    err = capfd.readouterr().err.splitlines()
+    stale = [line for line in err if 'no fresh measurement pair' in line]
+    fresh = [line for line in err if 'fresh measurements again' in line]
+    print(f'{len(stale)} stale and {len(fresh)} fresh lines for {FLAPS} flaps in {elapsed:.2f} s')
+    bound = 1 + int(elapsed / PERIOD_S) + 1
+    assert 1 <= len(stale) <= bound and len(fresh) <= bound, (stale, fresh)
+    assert a.stale_commands >= FLAPS
