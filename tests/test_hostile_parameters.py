@@ -219,19 +219,22 @@ def _stderr_until(args, env, words, timeout=60.0):
     return (data + rest).decode(errors='replace')
 
 
-@pytest.mark.parametrize('section', ['controler_node', '/robot/controller_node'])
-def test_a_params_file_without_a_section_for_the_node_is_warned(tmp_path, ros_env, section):
-    params = tmp_path / 'controller.yaml'
-    params.write_text(f'{section}:\n  ros__parameters:\n    controller: model_eso\n'
-                      '    torque_limit: 0.2\nplant_node:\n  ros__parameters:\n'
-                      '    rate: 500.0\n')
-    err = _stderr_until([f'{BIN}/controller_node', '--ros-args', '--params-file', str(params)],
+@pytest.mark.parametrize('node, section, value', [
+    ('controller_node', 'controler_node', 'controller: model_eso'),
+    ('controller_node', '/robot/controller_node', 'torque_limit: 0.2'),
+    ('plant_node', 'plantnode', 'lockstep_timeout: 5.0')])
+def test_a_params_file_without_a_section_for_the_node_is_warned(tmp_path, ros_env, node,
+                                                                section, value):
+    params = tmp_path / 'params.yaml'
+    params.write_text(f'{section}:\n  ros__parameters:\n    {value}\n'
+                      'recorder_node:\n  ros__parameters:\n    flush_period: 0.5\n')
+    err = _stderr_until([f'{BIN}/{node}', '--ros-args', '--params-file', str(params)],
                         ros_env, 'has no section for this node')
     lines = [line for line in err.splitlines() if 'has no section for this node' in line]
     assert len(lines) == 1, err
-    assert '[WARN]' in lines[0] and str(params) in lines[0]
-    assert f'it has {section}, plant_node' in lines[0]
-    assert 'looked for controller_node, /controller_node, /**' in lines[0]
+    assert '[WARN]' in lines[0] and f'[{node}]' in lines[0] and str(params) in lines[0]
+    assert f'it has {section}, recorder_node' in lines[0]
+    assert f'looked for {node}, /{node}, /**' in lines[0]
 
 
 @pytest.mark.parametrize('key, applies', [
