@@ -58,7 +58,6 @@ class ArrayTopics:
     WATCHED_TOPICS = {'joint_states': topics.JOINT_STATES, 'setpoints': topics.SETPOINTS,
                       'clock': topics.CLOCK}
     STATUS_KEYS = ('actuator',) + COMMON_KEYS + ('stop_all_on_fault',) + RATE_KEYS + TAIL_KEYS
-    THROTTLED = ('joint_states', 'setpoints')
     TORQUE_SCOPE = ' on every actuator'
     FAULT_LEVEL = 'warn'
     TEXTS = {

@@ -110,7 +110,6 @@ class SingleTopics:
                       'setpoint': topics.SETPOINT, 'clock': topics.CLOCK}
     STATUS_KEYS = COMMON_KEYS + ('emergency_stop_events',) + RATE_KEYS + \
         ('setpoint_rate_hz',) + TAIL_KEYS
-    THROTTLED = ('motor', 'load', 'setpoint')
     TORQUE_SCOPE = ''
     FAULT_LEVEL = 'error'
     TEXTS = {
