@@ -29,7 +29,7 @@ NODES = {   # name -> (centre x, centre y, width, height, title, body)
     'recorder': (7.0, 1.2, 3.6, 1.1, 'recorder_node',
                  'every topic of the run,\nraw CDR -> MCAP (rosbag2 layout)'),
     'tools': (2.0, 1.2, 3.2, 1.1, 'sea_report / sea_reeval / sea_replay',
-              'tools.records: bag -> RunRecord'),
+              'tools.bag_records: bag -> RunRecord'),
 }
 
 ARROWS = [   # (from point, to point, connection style)
