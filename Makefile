@@ -19,8 +19,10 @@ venv: $(STAMP)
 demo: $(STAMP)
 	$(PY) -m sea_adrc_ros.tools.demo
 
+# two workers, a test file at a time each (module fixtures such as the colcon build run once);
+# every worker locks its own ROS domain ids (tests/conftest.py)
 test: $(STAMP)
-	$(PY) -m pytest -q -p no:cacheprovider tests
+	$(PY) -m pytest -q -p no:cacheprovider -n 2 --dist loadfile tests
 
 # The fragile tests (or STRESS_TESTS) in 5 random orders beside two CPU burners (devtools/stress.py)
 STRESS_TESTS ?=
