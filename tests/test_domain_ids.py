@@ -149,11 +149,31 @@ def test_a_lone_port_in_a_domains_block_is_not_a_participant_but_a_unicast_pair_
     assert domain_in_use(domain, {last - 2, last - 1})         # the block's last pair
 
 
+def _domain_with_our_unicast_pair(tries=8):
+    """
+    Return ``(domain, sockets)``: a free, locked domain with participant 0's pair bound here.
+
+    Below id 215 a domain's ports lie in the kernel's ephemeral range, where any program's
+    socket (the other pytest worker's DDS participants among them) may hold one of the two
+    ports already: such a domain is passed over (it stays locked) and the next one is taken.
+    """
+    for _ in range(tries):
+        domain = acquire_domain_id()
+        first, _ = domain_ports(domain)
+        own = []
+        try:
+            own = [_bind_udp(first + 10), _bind_udp(first + 11)]
+            return domain, own
+        except OSError:
+            for sock in own:
+                sock.close()
+    raise AssertionError(f'no domain with a free unicast pair in {tries} tries')
+
+
 def test_foreign_participants_counts_other_processes_only():
     from sea_adrc_ros.ros.domain import foreign_participants
-    domain = acquire_domain_id()
+    domain, own = _domain_with_our_unicast_pair()
     first, _ = domain_ports(domain)
-    own = [_bind_udp(first + 10), _bind_udp(first + 11)]
     child = None
     try:
         assert domain_in_use(domain, bound_udp_ports()) and not foreign_participants(domain)
