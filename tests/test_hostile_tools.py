@@ -191,12 +191,14 @@ def full_disk(tmp_path):
     """Mount a 64 KiB tmpfs at ``tmp_path/full`` (unmounted after the test); root only."""
     folder = tmp_path / 'full'
     folder.mkdir()
+    # no skip: these machines and CI run as root, and a skipped full-disk test would hide
+    # a regression of case 21; elsewhere the test fails and says why
     if os.geteuid() != 0:
-        pytest.skip('mounting a tmpfs needs root')
+        pytest.fail('the full-disk tests mount a tmpfs, which needs root')
     done = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=64k', 'tmpfs', str(folder)],
                           capture_output=True, text=True)
     if done.returncode != 0:
-        pytest.skip(f'cannot mount a tmpfs: {done.stderr.strip()}')
+        pytest.fail(f'cannot mount a tmpfs for the full-disk tests: {done.stderr.strip()}')
     try:
         yield folder
     finally:
